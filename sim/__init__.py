@@ -1,0 +1,1 @@
+"""The built-in SITL-like MAVLink vehicle (see issue: MAVLink stub)."""

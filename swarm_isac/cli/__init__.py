@@ -1,0 +1,44 @@
+"""``swarm-isac``: one entry point, one module per command (``register`` adds its parser).
+
+Errors a user can fix (bad configuration, bad input files, unknown policies) print one line
+``swarm-isac: error: ...`` and exit 2; no stack traces.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from swarm_isac.cli import config_cmd, replay_cmd, simulate_cmd
+from swarm_isac.cli.common import UserError
+from swarm_isac.config import ConfigError
+
+COMMANDS = [config_cmd, simulate_cmd, replay_cmd]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="swarm-isac",
+        description=(
+            "Multi-UAV cooperative ISAC: the C-HAPPO paper's model (BS beamforming, UAV "
+            "sensing, CI fusion, EKF/PCRB tracking), its baselines and tools."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (ConfigError, UserError, ValueError) as err:
+        print(f"swarm-isac: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("swarm-isac: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,75 @@
+"""``swarm-isac simulate``: run a policy on the paper scenario, write CSV, summary and plots."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.experiments.plots import plot_run
+from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
+from swarm_isac.policies import BASELINES, make_policy
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "simulate",
+        help="run a policy for K episodes and write per-slot CSV, summary.json and plots",
+        description="Run K episodes of the paper's system (Table SystemParameters unless "
+        "overridden) with one policy, in one batch. Writes OUT/slots.csv (one row per "
+        "episode and slot), OUT/summary.json (mean trace(PCRB) with a 95%% CI over "
+        "episodes, violation rate, mean return) and three PNG plots.",
+    )
+    parser.add_argument(
+        "--policy", default="hover-zf", help=f"policy name ({', '.join(sorted(BASELINES))})"
+    )
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes K (20)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    parser.add_argument("--out", type=Path, help="output folder (runs/simulate-POLICY)")
+    parser.add_argument("--json", action="store_true", help="print the summary as the last line")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    add_config_options(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = config_from_args(args)
+    policy = make_policy(args.policy, cfg, args.seed)
+    out = args.out or Path("runs") / f"simulate-{args.policy}"
+    out.mkdir(parents=True, exist_ok=True)
+    with tqdm(
+        total=cfg.slots,
+        desc=f"{args.policy} x{args.episodes}",
+        unit="slot",
+        file=sys.stderr,
+        disable=None,
+    ) as bar:
+        records = rollout(policy, cfg, args.episodes, args.seed, on_slot=lambda _: bar.update())
+    summary = summarise(records, cfg, args.policy, args.seed)
+    write_slots_csv(records, out / "slots.csv")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    cfg.save(out / "config.yaml")
+    plots = [] if args.no_plots else plot_run(records, cfg, out, args.policy)
+    lo, hi = summary["mean_pcrb_trace_ci95"]
+    print(
+        f"{args.policy}: mean trace(PCRB) {summary['mean_pcrb_trace']:.4g} "
+        f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
+        f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
+    )
+    print(f"wrote {out / 'slots.csv'}, {out / 'summary.json'}")
+    for path in plots:
+        print(f"plot: {path}")
+    if args.json:
+        print(json.dumps(summary))
+    return 0

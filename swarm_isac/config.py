@@ -1,0 +1,263 @@
+"""Typed configuration of the ISAC system (the paper's table SystemParameters).
+
+Values in dB or dBm live only here, at the edge, in fields whose names end in ``_db`` or
+``_dbm``; the code reads SI values through the properties (W, linear gains, m, s).
+Every *(option)* of ``SPEC.md`` is a field with the default that SPEC.md gives.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+Vec3 = tuple[float, float, float]
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the field and the allowed range."""
+
+
+def db_to_linear(value_db: float) -> float:
+    """Power ratio in dB -> linear (5 dB -> 3.1623)."""
+    return 10.0 ** (value_db / 10.0)
+
+
+def dbm_to_watt(value_dbm: float) -> float:
+    """Power in dBm -> W (-80 dBm -> 1e-11 W)."""
+    return 10.0 ** ((value_dbm - 30.0) / 10.0)
+
+
+def linear_to_db(value: np.ndarray | float) -> np.ndarray | float:
+    """Linear power ratio -> dB, with 0 mapped to -inf without a warning."""
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(value)
+
+
+def default_uav_positions(n_uavs: int) -> list[Vec3]:
+    """The paper's start layout generalised to N UAVs, shape (N, 3) in m.
+
+    A line at x = 30 m, z = 70 m, 20 m apart along y and centred on y = 0, so N = 2 gives the
+    paper's [30, 10, 70] and [30, -10, 70].
+    """
+    return [(30.0, 20.0 * ((n_uavs - 1) / 2.0 - n), 70.0) for n in range(n_uavs)]
+
+
+class SystemConfig(BaseModel):
+    """The system of the paper's Sections II-III (defaults: table SystemParameters)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+    # geometry and motion
+    bs_position_m: Vec3 = (0.0, 0.0, 0.0)
+    n_uavs: int = Field(2, ge=1, le=64, description="number of UAVs N")
+    uav_start_positions_m: list[Vec3] | None = Field(
+        None, description="N start positions; null = default_uav_positions(N)"
+    )
+    max_speed_mps: float = Field(5.0, gt=0, description="Delta u_max per slot duration")
+    min_separation_m: float = Field(5.0, ge=0, description="Delta d_min between any two UAVs")
+    altitude_floor_m: float = Field(10.0, description="lowest altitude a UAV may be sent to")
+    target_start_position_m: Vec3 = (60.0, 0.0, 60.0)
+    target_start_velocity_mps: Vec3 = (-1.0, 1.0, -1.0)
+    target_acceleration_mps2: Vec3 = (0.02, -0.02, 0.02)
+    process_noise_intensity: float = Field(0.1, ge=0, description="sigma_zeta^2 in m^2/s^3")
+
+    # array and radio
+    mx: int = Field(8, ge=1, le=64, description="BS antennas along x")
+    my: int = Field(8, ge=1, le=64, description="BS antennas along y")
+    bandwidth_hz: float = Field(100e6, gt=0)
+    power_w: float = Field(5.0, gt=0, description="BS transmit power P")
+    gamma_min_db: float = Field(5.0, ge=-30, le=60, description="communication SINR threshold")
+    beta0_comm_db: float = Field(-50.0, le=0, description="comm. gain at 1 m")
+    beta0_sense_db: float = Field(-50.0, le=0, description="sensing gain at 1 m")
+    rician_k: float = Field(10.0, ge=0, description="Rician K-factor (linear)")
+    kappa_d: float = Field(1.0, gt=0)
+    kappa_theta: float = Field(1e-6, gt=0)
+    kappa_varphi: float = Field(1e-6, gt=0)
+    kappa_v: float = Field(1e-6, gt=0)
+    fusion_weights: list[float] | None = Field(
+        None, description="CI weights [BS, u_1..u_N]; null = 1/(N+1) each"
+    )
+    noise_dbm: float = Field(-80.0, description="sigma_0^2, AWGN")
+    bs_interference_dbm: float = Field(-70.0, description="sigma_ubs^2, BS residual")
+    uav_interference_dbm: float = Field(-70.0, description="sigma_un^2, UAV residual")
+    rcs_target: float = Field(0.9, gt=0, description="alpha_0")
+    rcs_uav: float = Field(0.9, ge=0, description="alpha_1")
+
+    # time
+    slots: int = Field(100, ge=1, le=100000, description="episode length T in slots")
+    slot_duration_s: float = Field(1.0, gt=0)
+
+    # reward (eq. Reward)
+    lambda_s: float = Field(1.0, ge=0)
+    lambda_c: float = Field(5.0, ge=0)
+
+    # SPEC.md options
+    fading: bool = Field(True, description="draw Rician g ~ CN(0,1); false = LoS only (g = 0)")
+    comm_count_target_leakage: bool = False
+    crb_sinr_power: float = Field(2.0, gt=0, description="exponent of SINR in eq. SensingCRB")
+    pcrb_evaluate_at: Literal["predicted", "true"] = "predicted"
+    truth_process_noise: bool = False
+    m0_scale: float = Field(1.0, gt=0, description="M_0 = m0_scale * I_6")
+    initial_estimate_error: bool = Field(
+        False, description="draw the initial estimate from N(zeta_0, M_0) instead of zeta_0"
+    )
+    reward_comm_db: bool = Field(True, description="comm. penalty in dB (false: linear)")
+
+    @model_validator(mode="after")
+    def _check_layout(self) -> SystemConfig:
+        if self.uav_start_positions_m is not None and len(self.uav_start_positions_m) != (
+            self.n_uavs
+        ):
+            raise ValueError(
+                f"uav_start_positions_m: needs n_uavs = {self.n_uavs} rows, "
+                f"got {len(self.uav_start_positions_m)}"
+            )
+        if self.fusion_weights is not None:
+            w = np.asarray(self.fusion_weights, dtype=float)
+            if w.shape != (self.n_uavs + 1,) or np.any(w < 0) or not np.isclose(w.sum(), 1.0):
+                raise ValueError(
+                    f"fusion_weights: needs n_uavs + 1 = {self.n_uavs + 1} non-negative "
+                    "weights summing to 1"
+                )
+        pos = self.uav_positions0
+        if np.any(pos[:, 2] < self.altitude_floor_m):
+            raise ValueError(
+                f"uav_start_positions_m: every altitude must be >= altitude_floor_m = "
+                f"{self.altitude_floor_m} m"
+            )
+        if self.n_uavs > 1:
+            dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+            closest = dist[np.triu_indices(self.n_uavs, 1)].min()
+            if closest < self.min_separation_m:
+                raise ValueError(
+                    f"uav_start_positions_m: two UAVs start {closest:.3g} m apart, the "
+                    f"allowed range is >= min_separation_m = {self.min_separation_m} m"
+                )
+        return self
+
+    # SI views
+    @property
+    def n_antennas(self) -> int:
+        """M = Mx * My."""
+        return self.mx * self.my
+
+    @property
+    def uav_positions0(self) -> np.ndarray:
+        """Start positions, shape (N, 3), m."""
+        rows = self.uav_start_positions_m or default_uav_positions(self.n_uavs)
+        return np.asarray(rows, dtype=float)
+
+    @property
+    def max_step_m(self) -> float:
+        """Delta u_max as a displacement per slot, m."""
+        return self.max_speed_mps * self.slot_duration_s
+
+    @property
+    def gamma_min(self) -> float:
+        return db_to_linear(self.gamma_min_db)
+
+    @property
+    def beta0_comm(self) -> float:
+        return db_to_linear(self.beta0_comm_db)
+
+    @property
+    def beta0_sense(self) -> float:
+        return db_to_linear(self.beta0_sense_db)
+
+    @property
+    def noise_w(self) -> float:
+        return dbm_to_watt(self.noise_dbm)
+
+    @property
+    def bs_interference_w(self) -> float:
+        return dbm_to_watt(self.bs_interference_dbm)
+
+    @property
+    def uav_interference_w(self) -> float:
+        return dbm_to_watt(self.uav_interference_dbm)
+
+    @property
+    def kappas(self) -> np.ndarray:
+        """[kappa_d, kappa_theta, kappa_varphi, kappa_v], shape (4,)."""
+        return np.array([self.kappa_d, self.kappa_theta, self.kappa_varphi, self.kappa_v])
+
+    @property
+    def weights(self) -> np.ndarray:
+        """CI fusion weights [BS, u_1..u_N], shape (N+1,)."""
+        if self.fusion_weights is None:
+            return np.full(self.n_uavs + 1, 1.0 / (self.n_uavs + 1))
+        return np.asarray(self.fusion_weights, dtype=float)
+
+    @property
+    def target_state0(self) -> np.ndarray:
+        """zeta_0 = [x, y, z, vx, vy, vz], shape (6,), m and m/s."""
+        return np.concatenate([self.target_start_position_m, self.target_start_velocity_mps])
+
+    # YAML and overrides
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(_plain(self.model_dump()), sort_keys=False)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_yaml())
+
+
+def _plain(value: Any) -> Any:
+    """Tuples -> lists so that YAML stays plain."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def format_validation_error(err: ValidationError) -> str:
+    """One line per problem: 'field: reason'."""
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        lines.append(f"{loc}: {msg}" if loc else msg)
+    return "; ".join(lines)
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """``key=value`` -> (key, YAML-parsed value); ``n_uavs=4``, ``bs_position_m=[0,0,5]``."""
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set {item!r}: expected key=value")
+    return key.strip(), yaml.safe_load(raw)
+
+
+def build_config(
+    data: dict[str, Any] | None = None, overrides: dict[str, Any] | None = None
+) -> SystemConfig:
+    """Validate a mapping plus overrides into a SystemConfig, or raise ConfigError."""
+    merged = dict(data or {})
+    merged.update(overrides or {})
+    try:
+        return SystemConfig.model_validate(merged)
+    except ValidationError as err:
+        raise ConfigError(format_validation_error(err)) from None
+
+
+def load_config(path: str | Path | None = None, sets: list[str] | None = None) -> SystemConfig:
+    """YAML file (or the defaults) plus ``key=value`` overrides -> SystemConfig."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        try:
+            loaded = yaml.safe_load(Path(path).read_text())
+        except OSError as err:
+            raise ConfigError(f"config: cannot read {path}: {err.strerror}") from None
+        except yaml.YAMLError as err:
+            raise ConfigError(f"config: {path} is not valid YAML: {err}") from None
+        if loaded is not None and not isinstance(loaded, dict):
+            raise ConfigError(f"config: {path} must hold a mapping of keys to values")
+        data = loaded or {}
+    overrides = dict(parse_override(s) for s in sets or [])
+    return build_config(data, overrides)

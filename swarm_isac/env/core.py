@@ -1,0 +1,218 @@
+"""The batched ISAC episode core: B environments stepped together with numpy.
+
+One slot, t = 1..T (SPEC.md): EKF predict (done at the end of the previous slot, so the
+observation carries the predicted state); the caller's waypoints and beams are applied
+(beams power-normalised here; waypoints as given -- safety is the caller's, see
+``env.safety``); fading drawn; SINRs; measurement y = h(zeta_true) + N(0, Psi_true); EKF
+update and PCRB step; reward. Training, evaluation, replay and missions all step this core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.env.safety import SafetyLimits
+from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power
+from swarm_isac.tracking import (
+    ekf_update,
+    ground_truth,
+    measure,
+    measurement_jacobian,
+    pcrb_step,
+    predict_covariance,
+    predict_state,
+    process_noise,
+    transition_matrix,
+)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the agents see before acting in slot ``slot`` (eq. Observation), batched.
+
+    comm_sinr: (B, N) linear, of the previous slot (0 before the first); uav_positions:
+    (B, N, 3) m; rho: (B,) trace(PCRB) of the previous slot (trace(M_0) before the first);
+    target_estimate: (B, 6) the EKF's predicted state zeta_{t|t-1}; slot: 1-based index.
+    """
+
+    comm_sinr: np.ndarray
+    uav_positions: np.ndarray
+    rho: np.ndarray
+    target_estimate: np.ndarray
+    slot: int
+
+
+@dataclass(frozen=True)
+class Action:
+    """waypoints: (B, N, 3) m, next UAV positions; beams: (B, M, N+1) complex [w_1..w_N, w_0]."""
+
+    waypoints: np.ndarray
+    beams: np.ndarray
+
+
+@dataclass(frozen=True)
+class SlotResult:
+    """What one slot produced, batched.
+
+    links: SINRs and fused CRB at the true target state; pcrb_trace: (B,) rho_t;
+    reward: (B,) eq. Reward; truth, estimate: (B, 6) zeta_t and the EKF's zeta_t;
+    uav_positions: (B, N, 3); beams: (B, M, N+1) as normalised; violations: (B, N) bool,
+    communication SINR below gamma_min; done: last slot played.
+    """
+
+    links: LinkReport
+    pcrb_trace: np.ndarray
+    reward: np.ndarray
+    truth: np.ndarray
+    estimate: np.ndarray
+    uav_positions: np.ndarray
+    beams: np.ndarray
+    violations: np.ndarray
+    slot: int
+    done: bool
+
+
+def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np.ndarray:
+    """Eq. Reward: -lambda_s rho + lambda_c sum_n r_n^c, r_n^c = SINR_n - gamma_min if below.
+
+    rho: (B,); sinr_comm: (B, N) linear. The penalty is in dB by default (SPEC.md option).
+    """
+    if cfg.reward_comm_db:
+        shortfall = np.minimum(linear_to_db(np.maximum(sinr_comm, 1e-30)) - cfg.gamma_min_db, 0.0)
+    else:
+        shortfall = np.minimum(sinr_comm - cfg.gamma_min, 0.0)
+    return -cfg.lambda_s * rho + cfg.lambda_c * shortfall.sum(axis=-1)
+
+
+def safety_limits(cfg: SystemConfig) -> SafetyLimits:
+    """The paper's flight-safety constraints (eqs. OptimizationProblemb, c) and the floor."""
+    return SafetyLimits(cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m)
+
+
+class IsacCore:
+    """B independent episodes of the paper's system, stepped slot by slot.
+
+    ``fading_rng`` and ``measurement_rng`` are public so that a caller (replay) can choose
+    its own streams after ``reset``; ``fading_rng`` is None when fading is off (LoS only).
+    """
+
+    def __init__(self, cfg: SystemConfig, batch: int = 1, seed: int | None = 0) -> None:
+        self.cfg = cfg
+        self.batch = batch
+        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
+        self.f = transition_matrix(cfg.slot_duration_s)
+        self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self.reset(seed)
+
+    def reset(
+        self, seed: int | None = None, uav_positions: np.ndarray | None = None
+    ) -> Observation:
+        """Start B new episodes; returns the observation for slot 1.
+
+        uav_positions: optional (B, N, 3) or (N, 3) start positions (default: the config's).
+        """
+        cfg, b = self.cfg, self.batch
+        fading_ss, meas_ss, init_ss = np.random.SeedSequence(seed).spawn(3)
+        self.fading_rng = np.random.default_rng(fading_ss) if cfg.fading else None
+        self.measurement_rng = np.random.default_rng(meas_ss)
+        init_rng = np.random.default_rng(init_ss)
+        self.truth_path = ground_truth(
+            cfg.target_state0,
+            np.asarray(cfg.target_acceleration_mps2),
+            cfg.slots,
+            cfg.slot_duration_s,
+            batch=b,
+            noise_cov=self.q if cfg.truth_process_noise else None,
+            rng=init_rng,
+        )
+        starts = cfg.uav_positions0 if uav_positions is None else np.asarray(uav_positions, float)
+        self.uav_positions = np.broadcast_to(starts, (b, cfg.n_uavs, 3)).copy()
+        m0 = cfg.m0_scale * np.eye(6)
+        state = np.broadcast_to(cfg.target_state0, (b, 6)).copy()
+        if cfg.initial_estimate_error:
+            state = state + init_rng.standard_normal((b, 6)) @ np.linalg.cholesky(m0).T
+        self.estimate = state
+        self.covariance = np.broadcast_to(m0, (b, 6, 6)).copy()
+        self.pcrb = self.covariance.copy()
+        self.slot = 0
+        self.comm_sinr = np.zeros((b, cfg.n_uavs))
+        self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+        self._predict()
+        return self.observation()
+
+    def _predict(self) -> None:
+        self.state_pred = predict_state(self.estimate, self.f)
+        self.cov_pred = predict_covariance(self.covariance, self.f, self.q)
+
+    @property
+    def truth(self) -> np.ndarray:
+        """zeta_t of the slot about to be played, (B, 6)."""
+        return self.truth_path[:, min(self.slot + 1, self.cfg.slots)]
+
+    def observation(self) -> Observation:
+        return Observation(
+            self.comm_sinr.copy(),
+            self.uav_positions.copy(),
+            self.rho.copy(),
+            self.state_pred.copy(),
+            self.slot + 1,
+        )
+
+    def step(self, waypoints: np.ndarray, beams: np.ndarray) -> SlotResult:
+        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+1)."""
+        cfg = self.cfg
+        if self.slot >= cfg.slots:
+            raise RuntimeError("episode over: call reset()")
+        self.slot += 1
+        truth = self.truth_path[:, self.slot]
+        self.uav_positions = np.asarray(waypoints, dtype=float).copy()
+        w = normalise_power(np.asarray(beams, dtype=complex), cfg.power_w)
+        fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs)
+
+        at_truth = evaluate_links(cfg, self.uav_positions, truth[:, :3], w, fading)
+        psi_true = _diag(at_truth.crb_fused)
+        noise = self.measurement_rng.standard_normal((self.batch, 4)) * np.sqrt(at_truth.crb_fused)
+        y = measure(truth, self.bs) + noise
+
+        if cfg.pcrb_evaluate_at == "predicted":
+            at_pred = evaluate_links(cfg, self.uav_positions, self.state_pred[:, :3], w, fading)
+            psi_hat = _diag(at_pred.crb_fused)
+        else:
+            psi_hat = psi_true
+        self.estimate, self.covariance = ekf_update(
+            self.state_pred, self.cov_pred, y, psi_hat, self.bs
+        )
+        if cfg.pcrb_evaluate_at == "predicted":
+            self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
+        else:
+            self.pcrb = pcrb_step(
+                self.pcrb, self.f, self.q, measurement_jacobian(truth, self.bs), psi_true
+            )
+        self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+        self.comm_sinr = at_truth.sinr_comm
+        reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
+        result = SlotResult(
+            at_truth,
+            self.rho.copy(),
+            reward,
+            truth.copy(),
+            self.estimate.copy(),
+            self.uav_positions.copy(),
+            w,
+            at_truth.sinr_comm < cfg.gamma_min,
+            self.slot,
+            self.slot >= cfg.slots,
+        )
+        self._predict()
+        return result
+
+
+def _diag(values: np.ndarray) -> np.ndarray:
+    """(B, 4) -> (B, 4, 4) diagonal matrices (eq. MeasurementNoise)."""
+    out = np.zeros((*values.shape, values.shape[-1]))
+    idx = np.arange(values.shape[-1])
+    out[..., idx, idx] = values
+    return out

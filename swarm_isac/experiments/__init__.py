@@ -1,0 +1,1 @@
+"""The paper's experiments as data, the rollout runner, replay and plots."""

@@ -1,0 +1,156 @@
+"""Run a policy for K episodes (batched) and summarise: what ``simulate`` and ``evaluate`` do."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.env import IsacCore, safe_waypoints, safety_limits
+from swarm_isac.policies import Policy
+
+
+@dataclass(frozen=True)
+class EpisodeRecords:
+    """Per-slot records of K episodes of T slots, N UAVs.
+
+    pcrb_trace, reward: (K, T); sinr_bs_sensing: (K, T); sinr_uav_sensing, sinr_comm: (K, T, N)
+    linear; crb_fused: (K, T, 4); uav_positions: (K, T+1, N, 3) m (index 0 = start);
+    truth, estimate: (K, T+1, 6) (index 0 = zeta_0 and the initial estimate).
+    """
+
+    pcrb_trace: np.ndarray
+    reward: np.ndarray
+    sinr_bs_sensing: np.ndarray
+    sinr_uav_sensing: np.ndarray
+    sinr_comm: np.ndarray
+    crb_fused: np.ndarray
+    uav_positions: np.ndarray
+    truth: np.ndarray
+    estimate: np.ndarray
+    safety_interventions: int
+
+
+def rollout(
+    policy: Policy,
+    cfg: SystemConfig,
+    episodes: int,
+    seed: int,
+    on_slot: Callable[[int], None] | None = None,
+) -> EpisodeRecords:
+    """K episodes in one batch of the environment core, seed ``seed``; the policy's waypoints
+    pass the safety filter (speed, separation, altitude floor) before they are flown."""
+    core = IsacCore(cfg, batch=episodes, seed=seed)
+    obs = core.reset(seed)
+    policy.reset(seed)
+    limits = safety_limits(cfg)
+    positions = [obs.uav_positions]
+    truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("rho", "r", "bs", "uav", "comm", "crb")}
+    interventions = 0
+    done = False
+    while not done:
+        action = policy.act(obs)
+        flown = safe_waypoints(obs.uav_positions, action.waypoints, limits)
+        interventions += int((np.linalg.norm(flown - action.waypoints, axis=-1) > 1e-6).sum())
+        res = core.step(flown, action.beams)
+        obs = core.observation()
+        for key, value in zip(
+            rows,
+            (
+                res.pcrb_trace,
+                res.reward,
+                res.links.sinr_bs_sensing,
+                res.links.sinr_uav_sensing,
+                res.links.sinr_comm,
+                res.links.crb_fused,
+            ),
+            strict=True,
+        ):
+            rows[key].append(value)
+        positions.append(res.uav_positions)
+        truth.append(res.truth)
+        estimate.append(res.estimate)
+        done = res.done
+        if on_slot is not None:
+            on_slot(res.slot)
+    stack = {k: np.stack(v, axis=1) for k, v in rows.items()}
+    return EpisodeRecords(
+        stack["rho"],
+        stack["r"],
+        stack["bs"],
+        stack["uav"],
+        stack["comm"],
+        stack["crb"],
+        np.stack(positions, axis=1),
+        np.stack(truth, axis=1),
+        np.stack(estimate, axis=1),
+        interventions,
+    )
+
+
+def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
+    """Mean and Student-t 95% confidence interval of per-episode values (K,)."""
+    mean = float(np.mean(values))
+    if values.size < 2:
+        return mean, mean, mean
+    half = float(stats.t.ppf(0.975, values.size - 1) * stats.sem(values))
+    return mean, mean - half, mean + half
+
+
+def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int) -> dict:
+    """The summary JSON of ``simulate``/``evaluate`` (violation rate = share of UAV-slots with
+    communication SINR under gamma_min)."""
+    per_episode = records.pcrb_trace.mean(axis=1)
+    mean, lo, hi = mean_ci95(per_episode)
+    return {
+        "policy": policy,
+        "episodes": int(per_episode.size),
+        "seed": seed,
+        "n_uavs": cfg.n_uavs,
+        "slots": cfg.slots,
+        "m0_scale": cfg.m0_scale,
+        "mean_pcrb_trace": mean,
+        "mean_pcrb_trace_ci95": [lo, hi],
+        "violation_rate": float(np.mean(records.sinr_comm < cfg.gamma_min)),
+        "mean_return": float(records.reward.sum(axis=1).mean()),
+        "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),
+        "safety_interventions": records.safety_interventions,
+    }
+
+
+def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
+    """One row per episode and slot; SINRs in dB (edge), positions in m, CRBs in SI."""
+    k, t, n = records.sinr_comm.shape
+    header = ["episode", "slot", "pcrb_trace", "reward", "sinr_bs_sensing_db"]
+    header += [f"sinr_comm_db_u{i}" for i in range(n)]
+    header += [f"sinr_uav_sensing_db_u{i}" for i in range(n)]
+    header += ["crb_d_m2", "crb_theta_rad2", "crb_varphi_rad2", "crb_v_m2ps2"]
+    header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
+    header += [f"target_{a}" for a in ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")]
+    header += [f"estimate_{a}" for a in ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")]
+    body = np.concatenate(
+        [
+            np.stack(np.meshgrid(np.arange(k), np.arange(1, t + 1), indexing="ij"), -1),
+            records.pcrb_trace[..., None],
+            records.reward[..., None],
+            linear_to_db(records.sinr_bs_sensing)[..., None],
+            linear_to_db(records.sinr_comm),
+            linear_to_db(records.sinr_uav_sensing),
+            records.crb_fused,
+            records.uav_positions[:, 1:].reshape(k, t, 3 * n),
+            records.truth[:, 1:],
+            records.estimate[:, 1:],
+        ],
+        axis=-1,
+    ).reshape(k * t, -1)
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        for row in body:
+            writer.writerow([int(row[0]), int(row[1]), *(f"{v:.9g}" for v in row[2:])])

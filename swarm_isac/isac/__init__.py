@@ -1,0 +1,22 @@
+"""Physics of the paper's Section II, numpy only, batched over a leading axis B."""
+
+from swarm_isac.isac.array import array_gains, normalise_power, steering_vector
+from swarm_isac.isac.crb import fused_crb, sensing_crb
+from swarm_isac.isac.links import Fading, LinkGains, LinkReport, evaluate_links, link_gains
+from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, uav_sensing_sinr
+
+__all__ = [
+    "Fading",
+    "LinkGains",
+    "LinkReport",
+    "array_gains",
+    "bs_sensing_sinr",
+    "comm_sinr",
+    "evaluate_links",
+    "fused_crb",
+    "link_gains",
+    "normalise_power",
+    "sensing_crb",
+    "steering_vector",
+    "uav_sensing_sinr",
+]

@@ -1,0 +1,46 @@
+"""The BS's uniform planar array: direction cosines, steering vectors and array gains."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def direction_cosines(points: np.ndarray, bs_position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """psi, phi of the unit vectors from the BS to ``points``.
+
+    points: (..., 3) m; bs_position: (3,) m. Returns two arrays of shape (...,).
+    psi = (p_x - bs_x)/dist, phi = (p_y - bs_y)/dist (SPEC.md).
+    """
+    rel = points - bs_position
+    dist = np.linalg.norm(rel, axis=-1)
+    return rel[..., 0] / dist, rel[..., 1] / dist
+
+
+def steering_vector(points: np.ndarray, bs_position: np.ndarray, mx: int, my: int) -> np.ndarray:
+    """Eq. SteeringVector: a(p) = kron(a_x, a_y), half-wavelength spacing.
+
+    points: (..., 3) m. Returns (..., Mx*My) complex with a_x[m] = exp(+j pi m psi),
+    a_y[m] = exp(+j pi m phi), so ||a||^2 = M and a^H carries the paper's exp(-j ...).
+    """
+    psi, phi = direction_cosines(points, bs_position)
+    ax = np.exp(1j * np.pi * np.arange(mx) * psi[..., None])
+    ay = np.exp(1j * np.pi * np.arange(my) * phi[..., None])
+    return (ax[..., :, None] * ay[..., None, :]).reshape(*psi.shape, mx * my)
+
+
+def array_gains(steering: np.ndarray, beams: np.ndarray) -> np.ndarray:
+    """a^H w for every point and every beam.
+
+    steering: (B, K, M) complex; beams: (B, M, N+1) complex.
+    Returns (B, K, N+1): entry [b, k, j] = a_k^H w_j.
+    """
+    return np.einsum("bkm,bmj->bkj", steering.conj(), beams)
+
+
+def normalise_power(beams: np.ndarray, power_w: float) -> np.ndarray:
+    """Eq. OptimizationProblemd: sqrt(P) W / ||W||_F, so ||W||_F^2 = P.
+
+    beams: (B, M, N+1) complex. An all-zero W is returned as zeros.
+    """
+    norm = np.linalg.norm(beams, axis=(-2, -1), keepdims=True)
+    return np.sqrt(power_w) * np.divide(beams, norm, out=np.zeros_like(beams), where=norm > 0)

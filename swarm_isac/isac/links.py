@@ -1,0 +1,127 @@
+"""One slot of the whole radio model: geometry + beams + fading -> SINRs -> fused CRB."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.isac.array import array_gains, steering_vector
+from swarm_isac.isac.channels import (
+    bs_sensing_gain,
+    comm_gain,
+    draw_fading,
+    uav_echo_gain,
+    uav_sensing_gain,
+)
+from swarm_isac.isac.crb import fused_crb, sensing_crb
+from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, uav_sensing_sinr
+
+
+@dataclass(frozen=True)
+class Fading:
+    """Small-scale fading draws g ~ CN(0,1) of one slot, one per link.
+
+    bs: (B,) BS-target-BS; uav: (B, N) BS-target-UAV; comm: (B, N) BS-UAV;
+    echo: (B, N, N) BS-UAV_i-UAV_n.
+    """
+
+    bs: np.ndarray
+    uav: np.ndarray
+    comm: np.ndarray
+    echo: np.ndarray
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator | None, batch: int, n_uavs: int) -> Fading:
+        """Independent CN(0,1) draws; all zeros (line of sight) when ``rng`` is None."""
+        b, n = batch, n_uavs
+        return cls(
+            draw_fading(rng, (b,)),
+            draw_fading(rng, (b, n)),
+            draw_fading(rng, (b, n)),
+            draw_fading(rng, (b, n, n)),
+        )
+
+
+@dataclass(frozen=True)
+class LinkReport:
+    """SINRs (linear) and CRBs of one slot.
+
+    sinr_bs_sensing: (B,); sinr_uav_sensing: (B, N); sinr_comm: (B, N);
+    crb_fused: (B, 4) = [sigma_d^2 m^2, sigma_theta^2 rad^2, sigma_varphi^2 rad^2, sigma_v^2].
+    """
+
+    sinr_bs_sensing: np.ndarray
+    sinr_uav_sensing: np.ndarray
+    sinr_comm: np.ndarray
+    crb_fused: np.ndarray
+
+
+@dataclass(frozen=True)
+class LinkGains:
+    """Complex channel amplitudes of one slot (eqs. *ChannelGain), batched.
+
+    bs: (B,) BS-target-BS; uav: (B, N) BS-target-UAV n; comm: (B, N) BS-UAV n;
+    echo: (B, N, N) [b, n, i] BS-UAV i-UAV n (zero diagonal); steering: (B, N+1, M) the
+    steering vectors of [u_1..u_N, target].
+    """
+
+    bs: np.ndarray
+    uav: np.ndarray
+    comm: np.ndarray
+    echo: np.ndarray
+    steering: np.ndarray
+
+
+def link_gains(
+    cfg: SystemConfig, uav_positions: np.ndarray, target_position: np.ndarray, fading: Fading
+) -> LinkGains:
+    """Channel amplitudes and steering vectors for UAVs (B, N, 3) m and target (B, 3) m."""
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    k = cfg.rician_k
+    points = np.concatenate([uav_positions, target_position[:, None, :]], axis=1)
+    d_bt = np.linalg.norm(target_position - bs, axis=-1)
+    d_bu = np.linalg.norm(uav_positions - bs, axis=-1)
+    d_ut = np.linalg.norm(uav_positions - target_position[:, None, :], axis=-1)
+    d_uu = np.linalg.norm(uav_positions[:, :, None, :] - uav_positions[:, None, :, :], axis=-1)
+    return LinkGains(
+        bs_sensing_gain(d_bt, cfg.beta0_sense, k, fading.bs),
+        uav_sensing_gain(d_bt, d_ut, cfg.beta0_sense, k, fading.uav),
+        comm_gain(d_bu, cfg.beta0_comm, k, fading.comm),
+        uav_echo_gain(d_bu, d_uu, cfg.beta0_sense, k, fading.echo),
+        steering_vector(points, bs, cfg.mx, cfg.my),
+    )
+
+
+def evaluate_links(
+    cfg: SystemConfig,
+    uav_positions: np.ndarray,
+    target_position: np.ndarray,
+    beams: np.ndarray,
+    fading: Fading,
+) -> LinkReport:
+    """All SINRs and the fused CRB for B environments.
+
+    uav_positions: (B, N, 3) m; target_position: (B, 3) m; beams: (B, M, N+1) complex,
+    already power-normalised, columns [w_1..w_N, w_0].
+    """
+    ch = link_gains(cfg, uav_positions, target_position, fading)
+    gains = array_gains(ch.steering, beams)
+    gu, gt = gains[:, :-1, :], gains[:, -1, :]
+    s_bs = bs_sensing_sinr(ch.bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w)
+    s_uav = uav_sensing_sinr(ch.uav, gt, cfg.rcs_target, cfg.uav_interference_w, cfg.noise_w)
+    s_comm = comm_sinr(
+        ch.comm,
+        gu,
+        ch.uav,
+        gt,
+        ch.echo,
+        cfg.rcs_target,
+        cfg.rcs_uav,
+        cfg.noise_w,
+        cfg.comm_count_target_leakage,
+    )
+    sinr_all = np.concatenate([s_bs[:, None], s_uav], axis=1)  # (B, N+1) [BS, u_1..u_N]
+    crbs = sensing_crb(sinr_all, cfg.kappas, cfg.bandwidth_hz, cfg.crb_sinr_power)
+    return LinkReport(s_bs, s_uav, s_comm, fused_crb(crbs, cfg.weights))

@@ -1,0 +1,63 @@
+"""Batched EKF of the paper's Section III-D and the PCRB recursion (covariance form)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
+
+
+def predict_state(state: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Eq. MotionStatePrediction: zeta_{t|t-1} = F zeta_{t-1}. state: (B, 6)."""
+    return state @ f.T
+
+
+def predict_covariance(cov: np.ndarray, f: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Eq. MSEMatrixPrediction: M_{t|t-1} = F M F^T + Phi. cov: (B, 6, 6)."""
+    return f @ cov @ f.T + q
+
+
+def covariance_update(
+    cov_pred: np.ndarray, jac: np.ndarray, meas_cov: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. almanGainCalculation and MSEMatrixUpdate in Joseph form.
+
+    cov_pred: (B, 6, 6); jac: (B, 4, 6); meas_cov: (B, 4, 4). Returns (posterior (B, 6, 6),
+    gain K (B, 6, 4)). Joseph form keeps the posterior symmetric and PSD even though
+    sigma_d^2 is ~1e-9 m^2 while the prior is ~1 m^2.
+    """
+    pht = cov_pred @ np.swapaxes(jac, -1, -2)
+    innov_cov = jac @ pht + meas_cov
+    gain = np.swapaxes(np.linalg.solve(innov_cov, np.swapaxes(pht, -1, -2)), -1, -2)
+    i_kh = np.eye(cov_pred.shape[-1]) - gain @ jac
+    post = i_kh @ cov_pred @ np.swapaxes(i_kh, -1, -2) + gain @ meas_cov @ np.swapaxes(gain, -1, -2)
+    return 0.5 * (post + np.swapaxes(post, -1, -2)), gain
+
+
+def ekf_update(
+    state_pred: np.ndarray,
+    cov_pred: np.ndarray,
+    measurement: np.ndarray,
+    meas_cov: np.ndarray,
+    bs_position: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. MotionStateTracking with H at the predicted state, angle residuals wrapped.
+
+    state_pred: (B, 6); cov_pred: (B, 6, 6); measurement: (B, 4); meas_cov: (B, 4, 4).
+    Returns (state (B, 6), covariance (B, 6, 6)).
+    """
+    jac = measurement_jacobian(state_pred, bs_position)
+    post, gain = covariance_update(cov_pred, jac, meas_cov)
+    residual = wrap_angles(measurement - measure(state_pred, bs_position))
+    return state_pred + np.einsum("bij,bj->bi", gain, residual), post
+
+
+def pcrb_step(
+    pcrb_prev: np.ndarray, f: np.ndarray, q: np.ndarray, jac: np.ndarray, meas_cov: np.ndarray
+) -> np.ndarray:
+    """Eqs. PriorFIM, DataFIM, PCRB in covariance (Riccati) form.
+
+    PCRB_t = ((Phi + F PCRB_{t-1} F^T)^-1 + H^T Psi^-1 H)^-1, computed without inverting
+    the FIM. pcrb_prev: (B, 6, 6); jac: (B, 4, 6); meas_cov: (B, 4, 4). Returns (B, 6, 6).
+    """
+    return covariance_update(predict_covariance(pcrb_prev, f, q), jac, meas_cov)[0]
