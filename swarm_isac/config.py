@@ -105,6 +105,9 @@ class SystemConfig(BaseModel):
     initial_estimate_error: bool = Field(
         False, description="draw the initial estimate from N(zeta_0, M_0) instead of zeta_0"
     )
+    ekf_iterations: int = Field(
+        1, ge=1, le=50, description="1 = the paper's EKF; > 1 = iterated EKF (Gauss-Newton)"
+    )
     reward_comm_db: bool = Field(True, description="comm. penalty in dB (false: linear)")
 
     @model_validator(mode="after")

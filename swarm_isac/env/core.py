@@ -183,13 +183,15 @@ class IsacCore:
         else:
             psi_hat = psi_true
         self.estimate, self.covariance = ekf_update(
-            self.state_pred, self.cov_pred, y, psi_hat, self.bs
+            self.state_pred, self.cov_pred, y, psi_hat, self.bs, cfg.ekf_iterations
         )
-        if cfg.pcrb_evaluate_at == "predicted":
+        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1:
             self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
         else:
+            at = truth if cfg.pcrb_evaluate_at == "true" else self.state_pred
+            psi = psi_true if cfg.pcrb_evaluate_at == "true" else psi_hat
             self.pcrb = pcrb_step(
-                self.pcrb, self.f, self.q, measurement_jacobian(truth, self.bs), psi_true
+                self.pcrb, self.f, self.q, measurement_jacobian(at, self.bs), psi
             )
         self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
         self.comm_sinr = at_truth.sinr_comm

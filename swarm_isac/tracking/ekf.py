@@ -40,16 +40,25 @@ def ekf_update(
     measurement: np.ndarray,
     meas_cov: np.ndarray,
     bs_position: np.ndarray,
+    iterations: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. MotionStateTracking with H at the predicted state, angle residuals wrapped.
+    """Eq. MotionStateTracking with angle residuals wrapped; Gauss-Newton iterated when
+    ``iterations`` > 1 (IEKF).
 
+    With ``iterations`` = 1 this is the paper's EKF: H at the predicted state. Each further
+    iteration relinearises h at the current estimate x_i:
+    x_{i+1} = x_pred + K_i (y - h(x_i) - H_i (x_pred - x_i)).
     state_pred: (B, 6); cov_pred: (B, 6, 6); measurement: (B, 4); meas_cov: (B, 4, 4).
     Returns (state (B, 6), covariance (B, 6, 6)).
     """
-    jac = measurement_jacobian(state_pred, bs_position)
-    post, gain = covariance_update(cov_pred, jac, meas_cov)
-    residual = wrap_angles(measurement - measure(state_pred, bs_position))
-    return state_pred + np.einsum("bij,bj->bi", gain, residual), post
+    state = state_pred
+    for _ in range(iterations):
+        jac = measurement_jacobian(state, bs_position)
+        post, gain = covariance_update(cov_pred, jac, meas_cov)
+        residual = wrap_angles(measurement - measure(state, bs_position))
+        residual = residual - np.einsum("bij,bj->bi", jac, state_pred - state)
+        state = state_pred + np.einsum("bij,bj->bi", gain, residual)
+    return state, post
 
 
 def pcrb_step(
