@@ -190,9 +190,7 @@ class IsacCore:
         else:
             at = truth if cfg.pcrb_evaluate_at == "true" else self.state_pred
             psi = psi_true if cfg.pcrb_evaluate_at == "true" else psi_hat
-            self.pcrb = pcrb_step(
-                self.pcrb, self.f, self.q, measurement_jacobian(at, self.bs), psi
-            )
+            self.pcrb = pcrb_step(self.pcrb, self.f, self.q, measurement_jacobian(at, self.bs), psi)
         self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
         self.comm_sinr = at_truth.sinr_comm
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)

@@ -10,8 +10,10 @@ def orthogonal_geometry():
     (psi differs by 2/Mx, phi equal), so matched beams do not leak into each other."""
     d_t, d_u = 90.0, 60.0
     psi_t, psi_u, phi = 0.1, 0.1 + 2.0 / 8.0, 0.05
+
     def point(d, psi):
         return d * np.array([psi, phi, np.sqrt(1 - psi**2 - phi**2)])
+
     return point(d_t, psi_t), point(d_u, psi_u)
 
 
@@ -64,8 +66,12 @@ def test_batched_equals_per_env(cfg, rng):
     fading = Fading.draw(rng, b, 2)
     batched = evaluate_links(cfg, uav, target, beams, fading)
     for i in range(b):
-        one = Fading(fading.bs[i : i + 1], fading.uav[i : i + 1], fading.comm[i : i + 1],
-                     fading.echo[i : i + 1])
+        one = Fading(
+            fading.bs[i : i + 1],
+            fading.uav[i : i + 1],
+            fading.comm[i : i + 1],
+            fading.echo[i : i + 1],
+        )
         single = evaluate_links(cfg, uav[i : i + 1], target[i : i + 1], beams[i : i + 1], one)
         for name in ("sinr_bs_sensing", "sinr_uav_sensing", "sinr_comm", "crb_fused"):
             np.testing.assert_allclose(getattr(batched, name)[i], getattr(single, name)[0])
@@ -74,8 +80,9 @@ def test_batched_equals_per_env(cfg, rng):
 def test_fading_changes_the_channel_but_los_is_deterministic(cfg, rng):
     uav, target = cfg.uav_positions0[None], np.array([[60.0, 0.0, 60.0]])
     beams = np.ones((1, 64, 3), complex) * np.sqrt(5.0 / 192)
-    los = [evaluate_links(cfg, uav, target, beams, Fading.draw(None, 1, 2)).sinr_comm
-           for _ in range(2)]
+    los = [
+        evaluate_links(cfg, uav, target, beams, Fading.draw(None, 1, 2)).sinr_comm for _ in range(2)
+    ]
     faded = evaluate_links(cfg, uav, target, beams, Fading.draw(rng, 1, 2)).sinr_comm
     np.testing.assert_array_equal(los[0], los[1])
     assert not np.allclose(faded, los[0])
@@ -84,10 +91,12 @@ def test_fading_changes_the_channel_but_los_is_deterministic(cfg, rng):
 def test_crb_textbook_power_option():
     sinr = np.array([2.0])
     kappas = np.array([1.0, 1e-6, 1e-6, 1e-6])
-    np.testing.assert_allclose(sensing_crb(sinr, kappas, 1e8, 1.0)[0],
-                               [1 / (2 * 1e8), 5e-7, 5e-7, 5e-7])
-    np.testing.assert_allclose(sensing_crb(sinr, kappas, 1e8)[0],
-                               [1 / (4 * 1e8), 2.5e-7, 2.5e-7, 2.5e-7])
+    np.testing.assert_allclose(
+        sensing_crb(sinr, kappas, 1e8, 1.0)[0], [1 / (2 * 1e8), 5e-7, 5e-7, 5e-7]
+    )
+    np.testing.assert_allclose(
+        sensing_crb(sinr, kappas, 1e8)[0], [1 / (4 * 1e8), 2.5e-7, 2.5e-7, 2.5e-7]
+    )
 
 
 @pytest.mark.parametrize("which", [0, 1, 2])

@@ -53,8 +53,13 @@ def test_ekf_equals_filterpy(rng):
         r = np.diag(rng.uniform(1e-4, 1e-2, 4))
         z = measure(truth, BS) + rng.multivariate_normal(np.zeros(4), r)
         kf.predict()
-        kf.update(z, lambda s: measurement_jacobian(s, BS), lambda s: measure(s, BS), R=r,
-                  residual=lambda a, b: wrap_angles(a - b))
+        kf.update(
+            z,
+            lambda s: measurement_jacobian(s, BS),
+            lambda s: measure(s, BS),
+            R=r,
+            residual=lambda a, b: wrap_angles(a - b),
+        )
         ours_x = predict_state(ours_x, F)
         ours_p = predict_covariance(ours_p, F, Q)
         ours_x, ours_p = ekf_update(ours_x, ours_p, z[None], r[None], BS)
@@ -85,8 +90,9 @@ def test_batched_tracker_equals_per_env(rng):
     bx, bp = ekf_update(predict_state(x, F), predict_covariance(p, F, Q), z, r, BS)
     for i in range(b):
         sl = slice(i, i + 1)
-        sx, sp = ekf_update(predict_state(x[sl], F), predict_covariance(p[sl], F, Q), z[sl],
-                            r[sl], BS)
+        sx, sp = ekf_update(
+            predict_state(x[sl], F), predict_covariance(p[sl], F, Q), z[sl], r[sl], BS
+        )
         np.testing.assert_allclose(bx[i], sx[0])
         np.testing.assert_allclose(bp[i], sp[0])
 
@@ -106,8 +112,14 @@ def position_nees(**overrides) -> np.ndarray:
     """Mean position NEES per slot over 200 Monte-Carlo episodes where the truth follows the
     tracker's own NCV model and the initial estimate is drawn from N(zeta_0, M_0)."""
     episodes, slots = 200, 25
-    cfg = SystemConfig(slots=slots, truth_process_noise=True, target_acceleration_mps2=(0, 0, 0),
-                       initial_estimate_error=True, fading=False, **overrides)
+    cfg = SystemConfig(
+        slots=slots,
+        truth_process_noise=True,
+        target_acceleration_mps2=(0, 0, 0),
+        initial_estimate_error=True,
+        fading=False,
+        **overrides,
+    )
     core = IsacCore(cfg, batch=episodes, seed=11)
     obs = core.reset(11)
     nees = []
@@ -135,8 +147,9 @@ def test_ekf_nees_consistent_where_first_order_model_holds():
     above their second-order linearisation errors (kappa_d = 1e6, kappa_theta = kappa_varphi
     = 1e-5, kappa_v = 1e-3) and a quieter target (sigma^2 = 0.01) that stays clear of the
     azimuth singularity at zenith."""
-    m = position_nees(kappa_d=1e6, kappa_theta=1e-5, kappa_varphi=1e-5, kappa_v=1e-3,
-                      process_noise_intensity=0.01)
+    m = position_nees(
+        kappa_d=1e6, kappa_theta=1e-5, kappa_varphi=1e-5, kappa_v=1e-3, process_noise_intensity=0.01
+    )
     assert_chi_square_consistent(m)
 
 

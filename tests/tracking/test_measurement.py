@@ -9,8 +9,9 @@ BS = np.array([0.0, 0.0, 0.0])
 @pytest.mark.parametrize("bs", [BS, np.array([5.0, -3.0, 2.0])])
 def test_jacobian_matches_central_differences(bs, rng):
     for _ in range(20):
-        state = np.concatenate([rng.uniform(-80, 80, 2), rng.uniform(20, 90, 1),
-                                rng.uniform(-3, 3, 3)])
+        state = np.concatenate(
+            [rng.uniform(-80, 80, 2), rng.uniform(20, 90, 1), rng.uniform(-3, 3, 3)]
+        )
         jac = measurement_jacobian(state, bs)
         num = np.empty((4, 6))
         for j in range(6):

@@ -1,0 +1,168 @@
+"""The CLI as a user runs it: a real subprocess of the installed ``swarm-isac``."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.isac import steering_vector
+
+
+def cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "swarm_isac", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def test_help_lists_commands():
+    out = cli("--help")
+    assert out.returncode == 0
+    for cmd in ("simulate", "replay", "config"):
+        assert cmd in out.stdout
+
+
+def test_config_show_with_overrides():
+    out = cli("config", "show", "--set", "n_uavs=3", "--set", "gamma_min_db=7")
+    assert out.returncode == 0
+    assert "n_uavs: 3" in out.stdout and "gamma_min_db: 7" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("sets", "needle"),
+    [("n_uavs=0", "n_uavs"), ("power_w=-1", "power_w"), ("nope=1", "nope: unknown key")],
+)
+def test_config_errors_exit_2_with_one_line(sets, needle):
+    out = cli("config", "show", "--set", sets)
+    assert out.returncode == 2
+    assert needle in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_writes_csv_summary_and_plots(tmp_path):
+    out = cli(
+        "simulate",
+        "--policy",
+        "hover-zf",
+        "--episodes",
+        "3",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--json",
+        "--set",
+        "slots=8",
+    )
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary == json.loads((tmp_path / "summary.json").read_text())
+    assert summary["episodes"] == 3 and summary["policy"] == "hover-zf"
+    lo, hi = summary["mean_pcrb_trace_ci95"]
+    assert lo <= summary["mean_pcrb_trace"] <= hi
+    rows = (tmp_path / "slots.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 3 * 8 and rows[0].startswith("episode,slot,pcrb_trace")
+    for png in ("trajectories_3d.png", "pcrb_trace.png", "comm_sinr.png"):
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_simulate_unknown_policy_exits_2(tmp_path):
+    out = cli("simulate", "--policy", "nope", "--out", str(tmp_path))
+    assert out.returncode == 2 and "unknown name 'nope'" in out.stderr
+
+
+def replay_input(slots=5, n=2, fading="los", evaluate_at="true", seed=0):
+    cfg = SystemConfig()
+    pos = cfg.uav_positions0[:n]
+    target = steering_vector(np.array([60.0, 0, 60]), np.zeros(3), 8, 8)
+    beams = np.zeros((64, n + 1), complex)
+    beams[:, -1] = target
+    beams[:, :n] = 0.1 * steering_vector(pos, np.zeros(3), 8, 8).T
+    one = {
+        "uav_positions": pos.tolist(),
+        "beams": {"re": beams.real.tolist(), "im": beams.imag.tolist()},
+    }
+    return {
+        "fading": fading,
+        "evaluate_at": evaluate_at,
+        "measurement_seed": seed,
+        "slots": [one] * slots,
+    }
+
+
+def test_replay_is_deterministic_for_los_and_true_state(tmp_path):
+    results = []
+    for seed in (0, 1):
+        path = tmp_path / f"in{seed}.json"
+        path.write_text(json.dumps(replay_input(seed=seed)))
+        out = cli("replay", str(path), "--out", str(tmp_path / f"out{seed}.json"))
+        assert out.returncode == 0, out.stderr
+        results.append(json.loads((tmp_path / f"out{seed}.json").read_text()))
+    assert results[0] == results[1]
+    assert len(results[0]["slots"]) == 5
+    first = results[0]["slots"][0]
+    assert set(first) == {
+        "sinr_bs_sensing",
+        "sinr_uav_sensing",
+        "sinr_comm",
+        "crb_fused",
+        "pcrb_trace",
+    }
+    assert len(first["sinr_comm"]) == 2 and len(first["crb_fused"]) == 4
+
+
+def test_replay_with_fading_seed_is_reproducible_and_differs_from_los(tmp_path):
+    data = replay_input(fading={"seed": 7}, evaluate_at="predicted")
+    path = tmp_path / "in.json"
+    path.write_text(json.dumps(data))
+    a, b = (json.loads(cli("replay", str(path)).stdout) for _ in range(2))
+    assert a == b
+    path.write_text(json.dumps(replay_input(evaluate_at="predicted")))
+    los = json.loads(cli("replay", str(path)).stdout)
+    assert a["slots"][0]["sinr_comm"] != los["slots"][0]["sinr_comm"]
+
+
+def bad(mutate):
+    data = replay_input()
+    mutate(data)
+    return data
+
+
+@pytest.mark.parametrize(
+    ("data", "needle"),
+    [
+        (bad(lambda d: d["slots"][0]["beams"]["re"].pop()), "slots[0].beams.re (M x (N+1))"),
+        (
+            bad(
+                lambda d: d["slots"].__setitem__(
+                    1, {**d["slots"][1], "uav_positions": [[30, 10, 70]]}
+                )
+            ),
+            "N mismatch",
+        ),
+        (bad(lambda d: d["slots"][0]["beams"]["im"][0].__setitem__(0, float("nan"))), "finite"),
+        (bad(lambda d: d.pop("slots")), "slots: Field required"),
+        (bad(lambda d: d["slots"][0]["beams"].pop("im")), "slots.0.beams.im: Field required"),
+        (bad(lambda d: d.update(evaluate_at="later")), "evaluate_at"),
+    ],
+)
+def test_replay_bad_input_one_error_line_exit_2(tmp_path, data, needle):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    out = cli("replay", str(path))
+    assert out.returncode == 2, out.stdout
+    assert needle in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+
+
+def test_replay_not_json(tmp_path):
+    path = tmp_path / "x.json"
+    path.write_text("{nope")
+    out = cli("replay", str(path))
+    assert out.returncode == 2 and "not valid JSON" in out.stderr

@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+from swarm_isac.config import SystemConfig, db_to_linear
+from swarm_isac.env import IsacCore
+from swarm_isac.isac import Fading, evaluate_links, link_gains
+from swarm_isac.policies import HoverPolicy, Policy, UnknownPolicyError, make_policy
+from swarm_isac.policies.model_based import beam_directions
+
+
+@pytest.mark.parametrize("n_uavs", [1, 2, 4])
+@pytest.mark.parametrize("kind", ["mrt", "zf"])
+def test_hover_power_control_meets_the_target_sinr_exactly_on_los(kind, n_uavs):
+    cfg = SystemConfig(n_uavs=n_uavs, fading=False)
+    core = IsacCore(cfg, batch=2, seed=0)
+    obs = core.reset(0)
+    policy = HoverPolicy(cfg, kind, margin_db=2.0)
+    act = policy.act(obs)
+    np.testing.assert_allclose(act.waypoints, obs.uav_positions)  # hover
+    np.testing.assert_allclose(np.linalg.norm(act.beams, axis=(1, 2)) ** 2, cfg.power_w)
+    # evaluated where the policy believes the target is (its predicted state), on LoS
+    rep = evaluate_links(
+        cfg, obs.uav_positions, obs.target_estimate[:, :3], act.beams, Fading.draw(None, 2, n_uavs)
+    )
+    np.testing.assert_allclose(rep.sinr_comm, db_to_linear(cfg.gamma_min_db + 2.0), rtol=1e-6)
+
+
+def test_zero_forcing_beams_null_the_target_and_the_other_uavs():
+    cfg = SystemConfig(n_uavs=3)
+    uav = cfg.uav_positions0[None]
+    ch = link_gains(cfg, uav, np.array([[60.0, 0, 60]]), Fading.draw(None, 1, 3))
+    d = beam_directions(ch.steering, "zf")
+    gains = np.abs(np.einsum("bkm,bmj->bkj", ch.steering.conj(), d))[0]  # [point, beam]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    for n in range(3):
+        others = [k for k in range(4) if k != n]
+        assert np.all(gains[others, n] < 1e-9)
+        assert gains[n, n] > 1.0
+
+
+def test_zero_forcing_improves_bs_sensing_over_mrt():
+    cfg = SystemConfig(fading=False, slots=10)
+    means = {}
+    for name in ("hover-mrt", "hover-zf"):
+        core = IsacCore(cfg, batch=1, seed=0)
+        obs = core.reset(0)
+        act = make_policy(name, cfg).act(obs)
+        means[name] = core.step(act.waypoints, act.beams).links.sinr_bs_sensing[0]
+    assert means["hover-zf"] >= means["hover-mrt"]
+
+
+def test_random_waypoints_stay_in_the_speed_ball(cfg):
+    core = IsacCore(cfg, batch=50, seed=0)
+    obs = core.reset(0)
+    act = make_policy("random", cfg, 7).act(obs)
+    steps = np.linalg.norm(act.waypoints - obs.uav_positions, axis=-1)
+    assert steps.max() <= cfg.max_step_m and steps.mean() > 0.5 * cfg.max_step_m
+    assert act.beams.shape == (50, 64, 3)
+
+
+def test_registry(cfg):
+    for name in ("hover-mrt", "hover-zf", "random"):
+        assert isinstance(make_policy(name, cfg, 0), Policy)
+    with pytest.raises(UnknownPolicyError, match="known: hover-mrt, hover-zf, random"):
+        make_policy("nope", cfg)
