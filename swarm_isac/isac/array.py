@@ -34,7 +34,7 @@ def array_gains(steering: np.ndarray, beams: np.ndarray) -> np.ndarray:
     steering: (B, K, M) complex; beams: (B, M, N+1) complex.
     Returns (B, K, N+1): entry [b, k, j] = a_k^H w_j.
     """
-    return np.einsum("bkm,bmj->bkj", steering.conj(), beams)
+    return np.matmul(steering.conj(), beams)
 
 
 def normalise_power(beams: np.ndarray, power_w: float) -> np.ndarray:
@@ -42,5 +42,6 @@ def normalise_power(beams: np.ndarray, power_w: float) -> np.ndarray:
 
     beams: (B, M, N+1) complex. An all-zero W is returned as zeros.
     """
-    norm = np.linalg.norm(beams, axis=(-2, -1), keepdims=True)
-    return np.sqrt(power_w) * np.divide(beams, norm, out=np.zeros_like(beams), where=norm > 0)
+    norm = np.sqrt((beams.real**2 + beams.imag**2).sum(axis=(-2, -1), keepdims=True))
+    scale = np.sqrt(power_w) / np.where(norm > 0, norm, np.inf)
+    return beams * scale

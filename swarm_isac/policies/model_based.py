@@ -19,7 +19,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, db_to_linear
 from swarm_isac.env.core import Action, Observation
-from swarm_isac.isac import Fading, LinkGains, link_gains
+from swarm_isac.isac import Fading, LinkGains, array_gains, link_gains
 from swarm_isac.isac.channels import draw_fading
 
 
@@ -50,7 +50,7 @@ def min_power_allocation(
     e the echo powers and p_0 = P - sum p_n.
     """
     n = cfg.n_uavs
-    gains = np.abs(np.einsum("bkm,bmj->bkj", ch.steering.conj(), directions)) ** 2
+    gains = np.abs(array_gains(ch.steering, directions)) ** 2
     gu, gt = gains[:, :n, :], gains[:, n, :]  # (B, N, N+1), (B, N+1)
     direct = np.abs(ch.comm[:, :, None]) ** 2 * gu
     echo = np.abs(cfg.rcs_target * ch.uav[:, :, None]) ** 2 * gt[:, None, :] + np.einsum(
