@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run a policy for K episodes and write per-slot CSV, summary.json and plots",
         description="Run K episodes of the paper's system (Table SystemParameters unless "
         "overridden) with one policy, in one batch. Writes OUT/slots.csv (one row per "
-        "episode and slot), OUT/summary.json (mean trace(PCRB) with a 95%% CI over "
+        "episode and slot), OUT/summary.json (mean trace(PCRB) with a 95% CI over "
         "episodes, violation rate, mean return) and three PNG plots.",
     )
     parser.add_argument(

@@ -55,12 +55,19 @@ def plot_pcrb(rec: EpisodeRecords, path: Path, label: str) -> None:
 
 
 def plot_comm_sinr(rec: EpisodeRecords, cfg: SystemConfig, path: Path) -> None:
-    """Communication SINR per UAV in dB (mean over episodes) with the gamma_min line."""
+    """Communication SINR per UAV in dB: median over episodes, 5-95 % band, gamma_min line."""
     slots = np.arange(1, rec.sinr_comm.shape[1] + 1)
     sinr_db = linear_to_db(rec.sinr_comm)
     fig, ax = plt.subplots(figsize=(7, 4))
     for n in range(sinr_db.shape[2]):
-        ax.plot(slots, np.median(sinr_db[:, :, n], axis=0), lw=1.5, label=f"UAV {n + 1} (median)")
+        lo, hi = np.percentile(sinr_db[:, :, n], [5, 95], axis=0)
+        (line,) = ax.plot(
+            slots,
+            np.median(sinr_db[:, :, n], axis=0),
+            lw=1.5,
+            label=f"UAV {n + 1} (median, 5-95 % band)",
+        )
+        ax.fill_between(slots, lo, hi, color=line.get_color(), alpha=0.15)
     ax.axhline(cfg.gamma_min_db, color="r", ls="--", label=r"$\gamma_{min}$")
     ax.set_xlabel("slot t")
     ax.set_ylabel("communication SINR [dB]")

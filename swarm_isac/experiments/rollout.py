@@ -95,17 +95,29 @@ def rollout(
 
 
 def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
-    """Mean and Student-t 95% confidence interval of per-episode values (K,)."""
+    """Mean and 95% bootstrap (BCa, 10 000 resamples, fixed seed) confidence interval of
+    per-episode values (K,). Bootstrap rather than Student-t because trace(PCRB) per
+    episode is positive and heavy-tailed (a diverging episode), where a t-interval can
+    reach below zero."""
     mean = float(np.mean(values))
-    if values.size < 2:
+    if values.size < 2 or np.all(values == values[0]):
         return mean, mean, mean
-    half = float(stats.t.ppf(0.975, values.size - 1) * stats.sem(values))
-    return mean, mean - half, mean + half
+    res = stats.bootstrap(
+        (values,),
+        np.mean,
+        n_resamples=10_000,
+        confidence_level=0.95,
+        method="BCa",
+        random_state=np.random.default_rng(0),
+    )
+    return mean, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int) -> dict:
-    """The summary JSON of ``simulate``/``evaluate`` (violation rate = share of UAV-slots with
-    communication SINR under gamma_min)."""
+    """The summary JSON of ``simulate``/``evaluate``: mean trace(PCRB) over episodes with its
+    95 % CI, the EKF's achieved mean squared state error ||zeta_hat - zeta||^2 (to compare
+    with the bound), violation rate = share of UAV-slots with communication SINR under
+    gamma_min, mean return (sum of eq. Reward over the episode)."""
     per_episode = records.pcrb_trace.mean(axis=1)
     mean, lo, hi = mean_ci95(per_episode)
     return {
@@ -117,6 +129,8 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "m0_scale": cfg.m0_scale,
         "mean_pcrb_trace": mean,
         "mean_pcrb_trace_ci95": [lo, hi],
+        "median_pcrb_trace": float(np.median(per_episode)),
+        "mean_sq_error": float(np.mean(np.sum((records.estimate - records.truth)[:, 1:] ** 2, -1))),
         "violation_rate": float(np.mean(records.sinr_comm < cfg.gamma_min)),
         "mean_return": float(records.reward.sum(axis=1).mean()),
         "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),
