@@ -53,6 +53,11 @@ class SystemConfig(BaseModel):
 
     # geometry and motion
     bs_position_m: Vec3 = (0.0, 0.0, 0.0)
+    bs_geodetic: Vec3 = Field(
+        (-35.363261, 149.165230, 584.0),
+        description="where the mission frame's origin (the BS) is on the Earth: latitude deg, "
+        "longitude deg, WGS-84 height m (default: ArduPilot SITL's home, CMAC)",
+    )
     n_uavs: int = Field(2, ge=1, le=64, description="number of UAVs N")
     uav_start_positions_m: list[Vec3] | None = Field(
         None, description="N start positions; null = default_uav_positions(N)"
@@ -109,6 +114,12 @@ class SystemConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_layout(self) -> SystemConfig:
+        lat, lon, _ = self.bs_geodetic
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            raise ValueError(
+                f"bs_geodetic: latitude must be in [-90, 90] deg and longitude in "
+                f"[-180, 180] deg, got ({lat}, {lon})"
+            )
         if self.uav_start_positions_m is not None and len(self.uav_start_positions_m) != (
             self.n_uavs
         ):

@@ -1,0 +1,55 @@
+"""One stub vehicle process: ``python -m sim --system-id 1 --port 0 ...``.
+
+Prints ``READY <port>`` once its socket is bound, then serves until SIGTERM/SIGINT. The
+signing key, if any, comes in the environment variable SWARM_ISAC_SIGNING_KEY (hex), so that
+it never shows in a process list.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+
+from sim.transport import Faults, StubTransport
+from sim.vehicle import StubVehicle
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(prog="python -m sim", description=__doc__)
+    parser.add_argument("--system-id", type=int, required=True)
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=0)
+    parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
+    parser.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
+    parser.add_argument("--speedup", type=float, default=1.0)
+    parser.add_argument("--origin", required=True, help="lat_deg,lon_deg,alt_m")
+    parser.add_argument("--faults", default="{}", help="JSON of sim.transport.Faults fields")
+    args = parser.parse_args()
+    key_hex = os.environ.get("SWARM_ISAC_SIGNING_KEY")
+    origin = tuple(float(v) for v in args.origin.split(","))
+    faults = Faults(**json.loads(args.faults))
+    io = StubTransport(args.transport, args.host, args.port, faults, seed=args.system_id)
+    vehicle = StubVehicle(
+        io,
+        args.system_id,
+        origin,
+        args.flavour,
+        args.speedup,
+        bytes.fromhex(key_hex) if key_hex else None,
+    )
+    signal.signal(signal.SIGTERM, lambda *_: vehicle.stop())
+    print(f"READY {io.port}", flush=True)
+    try:
+        vehicle.run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        io.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

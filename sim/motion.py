@@ -1,0 +1,81 @@
+"""The stub vehicle's kinematics: a point mass in LOCAL_NED, speed- and acceleration-limited.
+
+A position target is approached at the largest speed that still lets the vehicle stop on it
+(sqrt(2 a d)), capped by the horizontal, climb and descent speed limits; a velocity target
+is tracked directly. Velocity changes are limited to ``max_accel_mps2``. The defaults are
+ArduCopter's WPNAV_SPEED, WPNAV_SPEED_UP, WPNAV_SPEED_DN; the acceleration is a brisk 5 m/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Speed limits (m/s) and the acceleration limit (m/s^2) of a stub vehicle."""
+
+    max_speed_h_mps: float = 10.0
+    max_climb_mps: float = 2.5
+    max_descent_mps: float = 1.5
+    max_accel_mps2: float = 5.0
+
+
+class PointMass:
+    """position_ned_m, velocity_ned_mps: (3,) each; the ground is down = 0."""
+
+    def __init__(self, limits: MotionLimits) -> None:
+        self.limits = limits
+        self.position_ned_m = np.zeros(3)
+        self.velocity_ned_mps = np.zeros(3)
+
+    @property
+    def on_ground(self) -> bool:
+        return self.position_ned_m[2] >= -0.05 and self.velocity_ned_mps[2] >= 0.0
+
+    def _cap(self, v: np.ndarray) -> np.ndarray:
+        """Clip a velocity (3,) to the horizontal, climb and descent limits."""
+        lim = self.limits
+        out = v.copy()
+        h = math.hypot(v[0], v[1])
+        if h > lim.max_speed_h_mps:
+            out[:2] *= lim.max_speed_h_mps / h
+        out[2] = min(max(v[2], -lim.max_climb_mps), lim.max_descent_mps)
+        return out
+
+    def step(
+        self,
+        dt_s: float,
+        target_ned_m: np.ndarray | None = None,
+        target_velocity_mps: np.ndarray | None = None,
+    ) -> None:
+        """Advance ``dt_s`` (sim time) toward a position target, else a velocity target,
+        else to a stop."""
+        a = self.limits.max_accel_mps2
+        if target_ned_m is not None:
+            offset = np.asarray(target_ned_m, dtype=float) - self.position_ned_m
+            dist = float(np.linalg.norm(offset))
+            if dist < 1e-3:
+                wanted = np.zeros(3)
+            else:
+                speed = min(math.sqrt(2.0 * a * dist), dist / max(dt_s, 1e-9))
+                wanted = self._cap(offset / dist * speed)
+        elif target_velocity_mps is not None:
+            wanted = self._cap(np.asarray(target_velocity_mps, dtype=float))
+        else:
+            wanted = np.zeros(3)
+        change = wanted - self.velocity_ned_mps
+        norm = float(np.linalg.norm(change))
+        if norm > a * dt_s:
+            change *= a * dt_s / norm
+        self.velocity_ned_mps = self.velocity_ned_mps + change
+        self.position_ned_m = self.position_ned_m + self.velocity_ned_mps * dt_s
+        if self.position_ned_m[2] > 0.0:  # the ground stops a descent
+            self.position_ned_m[2] = 0.0
+            self.velocity_ned_mps[:] = 0.0
+        if target_ned_m is not None and np.linalg.norm(target_ned_m - self.position_ned_m) < 1e-3:
+            self.position_ned_m = np.asarray(target_ned_m, dtype=float).copy()
+            self.velocity_ned_mps[:] = 0.0

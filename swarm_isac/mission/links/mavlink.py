@@ -1,0 +1,272 @@
+"""The ``mavlink`` link (pymavlink): ArduPilot GUIDED or PX4 OFFBOARD, told apart by the
+vehicle's HEARTBEAT.autopilot.
+
+Connection strings are pymavlink's: ``udpout:HOST:PORT`` (we send first; what the built-in
+stubs and SITL's ``--out`` ports expect), ``udpin:HOST:PORT``, ``tcp:HOST:PORT``, or a
+serial device ``/dev/ttyUSB0,57600``. MAVLink 2 throughout; with a signing key every
+message sent is signed. Two threads per link: a receiver that keeps ``VehicleState``
+current (it survives any bytes the radio delivers), and a keep-alive that sends the GCS
+heartbeat at 1 Hz, re-asserts a requested hold/return mode until the vehicle reports it,
+and re-sends the last position target at 10 Hz in OFFBOARD (PX4 leaves OFFBOARD when the
+stream stops).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import numpy as np
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402 -- MAVLINK20 must be set before the import
+
+from swarm_isac.mission.frames import Geodetic  # noqa: E402
+from swarm_isac.mission.links.base import LinkError, VehicleState, wait_for  # noqa: E402
+from swarm_isac.mission.modes import (  # noqa: E402
+    ROLES,
+    Flavour,
+    decode_mode,
+    set_mode_params,
+)
+
+mavlink = mavutil.mavlink
+POSITION_ONLY_MASK = 0x0DF8  # ignore velocity, acceleration, yaw and yaw rate
+TELEMETRY = (  # message ids streamed at the mission's telemetry rate
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS,
+)
+
+
+def _name(enum: str, value: int) -> str:
+    entry = mavlink.enums[enum].get(value)
+    return entry.name.removeprefix(f"{enum}_") if entry else str(value)
+
+
+class MavlinkLink:
+    """One vehicle over one pymavlink connection."""
+
+    def __init__(self, connection: str, secret: bytes | None = None) -> None:
+        self.connection = connection
+        self._secret = secret
+        self._conn = None
+        self._state = VehicleState()
+        self._lock = threading.Lock()
+        self._send_lock = threading.Lock()
+        self._acks: dict[int, int] = {}
+        self._origin: Geodetic | None = None
+        self._home: Geodetic | None = None
+        self.flavour: Flavour = "ardupilot"
+        self._system = 0
+        self._setpoint: np.ndarray | None = None
+        self._wanted_mode: str | None = None
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+
+    # connection and threads
+    def connect(self, timeout_s: float) -> None:
+        try:
+            self._conn = mavutil.mavlink_connection(
+                self.connection,
+                source_system=255,
+                source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER,
+                dialect="ardupilotmega",
+            )
+        except Exception as err:  # pymavlink raises OSError, ValueError, SerialException...
+            raise LinkError(f"{self.connection}: cannot open: {err}") from None
+        if self._secret is not None:
+            self._conn.setup_signing(self._secret, sign_outgoing=True)
+        self._heartbeat()
+        for target in (self._receive, self._keep_alive):
+            thread = threading.Thread(target=target, name=f"mavlink {self.connection}", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        if not wait_for(lambda: self._state.last_heartbeat is not None, timeout_s):
+            raise LinkError(f"{self.connection}: no heartbeat from a vehicle within {timeout_s} s")
+
+    def close(self) -> None:
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(timeout=1.0)
+        self._threads.clear()
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def _send(self, method: str, *args) -> None:
+        with self._send_lock:
+            if self._conn is not None:
+                getattr(self._conn.mav, method)(*args)
+
+    def _heartbeat(self) -> None:
+        self._send("heartbeat_send", mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+    def _keep_alive(self) -> None:
+        tick, next_heartbeat, next_mode = 0.1, 0.0, 0.0
+        while not self._stop.wait(tick):
+            now = time.monotonic()
+            if now >= next_heartbeat:
+                self._heartbeat()
+                next_heartbeat = now + 1.0
+            wanted = self._wanted_mode
+            if wanted and now >= next_mode and self._state.armed and self._state.mode != wanted:
+                self._command(mavlink.MAV_CMD_DO_SET_MODE, *set_mode_params(self.flavour, wanted))
+                next_mode = now + 0.5
+            if self.flavour == "px4" and self._setpoint is not None:
+                self._send_target(self._setpoint)
+
+    def _receive(self) -> None:
+        while not self._stop.is_set():
+            try:
+                msg = self._conn.recv_match(blocking=True, timeout=0.1)
+                if msg is not None:
+                    self._handle(msg)
+            except Exception:  # noqa: BLE001 -- garbage on the wire never stops the receiver
+                time.sleep(0.001)
+
+    def _handle(self, msg) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID or msg.type == mavlink.MAV_TYPE_GCS:
+                return
+            if self._system == 0:
+                self._system = msg.get_srcSystem()
+                px4 = msg.autopilot == mavlink.MAV_AUTOPILOT_PX4
+                self.flavour = "px4" if px4 else "ardupilot"
+            if msg.get_srcSystem() != self._system:
+                return
+            with self._lock:
+                self._state.last_heartbeat = time.monotonic()
+                self._state.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                self._state.mode = decode_mode(self.flavour, msg.custom_mode)
+            return
+        if self._system and msg.get_srcSystem() != self._system:
+            return
+        if kind == "LOCAL_POSITION_NED":
+            with self._lock:
+                self._state.position_ned_m = np.array([msg.x, msg.y, msg.z], dtype=float)
+        elif kind == "GPS_GLOBAL_ORIGIN":
+            self._origin = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+        elif kind == "HOME_POSITION":
+            self._home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+        elif kind == "COMMAND_ACK":
+            with self._lock:
+                self._acks[msg.command] = msg.result
+        elif kind == "STATUSTEXT":
+            with self._lock:
+                self._state.status_texts = [*self._state.status_texts[-19:], msg.text]
+
+    # commands
+    def _command(self, command: int, *params: float) -> None:
+        p = [*params, *[0.0] * (7 - len(params))]
+        self._send("command_long_send", self._system, 1, command, 0, *p)
+
+    def command(self, command: int, *params: float, timeout_s: float) -> None:
+        """COMMAND_LONG, re-sent every 0.5 s until its COMMAND_ACK; LinkError unless ACCEPTED
+        (with the STATUSTEXT lines that arrived meanwhile)."""
+        name = _name("MAV_CMD", command)
+        with self._lock:
+            self._acks.pop(command, None)
+            texts_before = len(self._state.status_texts)
+        deadline = time.monotonic() + timeout_s
+        while command not in self._acks:
+            if time.monotonic() >= deadline:
+                raise LinkError(
+                    f"{self.connection}: no COMMAND_ACK for {name} within {timeout_s} s"
+                )
+            self._command(command, *params)
+            wait_for(lambda: command in self._acks, min(0.5, deadline - time.monotonic()))
+        result = self._acks[command]
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            wait_for(lambda: len(self._state.status_texts) > texts_before, 0.1)
+            with self._lock:
+                texts = self._state.status_texts[texts_before:]
+            why = f": {'; '.join(texts)}" if texts else ""
+            raise LinkError(f"{self.connection}: {name} {_name('MAV_RESULT', result)}{why}")
+
+    def origin(self, timeout_s: float) -> Geodetic:
+        if self._origin is None:
+            for msg_id in (
+                mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
+                mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+            ):
+                self._command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
+            wait_for(lambda: self._origin is not None, timeout_s)
+        origin = self._origin or self._home
+        if origin is None:
+            raise LinkError(
+                f"{self.connection}: no GPS_GLOBAL_ORIGIN or HOME_POSITION within {timeout_s} s"
+            )
+        return origin
+
+    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+        for msg_id in TELEMETRY:
+            self.command(
+                mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate_hz, timeout_s=timeout_s
+            )
+        if self.flavour == "ardupilot":
+            self.set_mode(ROLES["ardupilot"]["track"], timeout_s)
+        if not wait_for(lambda: self._state.position_ned_m is not None, timeout_s):
+            raise LinkError(f"{self.connection}: no LOCAL_POSITION_NED within {timeout_s} s")
+
+    def set_mode(self, name: str, timeout_s: float) -> None:
+        self.command(
+            mavlink.MAV_CMD_DO_SET_MODE, *set_mode_params(self.flavour, name), timeout_s=timeout_s
+        )
+
+    def arm(self, timeout_s: float) -> None:
+        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, timeout_s=timeout_s)
+
+    def take_off(self, altitude_m: float, timeout_s: float) -> None:
+        if self.flavour == "ardupilot":
+            self.command(
+                mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m, timeout_s=timeout_s
+            )
+            return
+        here = self.state().position_ned_m
+        self._setpoint = np.array([here[0], here[1], -altitude_m])
+        time.sleep(0.3)  # OFFBOARD is entered only under a setpoint stream
+        self.set_mode(ROLES["px4"]["track"], timeout_s)
+
+    def _send_target(self, ned_m: np.ndarray) -> None:
+        n, e, d = (float(v) for v in ned_m)
+        self._send(
+            "set_position_target_local_ned_send",
+            0,
+            self._system,
+            1,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            POSITION_ONLY_MASK,
+            n,
+            e,
+            d,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def send_position(self, ned_m: np.ndarray) -> None:
+        self._setpoint = np.asarray(ned_m, dtype=float).copy()
+        self._send_target(self._setpoint)
+
+    def state(self) -> VehicleState:
+        with self._lock:
+            s = self._state
+            pos = None if s.position_ned_m is None else s.position_ned_m.copy()
+            return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
+
+    def hold(self) -> None:
+        self._setpoint = None
+        self._wanted_mode = ROLES[self.flavour]["hold"]
+
+    def return_home(self) -> None:
+        self._setpoint = None
+        self._wanted_mode = ROLES[self.flavour]["return"]

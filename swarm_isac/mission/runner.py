@@ -1,0 +1,267 @@
+"""The mission runtime: fly N vehicles with a policy while the BS beams, senses and tracks.
+
+Phases (``MissionState``): preflight (connect, read each EKF origin, telemetry and mode),
+taking_off (arm, climb, fly to the configured start positions), tracking (the per-slot
+loop), returning (every vehicle flies home and lands), then completed / aborted / failed.
+
+One slot t (ARCHITECTURE.md): the vehicles' positions are read at the end of slot t-1 and
+converted to the mission frame; observation; policy; safety filter (speed, separation,
+geofence, altitude floor -- on every command, whatever the policy says); setpoints out;
+wait for the slot's end on the wall clock; read the positions the vehicles reached; step
+the environment core (B = 1) with them and the slot's beams: SINRs, simulated echo
+measurement, EKF and PCRB -- the same implementation as training and evaluation.
+
+A vehicle whose heartbeat has been silent for ``heartbeat_timeout_s`` is lost for the rest of
+the mission: it gets no more commands and keeps its last known position in the physics.
+Before tracking a lost vehicle fails the mission; while tracking the others continue or all
+return (``on_vehicle_lost``). Nothing a vehicle does (or fails to do) raises out of ``run``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from swarm_isac.env import IsacCore, SafetyLimits, safe_waypoints
+from swarm_isac.env.safety import count_interventions
+from swarm_isac.mission.frames import VehicleFrame
+from swarm_isac.mission.links import LinkError, VehicleLink, make_links
+from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
+from swarm_isac.mission.telemetry import slot_record, summarise_mission
+from swarm_isac.policies import make_policy
+
+
+class _Stop(Exception):
+    """Leave the current phase for the return: an abort or a lost vehicle (return_all)."""
+
+
+class MissionRunner:
+    """Runs one ``MissionSpec`` in the calling thread; ``abort`` may come from any thread."""
+
+    def __init__(self, spec: MissionSpec, listener: MissionListener | None = None) -> None:
+        self.spec = spec
+        self.cfg = spec.check()
+        self.policy = make_policy(spec.policy, self.cfg, spec.seed)
+        self.listener = listener
+        self.limits = SafetyLimits(
+            self.cfg.max_step_m,
+            self.cfg.min_separation_m,
+            self.cfg.altitude_floor_m,
+            spec.geofence_min_m,
+            spec.geofence_max_m,
+        )
+        self._state = MissionState.created
+        self._reason = "mission created"
+        self._slot = 0
+        self._abort = threading.Event()
+        self._abort_reason = ""
+        self.links: list[VehicleLink] = []
+        self.frames: list[VehicleFrame] = []
+        self.lost: list[int] = []
+        self.records: list[dict] = []
+        self.latencies_s: list[float] = []
+        self.missed_slots = 0
+        self.interventions = 0
+        self.positions_m = np.zeros((len(spec.vehicles), 3))
+
+    # read-only views
+    @property
+    def state(self) -> MissionState:
+        return self._state
+
+    @property
+    def reason(self) -> str:
+        return self._reason
+
+    @property
+    def slot(self) -> int:
+        return self._slot
+
+    def abort(self, reason: str) -> None:
+        """Ask the mission to stop: the vehicles hold, then return. Thread-safe."""
+        if not self._abort.is_set():
+            self._abort_reason = reason or "aborted by the operator"
+            self._abort.set()
+
+    # the mission
+    def run(self) -> dict:
+        """Fly the whole mission; returns its summary (see ``summarise_mission``)."""
+        try:
+            self._preflight()
+            self._take_off()
+            self._transition(MissionState.tracking, f"tracking for {self.spec.slots} slots")
+            self._track()
+            self._return(MissionState.completed, self._completion_reason())
+        except _Stop as stop:
+            self._return(MissionState.aborted, str(stop))
+        except LinkError as err:
+            self._return(MissionState.failed, str(err))
+        except Exception as err:  # noqa: BLE001 -- a mission never crashes its host
+            self._return(MissionState.failed, f"internal error: {type(err).__name__}: {err}")
+        finally:
+            for link in self.links:
+                link.close()
+        return summarise_mission(self)
+
+    def _completion_reason(self) -> str:
+        if self.lost:
+            return f"all {self.spec.slots} slots flown; lost vehicles {self.lost}"
+        return f"all {self.spec.slots} slots flown"
+
+    def _transition(self, state: MissionState, reason: str) -> None:
+        self._state, self._reason = state, reason
+        if self.listener is not None:
+            self.listener.on_state(state, reason)
+
+    def _preflight(self) -> None:
+        spec = self.spec
+        self._transition(MissionState.preflight, f"connecting to {len(spec.vehicles)} vehicles")
+        self.links = make_links(spec, self.cfg)
+        for link in self.links:
+            self._check_abort()
+            link.connect(spec.connect_timeout_s)
+        for link in self.links:
+            origin = link.origin(spec.command_timeout_s)
+            self.frames.append(VehicleFrame(origin, self.cfg.bs_geodetic, self.cfg.bs_position_m))
+            link.preflight(spec.telemetry_rate_hz, spec.command_timeout_s)
+        self._read_positions(before_tracking=True)
+
+    def _take_off(self) -> None:
+        spec, starts = self.spec, self.cfg.uav_positions0
+        self._transition(MissionState.taking_off, "arming")
+        for link in self.links:
+            self._check_abort()
+            link.arm(spec.command_timeout_s)
+        climb = (
+            starts[:, 2]
+            if spec.takeoff_altitude_m is None
+            else np.full(len(starts), spec.takeoff_altitude_m)
+        )
+        for i, link in enumerate(self.links):
+            ground = self.positions_m[i]
+            target = self.frames[i].mission_to_ned([ground[0], ground[1], climb[i]])
+            link.take_off(-float(target[2]), spec.command_timeout_s)
+        self._transition(MissionState.taking_off, "climbing")
+        above = self.positions_m.copy()
+        above[:, 2] = climb
+        self._wait_until_at(above, "climb", move=False)
+        self._transition(MissionState.taking_off, "flying to the start positions")
+        self._wait_until_at(starts, "flight to the start positions", move=True)
+
+    def _wait_until_at(self, targets: np.ndarray, what: str, move: bool) -> None:
+        """Each slot period: (if ``move``) send a filtered step toward ``targets`` (N, 3) m;
+        return once every vehicle is within the position tolerance."""
+        spec = self.spec
+        deadline = time.monotonic() + spec.takeoff_timeout_s / spec.time_scale
+        while True:
+            pos = self._read_positions(before_tracking=True)
+            far = np.linalg.norm(pos - targets, axis=-1) > spec.position_tolerance_m
+            if not far.any():
+                return
+            if time.monotonic() > deadline:
+                raise LinkError(
+                    f"vehicles {np.flatnonzero(far).tolist()} did not finish the {what} within "
+                    f"takeoff_timeout_s = {spec.takeoff_timeout_s} s"
+                )
+            if move:
+                self._send(safe_waypoints(pos[None], targets[None], self.limits)[0])
+            self._sleep(spec.slot_wall_s)
+
+    def _track(self) -> None:
+        spec, cfg = self.spec, self.cfg
+        core = IsacCore(cfg, batch=1, seed=spec.seed)
+        core.reset(spec.seed, uav_positions=self._read_positions()[None])
+        self.policy.reset(spec.seed)
+        start = read_at = time.monotonic()
+        pending: dict | None = None
+        for t in range(1, spec.slots + 1):
+            self._check_abort()
+            obs = core.observation()
+            action = self.policy.act(obs)
+            flown = safe_waypoints(obs.uav_positions, action.waypoints, self.limits)
+            n_int = count_interventions(action.waypoints, flown)
+            self._send(flown[0])
+            self.latencies_s.append(time.monotonic() - read_at)
+            if pending is not None:
+                self._emit(pending)
+            deadline = start + t * spec.slot_wall_s
+            if time.monotonic() > deadline:
+                self.missed_slots += 1
+            self._sleep(deadline - time.monotonic())
+            positions = self._read_positions()
+            read_at = time.monotonic()
+            result = core.step(positions[None], action.beams)
+            self.interventions += n_int
+            self._slot = t
+            pending = slot_record(self, result, n_int, read_at - start)
+        if pending is not None:
+            self._emit(pending)
+
+    def _emit(self, record: dict) -> None:
+        self.records.append(record)
+        if self.listener is not None:
+            self.listener.on_slot(record)
+
+    def _return(self, final: MissionState, reason: str) -> None:
+        """Hold, then send every live vehicle home and wait (bounded) for it to land."""
+        live = [i for i in range(len(self.links)) if i not in self.lost]
+        self._transition(MissionState.returning, reason)
+        try:
+            for i in live:
+                self.links[i].hold()
+            for i in live:
+                self.links[i].return_home()
+            deadline = time.monotonic() + self.spec.return_timeout_s / self.spec.time_scale
+            while any(self.links[i].state().armed for i in live):
+                if time.monotonic() > deadline:
+                    reason += "; not every vehicle landed within return_timeout_s"
+                    break
+                time.sleep(min(0.05, self.spec.slot_wall_s))
+        except Exception as err:  # noqa: BLE001 -- the return is best effort
+            reason += f"; return incomplete: {err}"
+        self._transition(final, reason)
+
+    # helpers
+    def _check_abort(self) -> None:
+        if self._abort.is_set():
+            raise _Stop(self._abort_reason)
+
+    def _sleep(self, seconds: float) -> None:
+        """Sleep, waking at once on abort."""
+        if seconds > 0 and self._abort.wait(seconds):
+            self._check_abort()
+
+    def _send(self, waypoints: np.ndarray) -> None:
+        """Position targets (N, 3) mission ENU m to every live vehicle."""
+        for i, link in enumerate(self.links):
+            if i not in self.lost:
+                link.send_position(self.frames[i].mission_to_ned(waypoints[i]))
+
+    def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
+        """Latest positions (N, 3) mission ENU m; declares silent vehicles lost."""
+        now = time.monotonic()
+        for i, link in enumerate(self.links):
+            if i in self.lost:
+                continue
+            st = link.state()
+            if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
+                self._declare_lost(i, before_tracking)
+            elif st.position_ned_m is not None:
+                self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
+        return self.positions_m.copy()
+
+    def _declare_lost(self, i: int, before_tracking: bool) -> None:
+        self.lost.append(i)
+        what = (
+            f"vehicle {i} ({self.spec.vehicles[i]}) lost: no heartbeat for "
+            f"{self.spec.heartbeat_timeout_s} s"
+        )
+        if before_tracking:
+            raise LinkError(what)
+        if len(self.lost) == len(self.links):
+            raise LinkError(f"{what}; every vehicle is lost")
+        if self.spec.on_vehicle_lost == "return_all":
+            raise _Stop(f"{what}; all return (on_vehicle_lost = return_all)")
+        self._transition(MissionState.tracking, f"{what}; the others continue")

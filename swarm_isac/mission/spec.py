@@ -1,0 +1,147 @@
+"""What a mission is: its specification, its states, and who listens to it.
+
+Times: ``slot_period_s`` is the wall-clock slot period at ``time_scale`` 1 (the physics slot
+stays ``SystemConfig.slot_duration_s``); at time scale X a slot lasts slot_period_s / X of
+wall time. ``takeoff_timeout_s`` and ``return_timeout_s`` are mission time (divided by the
+time scale too); ``connect_timeout_s``, ``command_timeout_s`` and ``heartbeat_timeout_s``
+are wall-clock (radio links do not speed up).
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from swarm_isac.config import ConfigError, SystemConfig, build_config, format_validation_error
+
+Vec3 = tuple[float, float, float]
+
+
+class MissionState(enum.StrEnum):
+    """created -> preflight -> taking_off -> tracking -> returning -> completed; any phase may
+    end in aborted (``abort`` or a lost vehicle with ``return_all``) or failed (an error)."""
+
+    created = "created"
+    preflight = "preflight"
+    taking_off = "taking_off"
+    tracking = "tracking"
+    returning = "returning"
+    completed = "completed"
+    aborted = "aborted"
+    failed = "failed"
+
+
+TERMINAL_STATES = frozenset({MissionState.completed, MissionState.aborted, MissionState.failed})
+
+
+class MissionListener(Protocol):
+    """Called from the mission's thread; must return quickly."""
+
+    def on_state(self, state: MissionState, reason: str) -> None: ...
+
+    def on_slot(self, record: dict) -> None: ...
+
+
+class MissionSpec(BaseModel):
+    """One tracking mission.
+
+    vehicles: one connection string per UAV, in the order of the configuration's UAVs:
+    pymavlink form for ``mavlink`` and ``mavsdk`` (``udpout:127.0.0.1:14550``,
+    ``udpin:0.0.0.0:14550``, ``tcp:127.0.0.1:5760``, a serial device ``/dev/ttyUSB0,57600``
+    (mavlink only)); for ``kinematic`` any label per UAV, e.g. ``["kinematic"] * N``.
+    config: SystemConfig overrides (its ``n_uavs`` is len(vehicles), its ``slots`` is
+    ``slots``). signing_key: MAVLink 2 signing secret (64 hex digits = the 32-byte key, any
+    other text is hashed with SHA-256); mavlink link only.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    policy: str = Field(min_length=1)
+    vehicles: list[str] = Field(min_length=1, max_length=64)
+    link: Literal["kinematic", "mavlink", "mavsdk"] = "mavlink"
+    slots: int = Field(100, ge=1, le=100000)
+    slot_period_s: float = Field(1.0, gt=0, le=3600)
+    time_scale: float = Field(1.0, gt=0, le=100000)
+    config: dict[str, Any] = Field(default_factory=dict)
+    heartbeat_timeout_s: float = Field(3.0, gt=0, le=600)
+    on_vehicle_lost: Literal["continue", "return_all"] = "continue"
+    takeoff_altitude_m: float | None = Field(
+        None, gt=0, description="climb height before positioning; null = each start altitude"
+    )
+    geofence_min_m: Vec3 = (-1000.0, -1000.0, 0.0)
+    geofence_max_m: Vec3 = (1000.0, 1000.0, 300.0)
+    telemetry_rate_hz: float = Field(10.0, gt=0, le=200)
+    position_tolerance_m: float = Field(0.5, gt=0, le=50)
+    connect_timeout_s: float = Field(10.0, gt=0, le=600)
+    command_timeout_s: float = Field(3.0, gt=0, le=600)
+    takeoff_timeout_s: float = Field(300.0, gt=0, le=36000)
+    return_timeout_s: float = Field(300.0, gt=0, le=36000)
+    seed: int = 0
+    signing_key: str | None = Field(None, min_length=1)
+
+    @classmethod
+    def parse(cls, data: dict[str, Any]) -> MissionSpec:
+        """Validate a mapping, raising ConfigError with one 'field: reason' per problem."""
+        try:
+            return cls.model_validate(data)
+        except ValidationError as err:
+            raise ConfigError(format_validation_error(err)) from None
+
+    def system_config(self) -> SystemConfig:
+        """The SystemConfig this mission flies; ConfigError names any bad field."""
+        n = len(self.vehicles)
+        given = self.config.get("n_uavs")
+        if given is not None and given != n:
+            raise ConfigError(f"vehicles: {n} given but config.n_uavs = {given}; they must agree")
+        return build_config(self.config, {"n_uavs": n, "slots": self.slots})
+
+    def check(self) -> SystemConfig:
+        """Everything checkable before launch; returns the SystemConfig or raises ConfigError."""
+        cfg = self.system_config()
+        lo, hi = np.asarray(self.geofence_min_m), np.asarray(self.geofence_max_m)
+        if np.any(lo >= hi):
+            raise ConfigError("geofence_min_m: must be below geofence_max_m on every axis")
+        if hi[2] <= cfg.altitude_floor_m:
+            raise ConfigError(
+                f"geofence_max_m: its height must exceed altitude_floor_m = "
+                f"{cfg.altitude_floor_m} m"
+            )
+        starts = cfg.uav_positions0
+        if np.any(starts < lo) or np.any(starts > hi):
+            raise ConfigError(
+                "config.uav_start_positions_m: every start position must lie inside the "
+                f"geofence {tuple(lo)} .. {tuple(hi)} m"
+            )
+        if self.takeoff_altitude_m is not None and not (
+            cfg.altitude_floor_m <= self.takeoff_altitude_m <= hi[2]
+        ):
+            raise ConfigError(
+                f"takeoff_altitude_m: allowed range is {cfg.altitude_floor_m} .. {hi[2]} m"
+            )
+        if self.signing_key is not None and self.link != "mavlink":
+            raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
+        return cfg
+
+    @property
+    def slot_wall_s(self) -> float:
+        """Wall-clock seconds per slot."""
+        return self.slot_period_s / self.time_scale
+
+    def signing_secret(self) -> bytes | None:
+        """The 32-byte signing key, or None."""
+        return signing_secret(self.signing_key)
+
+
+def signing_secret(key: str | None) -> bytes | None:
+    """64 hex digits -> those 32 bytes; any other text -> SHA-256 of it; None -> None."""
+    if key is None:
+        return None
+    try:
+        raw = bytes.fromhex(key)
+    except ValueError:
+        raw = b""
+    return raw if len(raw) == 32 else hashlib.sha256(key.encode()).digest()

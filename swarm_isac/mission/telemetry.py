@@ -1,0 +1,136 @@
+"""Mission telemetry: the per-slot record, the summary, and the per-slot CSV.
+
+Records are JSON-ready (lists and floats; a non-finite number becomes None). SINRs are
+linear, with a dB copy for display; positions in the mission ENU frame, m.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from swarm_isac.config import linear_to_db
+from swarm_isac.env import SlotResult
+
+if TYPE_CHECKING:
+    from swarm_isac.mission.runner import MissionRunner
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _nums(values: np.ndarray) -> list:
+    """Nested lists of finite floats (None for inf/nan)."""
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim == 0:
+        return _num(arr)
+    return [_nums(v) for v in arr]
+
+
+def vehicle_reports(runner: MissionRunner) -> list[dict]:
+    """One dict per vehicle: id (index), connection, connected, armed, mode, position_enu_m,
+    lost."""
+    out = []
+    for i, link in enumerate(runner.links):
+        st = link.state()
+        out.append(
+            {
+                "id": i,
+                "connection": link.connection,
+                "connected": st.heartbeat_age_s() <= runner.spec.heartbeat_timeout_s,
+                "armed": st.armed,
+                "mode": st.mode,
+                "position_enu_m": _nums(runner.positions_m[i]),
+                "lost": i in runner.lost,
+            }
+        )
+    return out
+
+
+def slot_record(runner: MissionRunner, res: SlotResult, interventions: int, time_s: float) -> dict:
+    """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload)."""
+    links = res.links
+    return {
+        "slot": int(res.slot),
+        "time_s": float(time_s),
+        "pcrb_trace": _num(res.pcrb_trace[0]),
+        "reward": _num(res.reward[0]),
+        "sinr_comm": _nums(links.sinr_comm[0]),
+        "sinr_comm_db": _nums(linear_to_db(links.sinr_comm[0])),
+        "sinr_uav_sensing": _nums(links.sinr_uav_sensing[0]),
+        "sinr_bs_sensing": _num(links.sinr_bs_sensing[0]),
+        "crb_fused": _nums(links.crb_fused[0]),
+        "uav_positions": _nums(res.uav_positions[0]),
+        "target_truth": _nums(res.truth[0]),
+        "target_estimate": _nums(res.estimate[0]),
+        "beam_powers_w": _nums(np.sum(np.abs(res.beams[0]) ** 2, axis=0)),
+        "violations": int(res.violations[0].sum()),
+        "safety_interventions": int(interventions),
+        "vehicles": vehicle_reports(runner),
+    }
+
+
+def summarise_mission(runner: MissionRunner) -> dict:
+    """state, reason, slots_flown, mean_pcrb_trace (None before any slot), violation_rate
+    (share of UAV-slots with comm. SINR under gamma_min), safety_interventions,
+    lost_vehicles (indices), missed_slots, slot latency p50/p99 in ms."""
+    records, cfg = runner.records, runner.cfg
+    rho = [r["pcrb_trace"] for r in records if r["pcrb_trace"] is not None]
+    sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
+    lat_ms = 1e3 * np.asarray(runner.latencies_s)
+    return {
+        "state": runner.state.value,
+        "reason": runner.reason,
+        "policy": runner.spec.policy,
+        "link": runner.spec.link,
+        "n_vehicles": len(runner.spec.vehicles),
+        "seed": runner.spec.seed,
+        "m0_scale": cfg.m0_scale,
+        "slots_flown": len(records),
+        "mean_pcrb_trace": float(np.mean(rho)) if rho else None,
+        "violation_rate": float(np.mean(sinr < cfg.gamma_min)) if sinr.size else None,
+        "safety_interventions": int(runner.interventions),
+        "lost_vehicles": sorted(runner.lost),
+        "missed_slots": int(runner.missed_slots),
+        "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
+        "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
+    }
+
+
+def write_mission_csv(records: list[dict], path: Path) -> None:
+    """One row per slot: trace(PCRB), SINRs in dB, UAV positions (m), target truth/estimate."""
+    if not records:
+        path.write_text("")
+        return
+    n = len(records[0]["sinr_comm"])
+    axes = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")
+    header = ["slot", "time_s", "pcrb_trace", "reward", "sinr_bs_sensing_db"]
+    header += [f"sinr_comm_db_u{i}" for i in range(n)]
+    header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
+    header += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
+    header += [f"beam_power_w_{k}" for k in [*(f"u{i}" for i in range(n)), "target"]]
+    header += ["safety_interventions", "lost_vehicles"]
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        for r in records:
+            bs_db = linear_to_db(r["sinr_bs_sensing"] or 0.0)
+            lost = ";".join(str(v["id"]) for v in r["vehicles"] if v["lost"])
+            row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], bs_db, *r["sinr_comm_db"]]
+            row += [c for p in r["uav_positions"] for c in p]
+            row += [*r["target_truth"], *r["target_estimate"], *r["beam_powers_w"]]
+            writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
+
+
+def _fmt(v: object) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, int):
+        return str(v)
+    return f"{float(v):.9g}"
