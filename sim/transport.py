@@ -45,6 +45,7 @@ class StubTransport:
         self._order = itertools.count()
         self._peers: list[tuple[str, int]] = []
         self._client: socket.socket | None = None
+        self.new_peer = False  # set when a ground station first appears; the vehicle clears it
         if kind == "udp":
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         elif kind == "tcp":
@@ -74,6 +75,7 @@ class StubTransport:
                     break
                 if addr not in self._peers:
                     self._peers = [*self._peers[-3:], addr]
+                    self.new_peer = True
                 chunks.append(data)
         else:
             self._accept()
@@ -101,6 +103,7 @@ class StubTransport:
         client.setblocking(False)
         client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._client = client
+        self.new_peer = True
 
     def write(self, packet: bytes) -> None:
         """Queue one packet (the pymavlink ``file`` interface)."""

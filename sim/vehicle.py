@@ -113,6 +113,9 @@ class StubVehicle:
                 for msg in self.mav.parse_buffer(chunk) or []:
                     self.handle(msg)
             now = time.monotonic()
+            if self.io.new_peer:  # greet a new ground station at once, not at the next second
+                self.io.new_peer = False
+                self.next_send["HEARTBEAT"] = now
             self.fly(min(now - last, 0.2) * self.speedup, now)
             last = now
             self.stream(now)

@@ -102,6 +102,9 @@ class MissionSpec(BaseModel):
     def check(self) -> SystemConfig:
         """Everything checkable before launch; returns the SystemConfig or raises ConfigError."""
         cfg = self.system_config()
+        if self.link != "kinematic" and len(set(self.vehicles)) < len(self.vehicles):
+            dup = next(v for v in self.vehicles if self.vehicles.count(v) > 1)
+            raise ConfigError(f"vehicles: {dup!r} is given twice; one connection per vehicle")
         lo, hi = np.asarray(self.geofence_min_m), np.asarray(self.geofence_max_m)
         if np.any(lo >= hi):
             raise ConfigError("geofence_min_m: must be below geofence_max_m on every axis")

@@ -1,0 +1,135 @@
+"""``swarm-isac mission``: fly a whole tracking mission from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+from pathlib import Path
+
+from swarm_isac.cli.common import add_config_options, positive_float
+from swarm_isac.cli.simulate_cmd import positive_int
+from swarm_isac.config import load_config
+from swarm_isac.mission.spec import MissionSpec, MissionState
+from swarm_isac.mission.telemetry import write_mission_csv
+from swarm_isac.policies import BASELINES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "mission",
+        help="fly a tracking mission with real (or stub) vehicles; per-slot CSV and summary",
+        description="Connect to one vehicle per --vehicle (N = their number), take off, fly "
+        "to the configured start positions, run the policy for T slots while the BS beams, "
+        "senses and tracks the (simulated) target, then return and land. Every position "
+        "target passes the safety filter (speed, separation, geofence, altitude floor). "
+        "Writes OUT/telemetry.csv and OUT/summary.json. With stub vehicles run at "
+        "`swarm-isac sim --speedup X`, pass --time-scale X.",
+    )
+    parser.add_argument(
+        "--vehicle",
+        dest="vehicles",
+        action="append",
+        required=True,
+        metavar="CONN",
+        help="connection string, repeat per vehicle: udpout:HOST:PORT, udpin:HOST:PORT, "
+        "tcp:HOST:PORT, /dev/ttyUSB0,57600; with --link kinematic any label",
+    )
+    parser.add_argument("--policy", required=True, help=f"policy ({', '.join(sorted(BASELINES))})")
+    parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
+    parser.add_argument("--slots", type=positive_int, default=100, help="slots T (100)")
+    parser.add_argument(
+        "--time-scale", type=positive_float, default=1.0, help="mission/wall time factor (1)"
+    )
+    parser.add_argument(
+        "--slot-period", type=positive_float, default=1.0, help="wall s per slot at scale 1 (1)"
+    )
+    parser.add_argument("--heartbeat-timeout", type=positive_float, default=3.0, metavar="S")
+    parser.add_argument("--on-vehicle-lost", choices=("continue", "return_all"), default="continue")
+    parser.add_argument("--signing-key", help="sign every command (MAVLink 2; --link mavlink)")
+    parser.add_argument("--seed", type=int, default=0, help="measurement/fading seed (0)")
+    parser.add_argument("--out", type=Path, help="output folder (runs/mission-POLICY)")
+    parser.add_argument("--json", action="store_true", help="print the summary as the last line")
+    add_config_options(parser)
+    parser.set_defaults(run=run)
+
+
+class ProgressLine:
+    """MissionListener for a terminal: state changes as lines, slots on one live line."""
+
+    def __init__(self, slots: int) -> None:
+        self.slots = slots
+        self.live = sys.stderr.isatty()
+
+    def on_state(self, state: MissionState, reason: str) -> None:
+        end = "\n" if not self.live else "\x1b[K\n"
+        print(f"\r[{state.value}] {reason}", end=end, file=sys.stderr, flush=True)
+
+    def on_slot(self, record: dict) -> None:
+        t = record["slot"]
+        if not self.live and t % max(1, self.slots // 10) and t != self.slots:
+            return
+        sinr = [s for s in record["sinr_comm_db"] if s is not None]
+        min_sinr = f"{min(sinr):.1f} dB" if sinr else "-"
+        lost = sum(v["lost"] for v in record["vehicles"])
+        line = (
+            f"slot {t}/{self.slots}  trace(PCRB) {record['pcrb_trace']:.4g}  "
+            f"min SINR {min_sinr}  lost {lost}"
+        )
+        print(
+            f"\r{line}\x1b[K" if self.live else line,
+            end="" if self.live else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm_isac.mission.runner import MissionRunner
+
+    n = len(args.vehicles)
+    cfg = load_config(args.config, [*args.sets, f"n_uavs={n}", f"slots={args.slots}"])
+    spec = MissionSpec.parse(
+        {
+            "policy": args.policy,
+            "vehicles": args.vehicles,
+            "link": args.link,
+            "slots": args.slots,
+            "slot_period_s": args.slot_period,
+            "time_scale": args.time_scale,
+            "config": cfg.model_dump(),
+            "heartbeat_timeout_s": args.heartbeat_timeout,
+            "on_vehicle_lost": args.on_vehicle_lost,
+            "seed": args.seed,
+            "signing_key": args.signing_key,
+        }
+    )
+    runner = MissionRunner(spec, ProgressLine(args.slots))
+    out = args.out or Path("runs") / f"mission-{args.policy}"
+    out.mkdir(parents=True, exist_ok=True)
+    result: dict = {}
+    worker = threading.Thread(target=lambda: result.update(runner.run()), name="mission")
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.2)
+    except KeyboardInterrupt:
+        runner.abort("interrupted by the operator (Ctrl-C)")
+        worker.join()
+    write_mission_csv(runner.records, out / "telemetry.csv")
+    (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
+    runner.cfg.save(out / "config.yaml")
+    mean = result["mean_pcrb_trace"]
+    print(
+        f"mission {result['state']}: {result['slots_flown']} slots, mean trace(PCRB) "
+        f"{'-' if mean is None else f'{mean:.4g}'}, violation rate "
+        f"{result['violation_rate'] or 0:.1%}, safety interventions "
+        f"{result['safety_interventions']}, lost vehicles {result['lost_vehicles']}"
+    )
+    if result["state"] != MissionState.completed.value:
+        print(f"reason: {result['reason']}", file=sys.stderr)
+    print(f"wrote {out / 'telemetry.csv'}, {out / 'summary.json'}")
+    if args.json:
+        print(json.dumps(result))
+    return 0 if result["state"] == MissionState.completed.value else 1

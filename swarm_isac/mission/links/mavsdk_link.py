@@ -1,0 +1,159 @@
+"""The ``mavsdk`` link: the native MAVSDK 4 binding's Telemetry, Action and Offboard plugins
+(PX4 OFFBOARD; MAVSDK streams the position setpoint at 20 Hz itself).
+
+Connection strings are taken in pymavlink form and translated (``udpout:H:P`` ->
+``udpout://H:P``, ``udpin:H:P`` -> ``udpin://H:P``, ``tcp:H:P`` -> ``tcpout://H:P``); MAVSDK's
+own ``scheme://`` form passes through. MAVSDK reports no heartbeat times, so the link
+counts the vehicle as heard whenever a position report arrives (streamed at the mission's
+telemetry rate) -- a vehicle that stops talking goes silent the same way.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+import time
+
+import numpy as np
+from mavsdk import ComponentType, Configuration, ConnectionResult, LogLevel, Mavsdk, log_subscribe
+from mavsdk.plugins.action import Action, ActionError
+from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw
+from mavsdk.plugins.telemetry import Telemetry, TelemetryError
+
+from swarm_isac.mission.frames import Geodetic
+from swarm_isac.mission.links.base import LinkError, VehicleState, wait_for
+
+LOG = logging.getLogger("mavsdk")
+PY_LEVELS = {
+    LogLevel.DEBUG: logging.DEBUG,
+    LogLevel.INFO: logging.INFO,
+    LogLevel.WARN: logging.WARNING,
+    LogLevel.ERROR: logging.ERROR,
+}
+
+
+def _to_logging(level: LogLevel, message: str, _file: str | None, _line: int) -> bool:
+    """MAVSDK's log lines go to the ``mavsdk`` Python logger instead of stdout."""
+    LOG.log(PY_LEVELS.get(level, logging.INFO), message)
+    return True
+
+
+log_subscribe(_to_logging)
+SCHEMES = {"udpout": "udpout://", "udpin": "udpin://", "tcp": "tcpout://", "tcpin": "tcpin://"}
+
+
+def mavsdk_url(connection: str) -> str:
+    """pymavlink-style connection string -> MAVSDK URL (MAVSDK URLs pass through)."""
+    if "://" in connection:
+        return connection
+    scheme, sep, rest = connection.partition(":")
+    if not sep or scheme not in SCHEMES:
+        raise LinkError(
+            f"{connection}: not a connection string mavsdk understands "
+            f"(use {', '.join(s + ':HOST:PORT' for s in SCHEMES)})"
+        )
+    return SCHEMES[scheme] + rest
+
+
+class MavsdkLink:
+    """One vehicle through one Mavsdk instance (its own I/O thread)."""
+
+    def __init__(self, connection: str) -> None:
+        self.connection = connection
+        self._sdk: Mavsdk | None = None
+        self._state = VehicleState()
+        self._lock = threading.Lock()
+
+    def connect(self, timeout_s: float) -> None:
+        url = mavsdk_url(self.connection)
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        self._sdk = Mavsdk(config)
+        result = self._sdk.add_any_connection(url)
+        if result != ConnectionResult.SUCCESS:
+            raise LinkError(f"{self.connection}: cannot open: {result.name}")
+        system = self._sdk.first_autopilot(timeout_s)
+        if system is None:
+            raise LinkError(f"{self.connection}: no autopilot heartbeat within {timeout_s} s")
+        self._telemetry = Telemetry(system)
+        self._action = Action(system)
+        self._offboard = Offboard(system)
+        self._telemetry.subscribe_position_velocity_ned(self._on_position)
+        self._telemetry.subscribe_armed(self._on_armed)
+        self._telemetry.subscribe_flight_mode(self._on_mode)
+        self._telemetry.subscribe_status_text(self._on_text)
+        with self._lock:
+            self._state.last_heartbeat = time.monotonic()
+
+    def _on_position(self, pv, _user) -> None:
+        p = pv.position
+        with self._lock:
+            self._state.position_ned_m = np.array([p.north_m, p.east_m, p.down_m])
+            self._state.last_heartbeat = time.monotonic()
+
+    def _on_armed(self, armed, _user) -> None:
+        with self._lock:
+            self._state.armed = bool(armed)
+
+    def _on_mode(self, mode, _user) -> None:
+        with self._lock:
+            self._state.mode = getattr(mode, "name", str(mode))
+
+    def _on_text(self, status, _user) -> None:
+        with self._lock:
+            self._state.status_texts = [*self._state.status_texts[-19:], status.text]
+
+    def origin(self, timeout_s: float) -> Geodetic:
+        try:
+            o = self._telemetry.get_gps_global_origin()
+        except TelemetryError as err:
+            raise LinkError(f"{self.connection}: no GPS_GLOBAL_ORIGIN: {err}") from None
+        return float(o.latitude_deg), float(o.longitude_deg), float(o.altitude_m)
+
+    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+        try:
+            self._telemetry.set_rate_position_velocity_ned(rate_hz)
+        except TelemetryError as err:
+            raise LinkError(f"{self.connection}: telemetry rate refused: {err}") from None
+        if not wait_for(lambda: self._state.position_ned_m is not None, timeout_s):
+            raise LinkError(f"{self.connection}: no position report within {timeout_s} s")
+
+    def arm(self, timeout_s: float) -> None:
+        before = len(self._state.status_texts)
+        try:
+            self._action.arm()
+        except ActionError as err:
+            wait_for(lambda: len(self._state.status_texts) > before, 0.2)
+            texts = self.state().status_texts[before:]
+            why = f": {'; '.join(texts)}" if texts else ""
+            raise LinkError(f"{self.connection}: arming refused ({err}){why}") from None
+
+    def take_off(self, altitude_m: float, timeout_s: float) -> None:
+        here = self.state().position_ned_m
+        self.send_position(np.array([here[0], here[1], -altitude_m]))
+        try:
+            self._offboard.start()
+        except OffboardError as err:
+            raise LinkError(f"{self.connection}: offboard start refused: {err}") from None
+
+    def send_position(self, ned_m: np.ndarray) -> None:
+        n, e, d = (float(v) for v in ned_m)
+        with contextlib.suppress(OffboardError):  # a lost setpoint: the next slot sends anew
+            self._offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+
+    def state(self) -> VehicleState:
+        with self._lock:
+            s = self._state
+            pos = None if s.position_ned_m is None else s.position_ned_m.copy()
+            return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
+
+    def hold(self) -> None:
+        self._action.hold_async(lambda *_: None)
+
+    def return_home(self) -> None:
+        self._action.return_to_launch_async(lambda *_: None)
+
+    def close(self) -> None:
+        if self._sdk is not None:
+            self._sdk.destroy()
+            self._sdk = None
