@@ -26,6 +26,7 @@ def main() -> int:
     parser.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
     parser.add_argument("--speedup", type=float, default=1.0)
     parser.add_argument("--origin", required=True, help="lat_deg,lon_deg,alt_m")
+    parser.add_argument("--gcs-failsafe", type=float, default=5.0, help="wall s (5)")
     parser.add_argument("--faults", default="{}", help="JSON of sim.transport.Faults fields")
     args = parser.parse_args()
     key_hex = os.environ.get("SWARM_ISAC_SIGNING_KEY")
@@ -39,6 +40,7 @@ def main() -> int:
         args.flavour,
         args.speedup,
         bytes.fromhex(key_hex) if key_hex else None,
+        gcs_failsafe_s=args.gcs_failsafe,
     )
     signal.signal(signal.SIGTERM, lambda *_: vehicle.stop())
     print(f"READY {io.port}", flush=True)

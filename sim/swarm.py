@@ -39,6 +39,7 @@ class StubSwarm:
         transport: str = "udp",
         bs_geodetic: tuple[float, float, float] | None = None,
         host: str = "127.0.0.1",
+        gcs_failsafe_s: float = 5.0,
     ) -> None:
         if not 1 <= n <= 250:
             raise ValueError(f"vehicles: allowed range is 1..250, got {n}")
@@ -75,6 +76,7 @@ class StubSwarm:
                     "--flavour", flavour,
                     "--speedup", str(speedup),
                     "--origin=" + ",".join(f"{v:.9f}" for v in self.origins[i]),
+                    "--gcs-failsafe", str(gcs_failsafe_s),
                     "--faults", json.dumps(asdict(faults[i] or Faults())),
                 ]  # fmt: skip
                 log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 -- lives as long as proc

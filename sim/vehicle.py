@@ -12,8 +12,10 @@ MAV_CMD_DO_SET_MODE; arm in STABILIZE/GUIDED/LOITER; MAV_CMD_NAV_TAKEOFF in GUID
 SET_POSITION_TARGET_LOCAL_NED (type_mask honoured; LOCAL_NED and offset frames) acted on in
 GUIDED once airborne, ignored otherwise. PX4 flavour: PX4 custom-mode encoding, OFFBOARD
 entered only while setpoints stream (and left for AUTO.LOITER when they stop for 1 s), no
-take-off command needed. Both: after a GCS heartbeat has been seen, 5 s without one while
-airborne triggers RTL ("GCS failsafe"); landing disarms. The EKF origin is also home.
+take-off command needed. Both: after a GCS heartbeat has been seen, ``gcs_failsafe_s`` (5 s,
+wall) without one while airborne triggers RTL ("GCS failsafe"); landing disarms. The EKF
+origin is also home. A resent command (confirmation > 0, same parameters) is answered with
+the first result, not executed twice.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ DEFAULT_INTERVALS_S = {
     "GPS_GLOBAL_ORIGIN": 5.0,
     "HOME_POSITION": 5.0,
 }
-GCS_FAILSAFE_S, OFFBOARD_LOSS_S, RTL_ALTITUDE_M, TICK_S = 5.0, 1.0, 15.0, 0.01
+OFFBOARD_LOSS_S, RTL_ALTITUDE_M, TICK_S = 1.0, 15.0, 0.01
 ARMABLE = {
     "ardupilot": {"STABILIZE", "GUIDED", "LOITER"},
     "px4": {"MANUAL", "POSCTL", "ALTCTL", "AUTO.LOITER", "OFFBOARD", "AUTO.READY"},
@@ -79,8 +81,10 @@ class StubVehicle:
         speedup: float = 1.0,
         signing_key: bytes | None = None,
         limits: MotionLimits | None = None,
+        gcs_failsafe_s: float = 5.0,
     ) -> None:
         self.io, self.flavour, self.speedup, self.origin = transport, flavour, speedup, origin
+        self.gcs_failsafe_s = gcs_failsafe_s
         self.mav = mavlink.MAVLink(transport, srcSystem=system_id, srcComponent=1)
         self.mav.robust_parsing = True
         if signing_key is not None:  # sign everything, accept only correctly signed input
@@ -100,8 +104,10 @@ class StubVehicle:
         self.boot = time.monotonic()
         self.last_gcs: float | None = None
         self.last_setpoint = -math.inf
+        self.last_setpoint_msg = None
         self.armed_at: float | None = None
         self.rejected = 0
+        self.last_command: tuple[tuple, int] = ((), 0)  # a resend is answered, not redone
         self.running = True
 
     # main loop
@@ -139,10 +145,12 @@ class StubVehicle:
             self.rtl_phase = "climb"
         elif role != "land":
             self.target = self.body.position_ned_m.copy() if self.airborne else None
+        if name == "OFFBOARD" and self.last_setpoint_msg is not None:  # fly the streamed one
+            self._setpoint(self.last_setpoint_msg)
 
     def fly(self, dt_s: float, now: float) -> None:
         b, roles = self.body, ROLES[self.flavour]
-        gcs_silent = self.last_gcs is not None and now - self.last_gcs > GCS_FAILSAFE_S
+        gcs_silent = self.last_gcs is not None and now - self.last_gcs > self.gcs_failsafe_s
         if gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
             self.text("GCS Failsafe: RTL", mavlink.MAV_SEVERITY_CRITICAL)
             self.set_mode(roles["return"])
@@ -261,8 +269,10 @@ class StubVehicle:
         if kind == "HEARTBEAT" and msg.type == mavlink.MAV_TYPE_GCS:
             self.last_gcs = time.monotonic()
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
-            params = _params(msg)
-            result = self.command(msg.command, params)
+            key = (msg.command, *_params(msg))
+            resend = getattr(msg, "confirmation", 0) > 0 and key == self.last_command[0]
+            result = self.last_command[1] if resend else self.command(msg.command, list(key[1:]))
+            self.last_command = (key, result)
             self.mav.command_ack_send(msg.command, result)
         elif kind == "SET_MODE":
             name = decode_mode(self.flavour, msg.custom_mode)
@@ -347,7 +357,7 @@ class StubVehicle:
         return ACCEPTED
 
     def _setpoint(self, msg) -> None:
-        self.last_setpoint = time.monotonic()
+        self.last_setpoint, self.last_setpoint_msg = time.monotonic(), msg
         active = self.mode == "OFFBOARD" if self.flavour == "px4" else self.mode == "GUIDED"
         if not (active and self.armed):
             return

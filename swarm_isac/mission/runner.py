@@ -107,7 +107,8 @@ class MissionRunner:
 
     def _completion_reason(self) -> str:
         if self.lost:
-            return f"all {self.spec.slots} slots flown; lost vehicles {self.lost}"
+            lost = ", ".join(f"vehicle {i} ({self.spec.vehicles[i]})" for i in self.lost)
+            return f"all {self.spec.slots} slots flown; lost: {lost}"
         return f"all {self.spec.slots} slots flown"
 
     def _transition(self, state: MissionState, reason: str) -> None:
@@ -154,13 +155,14 @@ class MissionRunner:
         """Each slot period: (if ``move``) send a filtered step toward ``targets`` (N, 3) m;
         return once every vehicle is within the position tolerance."""
         spec = self.spec
-        deadline = time.monotonic() + spec.takeoff_timeout_s / spec.time_scale
+        rounds = 0  # one slot period each: the timeout counts in mission time
         while True:
             pos = self._read_positions(before_tracking=True)
             far = np.linalg.norm(pos - targets, axis=-1) > spec.position_tolerance_m
             if not far.any():
                 return
-            if time.monotonic() > deadline:
+            rounds += 1
+            if rounds * spec.slot_period_s > spec.takeoff_timeout_s:
                 raise LinkError(
                     f"vehicles {np.flatnonzero(far).tolist()} did not finish the {what} within "
                     f"takeoff_timeout_s = {spec.takeoff_timeout_s} s"

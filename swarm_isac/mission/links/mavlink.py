@@ -160,9 +160,9 @@ class MavlinkLink:
                 self._state.status_texts = [*self._state.status_texts[-19:], msg.text]
 
     # commands
-    def _command(self, command: int, *params: float) -> None:
+    def _command(self, command: int, *params: float, confirmation: int = 0) -> None:
         p = [*params, *[0.0] * (7 - len(params))]
-        self._send("command_long_send", self._system, 1, command, 0, *p)
+        self._send("command_long_send", self._system, 1, command, confirmation, *p)
 
     def command(self, command: int, *params: float, timeout_s: float) -> None:
         """COMMAND_LONG, re-sent every 0.5 s until its COMMAND_ACK; LinkError unless ACCEPTED
@@ -172,12 +172,14 @@ class MavlinkLink:
             self._acks.pop(command, None)
             texts_before = len(self._state.status_texts)
         deadline = time.monotonic() + timeout_s
-        while command not in self._acks:
+        for confirmation in range(256):  # a resend counts up (MAVLink command protocol)
+            if command in self._acks:
+                break
             if time.monotonic() >= deadline:
                 raise LinkError(
                     f"{self.connection}: no COMMAND_ACK for {name} within {timeout_s} s"
                 )
-            self._command(command, *params)
+            self._command(command, *params, confirmation=confirmation)
             wait_for(lambda: command in self._acks, min(0.5, deadline - time.monotonic()))
         result = self._acks[command]
         if result != mavlink.MAV_RESULT_ACCEPTED:
@@ -188,13 +190,14 @@ class MavlinkLink:
             raise LinkError(f"{self.connection}: {name} {_name('MAV_RESULT', result)}{why}")
 
     def origin(self, timeout_s: float) -> Geodetic:
-        if self._origin is None:
+        deadline = time.monotonic() + timeout_s
+        while self._origin is None and time.monotonic() < deadline:  # ask again every 0.5 s
             for msg_id in (
                 mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
                 mavlink.MAVLINK_MSG_ID_HOME_POSITION,
             ):
                 self._command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
-            wait_for(lambda: self._origin is not None, timeout_s)
+            wait_for(lambda: self._origin is not None, min(0.5, deadline - time.monotonic()))
         origin = self._origin or self._home
         if origin is None:
             raise LinkError(

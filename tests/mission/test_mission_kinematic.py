@@ -1,0 +1,89 @@
+"""Missions over the in-process kinematic link: the same physics as the simulation."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from swarm_isac.config import build_config
+from swarm_isac.experiments.rollout import rollout
+from swarm_isac.mission.runner import MissionRunner
+from swarm_isac.mission.spec import MissionSpec, MissionState
+from swarm_isac.policies import make_policy
+
+REQUIRED = {
+    "slot", "time_s", "pcrb_trace", "sinr_comm", "sinr_comm_db", "sinr_bs_sensing",
+    "uav_positions", "target_truth", "target_estimate", "beam_powers_w",
+    "safety_interventions", "vehicles",
+}  # fmt: skip
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.states: list[tuple[MissionState, str]] = []
+        self.slots: list[dict] = []
+
+    def on_state(self, state, reason):
+        self.states.append((state, reason))
+
+    def on_slot(self, record):
+        self.slots.append(record)
+
+
+@pytest.mark.parametrize("policy", ["hover-zf", "hover-mrt"])
+def test_kinematic_mission_equals_the_simulation(policy):
+    """Hovering at the start positions, a mission is the simulation's episode, same seed."""
+    spec = MissionSpec(
+        policy=policy, vehicles=["kinematic"] * 3, link="kinematic", slots=20,
+        time_scale=1e5, seed=4,
+    )  # fmt: skip
+    summary = MissionRunner(spec).run()
+    cfg = build_config({"n_uavs": 3, "slots": 20})
+    sim = rollout(make_policy(policy, cfg, 4), cfg, episodes=1, seed=4)
+    assert summary["state"] == "completed" and summary["slots_flown"] == 20
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
+    assert summary["violation_rate"] == pytest.approx(float(np.mean(sim.sinr_comm < cfg.gamma_min)))
+
+
+def test_states_records_and_json():
+    import json
+
+    rec = Recorder()
+    spec = MissionSpec(policy="random", vehicles=["kinematic"] * 2, link="kinematic", slots=8,
+                       time_scale=1e5)  # fmt: skip
+    summary = MissionRunner(spec, rec).run()
+    states = [s for s, _ in rec.states]
+    assert states[0] == MissionState.preflight and states[-1] == MissionState.completed
+    for needed in (MissionState.taking_off, MissionState.tracking, MissionState.returning):
+        assert needed in states
+    assert [r["slot"] for r in rec.slots] == list(range(1, 9))
+    for r in rec.slots:
+        assert set(r) >= REQUIRED
+        assert np.asarray(r["uav_positions"]).shape == (2, 3)
+        assert len(r["beam_powers_w"]) == 3 and len(r["target_truth"]) == 6
+        assert {"id", "connected", "armed", "mode", "position_enu_m", "lost"} <= set(
+            r["vehicles"][0]
+        )
+        json.dumps(r, allow_nan=False)
+    json.dumps(summary, allow_nan=False)
+    assert summary["safety_interventions"] == sum(r["safety_interventions"] for r in rec.slots)
+
+
+def test_abort_from_another_thread():
+    rec = Recorder()
+    spec = MissionSpec(policy="hover-zf", vehicles=["kinematic"] * 2, link="kinematic",
+                       slots=10000, time_scale=200)  # fmt: skip
+    runner = MissionRunner(spec, rec)
+    started = threading.Event()
+    rec.on_slot = lambda r: started.set()
+    worker = threading.Thread(target=runner.run)
+    worker.start()
+    assert started.wait(30)
+    runner.abort("operator says stop")
+    worker.join(30)
+    assert not worker.is_alive()
+    assert runner.state == MissionState.aborted and "operator says stop" in runner.reason
+    assert [s for s, _ in rec.states][-2:] == [MissionState.returning, MissionState.aborted]
+    assert 0 < runner.slot < 10000

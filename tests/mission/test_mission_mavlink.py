@@ -1,0 +1,39 @@
+"""Whole missions over MAVLink against stub vehicle processes (loopback, free ports)."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.mission.helpers import SCALE, fly, stub_spec
+
+
+def kinematic_mean(n: int, **overrides) -> float:
+    spec = stub_spec(["kinematic"] * n, link="kinematic", time_scale=1e5, **overrides)
+    return fly(spec)["mean_pcrb_trace"]
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_mavlink_mission_matches_kinematic(stub_swarm, n):
+    swarm = stub_swarm(n, flavour="ardupilot", speedup=SCALE)
+    summary = fly(stub_spec(swarm.connection_strings))
+    assert summary["state"] == "completed", summary["reason"]
+    assert summary["slots_flown"] == 40 and summary["lost_vehicles"] == []
+    assert summary["mean_pcrb_trace"] == pytest.approx(kinematic_mean(n), rel=0.02)
+
+
+def test_mavlink_mission_over_tcp_with_loss_and_latency(stub_swarm):
+    from sim.transport import Faults
+
+    swarm = stub_swarm(2, speedup=SCALE, transport="tcp", faults=Faults(loss=0.0, latency_s=0.005))
+    assert all(c.startswith("tcp:127.0.0.1:") for c in swarm.connection_strings)
+    summary = fly(stub_spec(swarm.connection_strings, slots=20))
+    assert summary["state"] == "completed", summary["reason"]
+
+
+def test_mavlink_mission_survives_packet_loss(stub_swarm):
+    from sim.transport import Faults
+
+    swarm = stub_swarm(2, speedup=SCALE, faults=Faults(loss=0.15, latency_s=0.01))
+    summary = fly(stub_spec(swarm.connection_strings, slots=20, position_tolerance_m=0.2))
+    assert summary["state"] == "completed", summary["reason"]
+    assert summary["slots_flown"] == 20
