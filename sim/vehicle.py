@@ -141,7 +141,10 @@ class StubVehicle:
         self.mode, self.rtl_phase = name, ""
         self.target_velocity = None
         role = {v: k for k, v in ROLES[self.flavour].items()}.get(name)
-        if role == "return":
+        if role in ("return", "land") and self.armed and not self.airborne:
+            self._disarm()  # landed already: the land detector disarms
+            self.text("Disarming: landed")
+        elif role == "return":
             self.rtl_phase = "climb"
         elif role != "land":
             self.target = self.body.position_ned_m.copy() if self.airborne else None

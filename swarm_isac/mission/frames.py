@@ -1,15 +1,15 @@
-"""Mission ENU <-> each vehicle's LOCAL_NED, through geodetic coordinates (SPEC.md frames).
+"""Mission ENU <-> each vehicle's LOCAL_NED, through ECEF on the WGS-84 ellipsoid (SPEC.md frames).
 
 Mission frame: ENU (x east, y north, z up) in m, with the BS at ``bs_position_m``; the BS
 stands at ``bs_geodetic`` (lat deg, lon deg, WGS-84 height m). A vehicle's frame: LOCAL_NED
 (x north, y east, z down) in m about its EKF origin, read from GPS_GLOBAL_ORIGIN (or
-HOME_POSITION). A point goes vehicle NED -> geodetic (about the vehicle's origin) -> ENU
-about the BS, with pymap3d on the WGS-84 ellipsoid; no flat-earth shortcuts.
+HOME_POSITION). A point goes vehicle NED -> ECEF (about the vehicle's origin) -> ENU about
+the BS, with pymap3d on the WGS-84 ellipsoid; no flat-earth shortcuts.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymap3d
@@ -23,44 +23,44 @@ def enu_to_geodetic(enu_m: np.ndarray, origin: Geodetic) -> np.ndarray:
     return np.stack(pymap3d.enu2geodetic(e, n, u, *origin), axis=-1)
 
 
-def geodetic_to_enu(geodetic: np.ndarray, origin: Geodetic) -> np.ndarray:
-    """Points (..., 3) [lat deg, lon deg, height m] -> (..., 3) ENU m about ``origin``."""
-    lat, lon, h = np.moveaxis(np.asarray(geodetic, dtype=float), -1, 0)
-    return np.stack(pymap3d.geodetic2enu(lat, lon, h, *origin), axis=-1)
-
-
-def ned_to_enu_axes(v: np.ndarray) -> np.ndarray:
-    """Swap axes of vectors (..., 3): NED [n, e, d] <-> ENU [e, n, u] (its own inverse)."""
-    v = np.asarray(v, dtype=float)
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
-
-
 @dataclass(frozen=True)
 class VehicleFrame:
     """One vehicle's LOCAL_NED placed in the mission ENU frame.
 
     origin: the vehicle's EKF origin (lat deg, lon deg, height m); bs_geodetic: the BS's
     geodetic position; bs_position_m: the BS in the mission frame (3,) m.
+
+    Both frames are Cartesian tangent frames, so NED -> ECEF -> ENU is exactly a rotation
+    plus an offset; pymap3d computes them once (from the images of 1 km axis vectors), and
+    each conversion is then one small matrix product.
     """
 
     origin: Geodetic
     bs_geodetic: Geodetic
     bs_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: np.ndarray = field(init=False, repr=False, compare=False)
+    offset_m: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        axes = np.vstack([np.zeros(3), 1000.0 * np.eye(3)])  # NED points (4, 3), m
+        x, y, z = pymap3d.ned2ecef(axes[:, 0], axes[:, 1], axes[:, 2], *self.origin)
+        enu = np.stack(pymap3d.ecef2enu(x, y, z, *self.bs_geodetic), axis=-1)
+        enu += np.asarray(self.bs_position_m, dtype=float)
+        object.__setattr__(self, "offset_m", enu[0])
+        object.__setattr__(self, "rotation", (enu[1:] - enu[0]).T / 1000.0)
 
     def ned_to_mission(self, ned_m: np.ndarray) -> np.ndarray:
         """Positions (..., 3) LOCAL_NED m -> (..., 3) mission ENU m."""
-        geo = enu_to_geodetic(ned_to_enu_axes(ned_m), self.origin)
-        return geodetic_to_enu(geo, self.bs_geodetic) + np.asarray(self.bs_position_m)
+        return np.asarray(ned_m, dtype=float) @ self.rotation.T + self.offset_m
 
     def mission_to_ned(self, enu_m: np.ndarray) -> np.ndarray:
-        """Positions (..., 3) mission ENU m -> (..., 3) LOCAL_NED m."""
-        about_bs = np.asarray(enu_m, dtype=float) - np.asarray(self.bs_position_m)
-        geo = enu_to_geodetic(about_bs, self.bs_geodetic)
-        return ned_to_enu_axes(geodetic_to_enu(geo, self.origin))
+        """Positions (..., 3) mission ENU m -> (..., 3) LOCAL_NED m (the rotation's inverse is
+        its transpose)."""
+        return (np.asarray(enu_m, dtype=float) - self.offset_m) @ self.rotation
 
     def origin_in_mission(self) -> np.ndarray:
         """The vehicle's EKF origin in the mission frame, (3,) m."""
-        return self.ned_to_mission(np.zeros(3))
+        return self.offset_m.copy()
 
 
 def origin_offset_geodetic(bs_geodetic: Geodetic, offset_enu_m: np.ndarray) -> Geodetic:

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from swarm_isac.env import IsacCore, SafetyLimits, safe_waypoints
+from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links
@@ -88,6 +88,8 @@ class MissionRunner:
     # the mission
     def run(self) -> dict:
         """Fly the whole mission; returns its summary (see ``summarise_mission``)."""
+        if self._state != MissionState.created:
+            raise RuntimeError("MissionRunner.run: a runner flies one mission; make a new one")
         try:
             self._preflight()
             self._take_off()
@@ -177,7 +179,7 @@ class MissionRunner:
         core.reset(spec.seed, uav_positions=self._read_positions()[None])
         self.policy.reset(spec.seed)
         start = read_at = time.monotonic()
-        pending: dict | None = None
+        pending: tuple | None = None  # slot t's result, recorded once t+1's setpoints are out
         for t in range(1, spec.slots + 1):
             self._check_abort()
             obs = core.observation()
@@ -187,21 +189,22 @@ class MissionRunner:
             self._send(flown[0])
             self.latencies_s.append(time.monotonic() - read_at)
             if pending is not None:
-                self._emit(pending)
+                self._emit(*pending)
             deadline = start + t * spec.slot_wall_s
             if time.monotonic() > deadline:
                 self.missed_slots += 1
             self._sleep(deadline - time.monotonic())
+            read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
-            read_at = time.monotonic()
             result = core.step(positions[None], action.beams)
             self.interventions += n_int
             self._slot = t
-            pending = slot_record(self, result, n_int, read_at - start)
+            pending = (result, n_int, (read_at - start) * spec.time_scale)
         if pending is not None:
-            self._emit(pending)
+            self._emit(*pending)
 
-    def _emit(self, record: dict) -> None:
+    def _emit(self, result: SlotResult, interventions: int, time_s: float) -> None:
+        record = slot_record(self, result, interventions, time_s)
         self.records.append(record)
         if self.listener is not None:
             self.listener.on_slot(record)

@@ -1,7 +1,8 @@
 """Mission telemetry: the per-slot record, the summary, and the per-slot CSV.
 
 Records are JSON-ready (lists and floats; a non-finite number becomes None). SINRs are
-linear, with a dB copy for display; positions in the mission ENU frame, m.
+linear, with a dB copy for display; positions in the mission ENU frame, m; ``time_s`` is
+mission-clock seconds since tracking began (wall-clock seconds times the time scale).
 """
 
 from __future__ import annotations

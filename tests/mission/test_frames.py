@@ -3,16 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pymap3d
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarm_isac.mission.frames import (
-    VehicleFrame,
-    enu_to_geodetic,
-    geodetic_to_enu,
-    ned_to_enu_axes,
-    origin_offset_geodetic,
-)
+from swarm_isac.mission.frames import VehicleFrame, enu_to_geodetic, origin_offset_geodetic
 
 BS = (-35.363261, 149.165230, 584.0)
 coord = st.floats(-2000.0, 2000.0)
@@ -29,16 +24,20 @@ def test_mission_ned_round_trip(p, offset, lat, lon):
 
 
 @settings(max_examples=50, deadline=None)
-@given(point)
-def test_geodetic_round_trip(p):
-    assert np.allclose(geodetic_to_enu(enu_to_geodetic(np.array(p), BS), BS), p, atol=1e-6)
+@given(point, point)
+def test_frame_agrees_with_the_geodetic_route(ned, offset):
+    """NED -> (lat, lon, h) about the vehicle's origin -> ENU about the BS, by pymap3d."""
+    origin = origin_offset_geodetic(BS, np.array(offset))
+    lat, lon, h = pymap3d.ned2geodetic(*ned, *origin)
+    via_geodetic = np.array(pymap3d.geodetic2enu(lat, lon, h, *BS))
+    assert np.allclose(VehicleFrame(origin, BS).ned_to_mission(np.array(ned)), via_geodetic,
+                       atol=1e-5)  # fmt: skip
 
 
 def test_origin_at_the_bs_is_an_axis_swap():
     frame = VehicleFrame(BS, BS)
     ned = np.array([[10.0, 20.0, -30.0], [0.0, 0.0, 0.0]])
     assert np.allclose(frame.ned_to_mission(ned), [[20.0, 10.0, 30.0], [0.0, 0.0, 0.0]], atol=1e-6)
-    assert np.allclose(ned_to_enu_axes(ned_to_enu_axes(ned)), ned)
 
 
 def test_vehicle_origin_offset_places_its_frame():

@@ -62,6 +62,7 @@ class MavsdkLink:
     def __init__(self, connection: str) -> None:
         self.connection = connection
         self._sdk: Mavsdk | None = None
+        self._action: Action | None = None  # with _telemetry and _offboard, once connected
         self._state = VehicleState()
         self._lock = threading.Lock()
 
@@ -148,12 +149,14 @@ class MavsdkLink:
             return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
 
     def hold(self) -> None:
-        self._action.hold_async(lambda *_: None)
+        if self._action is not None:
+            self._action.hold_async(lambda *_: None)
 
     def return_home(self) -> None:
-        self._action.return_to_launch_async(lambda *_: None)
+        if self._action is not None:
+            self._action.return_to_launch_async(lambda *_: None)
 
     def close(self) -> None:
         if self._sdk is not None:
             self._sdk.destroy()
-            self._sdk = None
+            self._sdk, self._action = None, None
