@@ -83,6 +83,12 @@ def main() -> int:
         default=[8, 12, 16, 24, 32, 48, 64],
         help="swarm sizes tried for the largest swarm with no missed slot",
     )
+    parser.add_argument(
+        "--ramp-policy",
+        default="hover-mrt",
+        help="policy of the ramp (hover-mrt: hover-zf's power control is singular for "
+        "N >= 32 UAVs in a line)",
+    )
     parser.add_argument("--no-ramp", action="store_true")
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args()
@@ -105,7 +111,7 @@ def main() -> int:
     if not args.no_ramp:
         largest = 0
         for n in args.ramp:
-            r = row(n, fly(n, args.slots, args.policy))
+            r = row(n, fly(n, args.slots, args.ramp_policy))
             results["ramp"].append(r)
             ok = r["state"] == "completed" and r["missed_slots"] == 0
             print(

@@ -138,6 +138,8 @@ class StubVehicle:
 
     # flight
     def set_mode(self, name: str) -> None:
+        if name == self.mode:
+            return  # asking again for the current mode changes nothing
         self.mode, self.rtl_phase = name, ""
         self.target_velocity = None
         role = {v: k for k, v in ROLES[self.flavour].items()}.get(name)

@@ -19,6 +19,7 @@ return (``on_vehicle_lost``). Nothing a vehicle does (or fails to do) raises out
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 
@@ -32,9 +33,15 @@ from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
 from swarm_isac.mission.telemetry import slot_record, summarise_mission
 from swarm_isac.policies import make_policy
 
+LOG = logging.getLogger(__name__)
+
 
 class _Stop(Exception):
     """Leave the current phase for the return: an abort or a lost vehicle (return_all)."""
+
+
+class _Failure(Exception):
+    """The mission cannot go on (not a link's fault): the message is the reason."""
 
 
 class MissionRunner:
@@ -98,7 +105,7 @@ class MissionRunner:
             self._return(MissionState.completed, self._completion_reason())
         except _Stop as stop:
             self._return(MissionState.aborted, str(stop))
-        except LinkError as err:
+        except (LinkError, _Failure) as err:
             self._return(MissionState.failed, str(err))
         except Exception as err:  # noqa: BLE001 -- a mission never crashes its host
             self._return(MissionState.failed, f"internal error: {type(err).__name__}: {err}")
@@ -115,8 +122,15 @@ class MissionRunner:
 
     def _transition(self, state: MissionState, reason: str) -> None:
         self._state, self._reason = state, reason
+        self._notify("on_state", state, reason)
+
+    def _notify(self, method: str, *args) -> None:
+        """Tell the listener; a listener that raises is logged, never stops the mission."""
         if self.listener is not None:
-            self.listener.on_state(state, reason)
+            try:
+                getattr(self.listener, method)(*args)
+            except Exception:  # noqa: BLE001
+                LOG.exception("mission listener %s failed", method)
 
     def _preflight(self) -> None:
         spec = self.spec
@@ -183,7 +197,12 @@ class MissionRunner:
         for t in range(1, spec.slots + 1):
             self._check_abort()
             obs = core.observation()
-            action = self.policy.act(obs)
+            try:
+                action = self.policy.act(obs)
+            except Exception as err:  # noqa: BLE001 -- reported as the mission's reason
+                raise _Failure(
+                    f"policy {spec.policy} failed at slot {t}: {type(err).__name__}: {err}"
+                ) from None
             flown = safe_waypoints(obs.uav_positions, action.waypoints, self.limits)
             n_int = count_interventions(action.waypoints, flown)
             self._send(flown[0])
@@ -206,8 +225,7 @@ class MissionRunner:
     def _emit(self, result: SlotResult, interventions: int, time_s: float) -> None:
         record = slot_record(self, result, interventions, time_s)
         self.records.append(record)
-        if self.listener is not None:
-            self.listener.on_slot(record)
+        self._notify("on_slot", record)
 
     def _return(self, final: MissionState, reason: str) -> None:
         """Hold, then send every live vehicle home and wait (bounded) for it to land."""

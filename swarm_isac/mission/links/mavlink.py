@@ -267,9 +267,13 @@ class MavlinkLink:
             return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
 
     def hold(self) -> None:
-        self._setpoint = None
-        self._wanted_mode = ROLES[self.flavour]["hold"]
+        self._want_mode(ROLES[self.flavour]["hold"])
 
     def return_home(self) -> None:
+        self._want_mode(ROLES[self.flavour]["return"])
+
+    def _want_mode(self, name: str) -> None:
+        """Ask for mode ``name`` now; the keep-alive repeats it until the vehicle reports it."""
         self._setpoint = None
-        self._wanted_mode = ROLES[self.flavour]["return"]
+        self._wanted_mode = name
+        self._command(mavlink.MAV_CMD_DO_SET_MODE, *set_mode_params(self.flavour, name))
