@@ -106,7 +106,6 @@ class StubVehicle:
         self.last_setpoint = -math.inf
         self.last_setpoint_msg = None
         self.armed_at: float | None = None
-        self.rejected = 0
         self.last_command: tuple[tuple, int] = ((), 0)  # a resend is answered, not redone
         self.running = True
 
@@ -264,9 +263,7 @@ class StubVehicle:
     # input
     def handle(self, msg) -> None:
         kind = msg.get_type()
-        if kind == "BAD_DATA":
-            if "signature" in str(getattr(msg, "reason", "")):
-                self.rejected += 1
+        if kind == "BAD_DATA":  # garbage, or a message without our signature: ignored
             return
         target = getattr(msg, "target_system", None)
         if target not in (None, 0, self.mav.srcSystem):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.mission.helpers import SCALE, fly, stub_spec
+from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
 
 
 def kinematic_mean(n: int, **overrides) -> float:
@@ -37,3 +37,12 @@ def test_mavlink_mission_survives_packet_loss(stub_swarm):
     summary = fly(stub_spec(swarm.connection_strings, slots=20, position_tolerance_m=0.2))
     assert summary["state"] == "completed", summary["reason"]
     assert summary["slots_flown"] == 20
+
+
+def test_mavlink_link_flies_px4_offboard(stub_swarm):
+    """The pymavlink link tells PX4 by its heartbeat and flies it in OFFBOARD."""
+    swarm = stub_swarm(2, flavour="px4", speedup=SCALE)
+    rec = Recorder()
+    summary = fly(stub_spec(swarm.connection_strings, slots=20), rec)
+    assert summary["state"] == "completed", summary["reason"]
+    assert {v["mode"] for v in rec.records[-1]["vehicles"]} == {"OFFBOARD"}
