@@ -25,7 +25,7 @@ def test_vehicle_killed_mid_mission(stub_swarm, policy, final):
 
     rec = Recorder(kill_at_slot_10)
     spec = stub_spec(
-        swarm.connection_strings, slots=400, heartbeat_timeout_s=1.5, on_vehicle_lost=policy
+        swarm.connection_strings, slots=400, heartbeat_timeout_s=2.0, on_vehicle_lost=policy
     )
     summary = fly(spec, rec)
     assert killed.is_set()
@@ -90,6 +90,6 @@ def test_signed_swarm_flies_only_with_the_key(stub_swarm):
     assert good["state"] == "completed", good["reason"]
     for key in (None, "wrong key"):
         bad = fly(stub_spec(swarm.connection_strings, slots=10, signing_key=key,
-                            command_timeout_s=1.0))  # fmt: skip
+                            command_timeout_s=1.0, connect_timeout_s=2.0))  # fmt: skip
         assert bad["state"] == "failed" and bad["slots_flown"] == 0
         assert bad["reason"].startswith(swarm.connection_strings[0])

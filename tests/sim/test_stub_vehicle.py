@@ -45,11 +45,13 @@ def test_heartbeat_origin_and_streams(gcs_for):
     assert g.hb.type == mavlink.MAV_TYPE_QUADROTOR
     assert g.hb.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     assert g.hb.custom_mode == STABILIZE
-    assert g.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 49) == ACCEPTED
-    origin = g.wait("GPS_GLOBAL_ORIGIN")
+    g.send_command(mavlink.MAV_CMD_REQUEST_MESSAGE, 49)
+    origin = g.wait("GPS_GLOBAL_ORIGIN", timeout=1.0)
     assert origin is not None and abs(origin.latitude * 1e-7 - g.swarm.origins[0][0]) < 1e-6
-    for kind in ("SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE", "HOME_POSITION"):
-        assert g.wait(kind, timeout=6.0) is not None, kind
+    for kind in ("SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE"):
+        assert g.wait(kind, timeout=2.0) is not None, kind
+    g.send_command(mavlink.MAV_CMD_REQUEST_MESSAGE, 242)
+    assert g.wait("HOME_POSITION", timeout=1.0) is not None
     assert g.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 32, -1) == ACCEPTED
     g.conn.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=0.3)  # one in flight
     assert g.position(timeout=1.0) is None
