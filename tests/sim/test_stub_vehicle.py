@@ -162,3 +162,17 @@ def test_dies_mid_flight(stub_swarm):
         assert not swarm.alive(0)
     finally:
         g.close()
+
+
+def test_brake_holds_and_land_disarms(gcs_for):
+    g = gcs_for(speedup=20.0)
+    airborne(g, 10.0)
+    g.target(100.0, 0.0, -10.0)
+    assert g.wait("LOCAL_POSITION_NED", lambda m: m.x > 5.0, timeout=5.0) is not None
+    assert g.set_mode(17) == ACCEPTED  # BRAKE
+    stopped = g.wait("LOCAL_POSITION_NED", lambda m: abs(m.vx) < 1e-3, timeout=5.0)
+    assert stopped is not None and stopped.x < 100.0
+    assert g.command(mavlink.MAV_CMD_NAV_LAND) == ACCEPTED
+    assert g.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=20.0) is not None
+    landed = g.position()
+    assert abs(landed.x - stopped.x) < 0.05 and landed.z > -0.1
