@@ -55,8 +55,9 @@ class SystemConfig(BaseModel):
     bs_position_m: Vec3 = (0.0, 0.0, 0.0)
     bs_geodetic: Vec3 = Field(
         (-35.363261, 149.165230, 584.0),
-        description="where the mission frame's origin (the BS) is on the Earth: latitude deg, "
-        "longitude deg, WGS-84 height m (default: ArduPilot SITL's home, CMAC)",
+        description="where the BS (the mission frame's origin) is on the Earth: latitude deg, "
+        "longitude deg, altitude m on the datum of the vehicles' GPS_GLOBAL_ORIGIN (AMSL for "
+        "ArduPilot and PX4); default: ArduPilot SITL's home, CMAC",
     )
     n_uavs: int = Field(2, ge=1, le=64, description="number of UAVs N")
     uav_start_positions_m: list[Vec3] | None = Field(

@@ -1,10 +1,13 @@
 """Mission ENU <-> each vehicle's LOCAL_NED, through ECEF on the WGS-84 ellipsoid (SPEC.md frames).
 
 Mission frame: ENU (x east, y north, z up) in m, with the BS at ``bs_position_m``; the BS
-stands at ``bs_geodetic`` (lat deg, lon deg, WGS-84 height m). A vehicle's frame: LOCAL_NED
+stands at ``bs_geodetic`` (lat deg, lon deg, altitude m). A vehicle's frame: LOCAL_NED
 (x north, y east, z down) in m about its EKF origin, read from GPS_GLOBAL_ORIGIN (or
 HOME_POSITION). A point goes vehicle NED -> ECEF (about the vehicle's origin) -> ENU about
-the BS, with pymap3d on the WGS-84 ellipsoid; no flat-earth shortcuts.
+the BS, with pymap3d on the WGS-84 ellipsoid; no flat-earth shortcuts. Altitudes are taken
+as heights above the ellipsoid: the BS's and the vehicles' must share one datum (MAVLink's
+GPS_GLOBAL_ORIGIN altitude is AMSL, so give ``bs_geodetic`` in AMSL too; a constant geoid
+offset then cancels over a mission area).
 """
 
 from __future__ import annotations
