@@ -38,7 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--policy", required=True, help=f"policy ({', '.join(sorted(BASELINES))})")
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
-    parser.add_argument("--slots", type=positive_int, default=100, help="slots T (100)")
+    parser.add_argument(
+        "--slots", type=positive_int, help="slots T (default: the configuration's, 100)"
+    )
     parser.add_argument(
         "--time-scale", type=positive_float, default=1.0, help="mission/wall time factor (1)"
     )
@@ -89,13 +91,14 @@ def run(args: argparse.Namespace) -> int:
     from swarm_isac.mission.runner import MissionRunner
 
     n = len(args.vehicles)
-    cfg = load_config(args.config, [*args.sets, f"n_uavs={n}", f"slots={args.slots}"])
+    sets = [*args.sets, f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else [])
+    cfg = load_config(args.config, sets)
     spec = MissionSpec.parse(
         {
             "policy": args.policy,
             "vehicles": args.vehicles,
             "link": args.link,
-            "slots": args.slots,
+            "slots": cfg.slots,
             "slot_period_s": args.slot_period,
             "time_scale": args.time_scale,
             "config": cfg.model_dump(),
@@ -105,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             "signing_key": args.signing_key,
         }
     )
-    runner = MissionRunner(spec, ProgressLine(args.slots))
+    runner = MissionRunner(spec, ProgressLine(spec.slots))
     out = args.out or Path("runs") / f"mission-{args.policy}"
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {}

@@ -87,3 +87,38 @@ def test_abort_from_another_thread():
     assert runner.state == MissionState.aborted and "operator says stop" in runner.reason
     assert [s for s, _ in rec.states][-2:] == [MissionState.returning, MissionState.aborted]
     assert 0 < runner.slot < 10000
+
+
+class Reckless:
+    """Sends every UAV into the ground at one point far outside the geofence."""
+
+    name = "reckless"
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def reset(self, seed=None):
+        self.inner.reset(seed)
+
+    def act(self, obs):
+        from swarm_isac.env import Action
+
+        action = self.inner.act(obs)
+        return Action(np.full_like(action.waypoints, [5000.0, 0.0, -50.0]), action.beams)
+
+
+def test_the_safety_filter_overrides_a_reckless_policy():
+    spec = MissionSpec(policy="hover-zf", vehicles=["kinematic"] * 3, link="kinematic",
+                       slots=60, time_scale=1e5, geofence_max_m=(200.0, 200.0, 150.0))  # fmt: skip
+    runner = MissionRunner(spec)
+    runner.policy = Reckless(runner.policy)
+    summary = runner.run()
+    assert summary["state"] == "completed"
+    assert summary["safety_interventions"] == 3 * 60
+    path = np.array([r["uav_positions"] for r in runner.records])  # (T, N, 3)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=-1)
+    assert steps.max() <= runner.cfg.max_step_m + 1e-6
+    gaps = np.linalg.norm(path[:, :, None] - path[:, None], axis=-1)[:, *np.triu_indices(3, 1)]
+    assert gaps.min() >= runner.cfg.min_separation_m - 1e-6
+    assert path[..., 2].min() >= runner.cfg.altitude_floor_m - 1e-6
+    assert path[..., 0].max() <= 200.0 + 1e-6 and path[..., 0].max() > 190.0
