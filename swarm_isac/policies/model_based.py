@@ -63,7 +63,9 @@ def min_power_allocation(
         cross + echo[:, :, :n] - e0[:, :, None]
     )
     rhs = sinr_target * (cfg.noise_w + cfg.power_w * e0)
-    p_uav = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+    # pinv, not solve: with many UAVs a ZF beam can have almost no gain at its own UAV, and
+    # the system turns singular; such an env then fails the feasibility check below
+    p_uav = (np.linalg.pinv(lhs) @ rhs[..., None])[..., 0]
     feasible = np.all(p_uav >= 0, axis=-1) & (p_uav.sum(axis=-1) < cfg.power_w)
     even = np.full_like(p_uav, cfg.power_w / (n + 1))
     p_uav = np.where(feasible[:, None], p_uav, even)

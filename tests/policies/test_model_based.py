@@ -63,3 +63,12 @@ def test_registry(cfg):
         assert isinstance(make_policy(name, cfg, 0), Policy)
     with pytest.raises(UnknownPolicyError, match="known: hover-mrt, hover-zf, random"):
         make_policy("nope", cfg)
+
+
+def test_zero_forcing_with_a_large_swarm_does_not_raise():
+    """32 UAVs in a line make the power-control system singular; the policy falls back to an
+    even power split instead of raising."""
+    cfg = SystemConfig(n_uavs=32)
+    obs = IsacCore(cfg, batch=1, seed=0).reset(0)
+    act = make_policy("hover-zf", cfg).act(obs)
+    assert np.all(np.isfinite(act.beams))
