@@ -10,9 +10,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.plots import plot_run
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
-from swarm_isac.policies import BASELINES, make_policy
+from swarm_isac.policies import BASELINES, Policy, make_policy
 
 
 def positive_int(text: str) -> int:
@@ -47,23 +48,31 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     policy = make_policy(args.policy, cfg, args.seed)
     out = args.out or Path("runs") / f"simulate-{args.policy}"
+    return run_and_report(policy, args.policy, cfg, args, out)
+
+
+def run_and_report(
+    policy: Policy, label: str, cfg: SystemConfig, args: argparse.Namespace, out: Path
+) -> int:
+    """Roll ``policy`` out for ``args.episodes`` episodes and write CSV, summary and plots
+    into ``out`` (shared by ``simulate`` and ``evaluate``)."""
     out.mkdir(parents=True, exist_ok=True)
     with tqdm(
         total=cfg.slots,
-        desc=f"{args.policy} x{args.episodes}",
+        desc=f"{label} x{args.episodes}",
         unit="slot",
         file=sys.stderr,
         disable=None,
     ) as bar:
         records = rollout(policy, cfg, args.episodes, args.seed, on_slot=lambda _: bar.update())
-    summary = summarise(records, cfg, args.policy, args.seed)
+    summary = summarise(records, cfg, label, args.seed)
     write_slots_csv(records, out / "slots.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cfg.save(out / "config.yaml")
-    plots = [] if args.no_plots else plot_run(records, cfg, out, args.policy)
+    plots = [] if args.no_plots else plot_run(records, cfg, out, label)
     lo, hi = summary["mean_pcrb_trace_ci95"]
     print(
-        f"{args.policy}: mean trace(PCRB) {summary['mean_pcrb_trace']:.4g} "
+        f"{label}: mean trace(PCRB) {summary['mean_pcrb_trace']:.4g} "
         f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
         f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
     )

@@ -1,8 +1,9 @@
-"""What acts: model-based baselines, random, (later) learned actors -- one ``Policy`` protocol."""
+"""What acts: model-based baselines, random, learned actors -- one ``Policy`` protocol."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 from swarm_isac.config import SystemConfig
 from swarm_isac.policies.base import Policy
@@ -29,11 +30,56 @@ def make_policy(name: str, cfg: SystemConfig, seed: int | None = None) -> Policy
     return factory(cfg, seed)
 
 
+SHIPPED_DIR = Path(__file__).resolve().parents[2] / "policies"
+
+
+def resolve_learned(name: str) -> Path | None:
+    """The checkpoint file or shipped folder that ``name`` refers to, or None.
+
+    A path to a file or folder is taken as is; otherwise ``policies/<name>/`` (relative to
+    the working directory, then to the source tree) if it holds ``manifest.json``.
+    """
+    path = Path(name)
+    if path.is_file() or (path.is_dir() and (path / "manifest.json").is_file()):
+        return path
+    for root in (Path("policies"), SHIPPED_DIR):
+        if (root / name / "manifest.json").is_file():
+            return root / name
+    return None
+
+
+def shipped_names() -> list[str]:
+    """Names of the shipped policies (folders under ``policies/`` with a manifest)."""
+    return sorted(p.parent.name for p in SHIPPED_DIR.glob("*/manifest.json"))
+
+
+def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) -> Policy:
+    """A policy by baseline name, shipped policy name or checkpoint path.
+
+    cfg: the system to act in (default: the paper's for a baseline, the trained one for a
+    learned policy). Learned policies are loaded with torch; the baselines are not.
+    """
+    if name in BASELINES:
+        return make_policy(name, cfg or SystemConfig(), seed)
+    path = resolve_learned(name)
+    if path is None:
+        known = ", ".join([*sorted(BASELINES), *shipped_names()])
+        raise UnknownPolicyError(
+            f"policy: {name!r} is no baseline, shipped policy or checkpoint file; known: {known}"
+        )
+    from swarm_isac.policies.learned import load_learned
+
+    return load_learned(path, name, cfg)
+
+
 __all__ = [
     "BASELINES",
     "HoverPolicy",
     "Policy",
     "RandomPolicy",
     "UnknownPolicyError",
+    "load",
     "make_policy",
+    "resolve_learned",
+    "shipped_names",
 ]

@@ -1,0 +1,51 @@
+"""``swarm-isac evaluate``: score a learned or baseline policy, as ``simulate`` does."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.cli.simulate_cmd import positive_int, run_and_report
+from swarm_isac.config import build_config, parse_override
+from swarm_isac.policies import BASELINES, load, resolve_learned
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "evaluate",
+        help="evaluate a checkpoint, shipped policy or baseline for K episodes",
+        description="Run K episodes with deterministic actions (the Gaussian mean of each "
+        "learned actor) and write what simulate writes: OUT/slots.csv, OUT/summary.json "
+        "(mean trace(PCRB) with a 95%% CI, violation rate, mean return) and the plots. "
+        "A learned policy acts in the system it was trained for unless --config is given; "
+        "--set overrides either.",
+    )
+    parser.add_argument(
+        "--policy",
+        required=True,
+        help="checkpoint file, shipped policy name (a folder under policies/ with "
+        f"manifest.json) or baseline ({', '.join(sorted(BASELINES))})",
+    )
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes K (20)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    parser.add_argument("--out", type=Path, help="output folder (runs/evaluate-NAME)")
+    parser.add_argument("--json", action="store_true", help="print the summary as the last line")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    add_config_options(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    learned = None if args.policy in BASELINES else resolve_learned(args.policy)
+    if learned is not None and args.config is None:
+        from swarm_isac.policies.learned import trained_config
+
+        overrides = dict(parse_override(s) for s in args.sets)
+        cfg = build_config(trained_config(learned).model_dump(), overrides)
+    else:
+        cfg = config_from_args(args)
+    policy = load(args.policy, cfg, args.seed)
+    label = Path(args.policy).stem if learned is not None and learned.is_file() else args.policy
+    out = args.out or Path("runs") / f"evaluate-{Path(label).name}"
+    return run_and_report(policy, args.policy, cfg, args, out)

@@ -1,0 +1,91 @@
+"""``swarm-isac train``: HAPPO / C-HAPPO and its ablations on the paper's system."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from swarm_isac.cli.common import UserError, add_config_options, config_from_args
+from swarm_isac.cli.simulate_cmd import positive_int
+from swarm_isac.config import METHODS, TrainingConfig, build_config, build_training_config
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "train",
+        help="train c-happo, happo or an ablation (ncl, nkr, nqr); checkpoints and metrics",
+        description="Train the UAV and BS actors with HAPPO. Methods: c-happo (curriculum + "
+        "Kronecker + QR), happo (none), ncl / nkr / nqr (c-happo without curriculum / "
+        "Kronecker / QR). Each episode plays T slots in each of n_envs parallel envs, then "
+        "one update. Writes OUT/metrics.csv (one row per episode), OUT/tensorboard/ and "
+        "OUT/checkpoint.pt (every checkpoint_every episodes, at the end and on Ctrl-C).",
+    )
+    parser.add_argument("--method", choices=list(METHODS), default="c-happo", help="(c-happo)")
+    parser.add_argument("--episodes", type=positive_int, default=240, help="episodes (240)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    parser.add_argument("--out", type=Path, help="run folder (runs/train-METHOD-sSEED)")
+    parser.add_argument(
+        "--hp",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one training hyper-parameter (repeatable), e.g. --hp lr=3e-4; keys: "
+        + ", ".join(k for k in TrainingConfig.model_fields if k != "method"),
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue OUT/checkpoint.pt up to --episodes, with the run's stored settings",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_options(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
+    from swarm_isac.policies.checkpoint import load_checkpoint
+
+    out = args.out or Path("runs") / f"train-{args.method}-s{args.seed}"
+    if args.resume:
+        if args.config or args.sets or args.hp:
+            raise UserError("--resume uses the run's stored settings: drop --config/--set/--hp")
+        path = out / "checkpoint.pt"
+        if not path.is_file():
+            raise UserError(f"--resume: no checkpoint at {path}")
+        data = load_checkpoint(path)
+        tcfg = TrainingConfig.model_validate(data["training_config"])
+        if tcfg.method != args.method or data["seed"] != args.seed:
+            raise UserError(
+                f"--resume: {path} is a {tcfg.method} run with seed {data['seed']}, not "
+                f"{args.method} with seed {args.seed}"
+            )
+        cfg = build_config(data["system_config"])
+    else:
+        cfg = config_from_args(args)
+        tcfg = build_training_config(args.method, args.hp)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg.save(out / "config.yaml")
+    (out / "training.yaml").write_text(
+        "\n".join(f"{k}: {v}" for k, v in tcfg.model_dump().items()) + "\n"
+    )
+    rows = train(
+        isac_env(cfg, tcfg),
+        tcfg,
+        args.episodes,
+        args.seed,
+        out=out,
+        resume=args.resume,
+        curriculum=isac_curriculum(cfg, tcfg),
+        system_cfg=cfg,
+        progress=not args.no_progress,
+    )
+    last = rows[-1]
+    print(
+        f"{args.method} seed {args.seed}: {len(rows)} episodes, last return "
+        f"{last['return']:.4g}, trace(PCRB) {last['pcrb_trace']:.4g}, violation rate "
+        f"{last['violation_rate']:.1%}, level {int(last['level'])}, "
+        f"{last['wall_s']:.0f} s this session"
+    )
+    print(f"wrote {out / 'metrics.csv'}, {out / 'checkpoint.pt'}, {out / 'tensorboard'}")
+    return 0

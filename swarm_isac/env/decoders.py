@@ -1,0 +1,104 @@
+"""Action decoding (eq. Action as SPEC.md reads it): raw actor outputs -> waypoints and beams.
+
+UAV agent: a raw vector a in R^3 is mapped radially into the unit ball and scaled by
+Delta u_max (the speed mapping), then the waypoints pass ``safe_waypoints`` (speed clip,
+collision-avoidance projection, altitude floor).
+
+BS agent: either Kronecker factors (eq. Kronecker, rank r) or the raw beam matrix W (NKR,
+HAPPO); then optionally QR (eq. QR: W = Q diag(|diag R|)); the environment core applies the
+power normalisation sqrt(P) W / ||W||_F (eq. OptimizationProblemd).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_isac.env.safety import SafetyLimits, safe_waypoints
+from swarm_isac.isac import normalise_power
+
+
+def speed_mapping(raw: np.ndarray, max_step_m: float) -> np.ndarray:
+    """Map raw UAV actions (B, N, 3) to displacements with ||Delta u|| <= max_step_m (m).
+
+    Points inside the unit ball scale linearly; points outside are projected radially onto
+    its surface, so the nominal action range [-1, 1]^3 covers the whole Delta u_max ball.
+    """
+    norm = np.linalg.norm(raw, axis=-1, keepdims=True)
+    return max_step_m * raw / np.maximum(norm, 1.0)
+
+
+def decode_waypoints(
+    previous: np.ndarray, raw: np.ndarray, limits: SafetyLimits
+) -> np.ndarray:
+    """Next UAV positions (B, N, 3) m from the previous positions and raw actions (B, N, 3)."""
+    return safe_waypoints(previous, previous + speed_mapping(raw, limits.max_step_m), limits)
+
+
+def kronecker_beams(factors: np.ndarray, mx: int, my: int, n_beams: int, rank: int) -> np.ndarray:
+    """Eq. Kronecker: w_j = sum_{k=1}^r u_{jk} (x) v_{jk}, u in C^Mx, v in C^My.
+
+    factors: (B, 2 (Mx + My) n_beams r) real, read as [real parts, imaginary parts], each
+    (n_beams, r, Mx + My) with u first. Returns W, shape (B, Mx My, n_beams) complex; column
+    order as the beam matrix's, [w_1..w_N, w_0].
+    """
+    b = factors.shape[0]
+    half = factors.reshape(b, 2, n_beams, rank, mx + my)
+    z = half[:, 0] + 1j * half[:, 1]
+    u, v = z[..., :mx], z[..., mx:]
+    w = np.einsum("bjkx,bjky->bjxy", u, v).reshape(b, n_beams, mx * my)
+    return np.swapaxes(w, 1, 2)
+
+
+def qr_beams(beams: np.ndarray) -> np.ndarray:
+    """Eq. QR: W = W_Q W_R; returns W_Q diag(|diag W_R|), shape (B, M, K) for W (B, M, K).
+
+    The columns are orthogonal (interference between beams suppressed) and beam j keeps the
+    power |R_jj|^2 that the decomposition assigns it. Needs M >= K.
+    """
+    q, r = np.linalg.qr(beams)
+    return q * np.abs(np.diagonal(r, axis1=-2, axis2=-1))[:, None, :]
+
+
+def raw_beams(values: np.ndarray, m: int, n_beams: int) -> np.ndarray:
+    """NKR/HAPPO: the actor outputs W directly, (B, 2 M n_beams) -> (B, M, n_beams) complex,
+    [real parts, imaginary parts] each (M, n_beams)."""
+    half = values.reshape(values.shape[0], 2, m, n_beams)
+    return half[:, 0] + 1j * half[:, 1]
+
+
+@dataclass(frozen=True)
+class BeamDecoder:
+    """The BS action decoder of one method: Kronecker (rank r) or raw W, then QR or not.
+
+    mx, my: array size; n_beams: N + 1; power_w: P.
+    """
+
+    mx: int
+    my: int
+    n_beams: int
+    kronecker: bool
+    qr: bool
+    rank: int
+    power_w: float
+
+    @property
+    def action_dim(self) -> int:
+        """Length of the BS actor's output: 2 (Mx + My)(N+1) r or 2 M (N+1) reals."""
+        if self.kronecker:
+            return 2 * (self.mx + self.my) * self.n_beams * self.rank
+        return 2 * self.mx * self.my * self.n_beams
+
+    def __call__(self, raw: np.ndarray) -> np.ndarray:
+        """Raw BS actions (B, action_dim) -> power-normalised beams (B, M, N+1) complex."""
+        if raw.shape[-1] != self.action_dim:
+            raise ValueError(f"BS action: expected {self.action_dim} values, got {raw.shape[-1]}")
+        raw = np.asarray(raw, dtype=float)
+        if self.kronecker:
+            w = kronecker_beams(raw, self.mx, self.my, self.n_beams, self.rank)
+        else:
+            w = raw_beams(raw, self.mx * self.my, self.n_beams)
+        if self.qr:
+            w = qr_beams(w)
+        return normalise_power(w, self.power_w)

@@ -1,0 +1,94 @@
+"""The batched multi-agent environment used for training: B synchronous episodes of T slots.
+
+Agents ``uav_0 .. uav_{N-1}`` and ``bs``; every agent's observation is eq. Observation, the
+critic's input eq. State (``env.features``). Raw actions are decoded by ``env.decoders``
+(speed mapping + safety projection; Kronecker / raw W, QR, power normalisation) and played
+by ``IsacCore``. All B episodes have the same length T, so an episode ends for all of them
+at once and the caller starts the next one with ``reset(seed)`` (one seed for the batch;
+the core spawns independent fading and measurement streams from it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.env.core import IsacCore, Observation, safety_limits
+from swarm_isac.env.decoders import BeamDecoder, decode_waypoints
+from swarm_isac.env.features import observation_dim, observation_vector, state_dim, state_vector
+from swarm_isac.env.safety import SafetyLimits
+
+
+def agent_names(n_uavs: int) -> list[str]:
+    """['uav_0', .., 'uav_{N-1}', 'bs']: the UAV agents first, the BS agent last."""
+    return [f"uav_{n}" for n in range(n_uavs)] + ["bs"]
+
+
+def decode_actions(
+    obs: Observation, actions: list[np.ndarray], limits: SafetyLimits, decoder: BeamDecoder
+) -> tuple[np.ndarray, np.ndarray]:
+    """Raw per-agent actions [uav_0 (B, 3), .., bs (B, D)] -> (safe waypoints (B, N, 3) m,
+    power-normalised beams (B, M, N+1)). Training and the learned policy both decode here."""
+    raw_uav = np.stack(actions[:-1], axis=1).astype(float)
+    return decode_waypoints(obs.uav_positions, raw_uav, limits), decoder(actions[-1])
+
+
+def beam_decoder(cfg: SystemConfig, kronecker: bool, qr: bool, rank: int) -> BeamDecoder:
+    """The BS decoder for this system and method flags."""
+    return BeamDecoder(cfg.mx, cfg.my, cfg.n_uavs + 1, kronecker, qr, rank, cfg.power_w)
+
+
+class IsacVectorEnv:
+    """B environments of the paper's system, one observation/action array per agent.
+
+    obs: list over agents of (B, 4N + 7) float32; state: (B, 4N + 8) float32; actions: list
+    over agents of (B, 3) for each UAV and (B, decoder.action_dim) for the BS; reward (B,).
+    """
+
+    def __init__(self, cfg: SystemConfig, n_envs: int, decoder: BeamDecoder) -> None:
+        self.n_envs = n_envs
+        self.decoder = decoder
+        self.agents = agent_names(cfg.n_uavs)
+        n = cfg.n_uavs
+        self.obs_dims = [observation_dim(n)] * (n + 1)
+        self.act_dims = [3] * n + [decoder.action_dim]
+        self.state_dim = state_dim(n)
+        self.set_config(cfg)
+
+    def set_config(self, cfg: SystemConfig) -> None:
+        """Use ``cfg`` from the next ``reset`` on (the curriculum changes gamma_min and kappas).
+
+        The array, N and T must stay those the decoder and the networks were built for.
+        """
+        if cfg.n_uavs + 1 != self.decoder.n_beams or (cfg.mx, cfg.my) != (
+            self.decoder.mx,
+            self.decoder.my,
+        ):
+            raise ValueError("set_config: n_uavs, mx and my cannot change during training")
+        self.cfg = cfg
+        self.episode_length = cfg.slots
+        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
+        self.limits = safety_limits(cfg)
+        self.core = IsacCore(cfg, batch=self.n_envs, seed=None)
+
+    def _vectors(self, obs: Observation) -> tuple[list[np.ndarray], np.ndarray]:
+        o = observation_vector(obs, self.bs)
+        s = state_vector(obs, self.core.truth, self.bs, self.cfg.slots)
+        return [o] * len(self.agents), s
+
+    def reset(self, seed: int | None) -> tuple[list[np.ndarray], np.ndarray]:
+        """Start B new episodes; returns (per-agent observations, global state)."""
+        self._obs = self.core.reset(seed)
+        return self._vectors(self._obs)
+
+    def step(
+        self, actions: list[np.ndarray]
+    ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, bool, dict[str, np.ndarray]]:
+        """Play one slot. Returns (observations, state, reward (B,), done, info) with info
+        ``pcrb_trace`` (B,) rho_t and ``violation_rate`` (B,) share of UAVs under gamma_min."""
+        waypoints, beams = decode_actions(self._obs, actions, self.limits, self.decoder)
+        res = self.core.step(waypoints, beams)
+        self._obs = self.core.observation()
+        obs, state = self._vectors(self._obs)
+        info = {"pcrb_trace": res.pcrb_trace, "violation_rate": res.violations.mean(axis=1)}
+        return obs, state, res.reward, res.done, info

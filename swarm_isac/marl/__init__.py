@@ -1,0 +1,1 @@
+"""Training only: HAPPO and its C-HAPPO variants, rollouts, curriculum, checkpoints."""

@@ -1,0 +1,42 @@
+"""The PettingZoo wrapper and the training vector env."""
+
+import numpy as np
+from pettingzoo.test import parallel_api_test
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.env import parallel_env
+from swarm_isac.env.features import observation_dim, state_dim
+from swarm_isac.env.vector import IsacVectorEnv, beam_decoder
+
+
+def test_parallel_api():
+    parallel_api_test(parallel_env(slots=12), num_cycles=30)
+
+
+def test_agents_spaces_and_truncation():
+    env = parallel_env(n_uavs=3, slots=4, kronecker=False)
+    obs, _ = env.reset(seed=1)
+    assert env.agents == ["uav_0", "uav_1", "uav_2", "bs"]
+    assert env.observation_space("bs").shape == (observation_dim(3),)
+    assert env.action_space("bs").shape == (2 * 64 * 4,)
+    assert env.state().shape == (state_dim(3),)
+    for t in range(4):
+        acts = {a: env.action_space(a).sample() for a in env.agents}
+        obs, rew, term, trunc, info = env.step(acts)
+        assert set(rew) == {"uav_0", "uav_1", "uav_2", "bs"}
+        assert len(set(rew.values())) == 1  # team reward
+        assert all(trunc.values()) == (t == 3)
+    assert env.agents == []
+
+
+def test_vector_env_reward_is_core_reward_and_seeded():
+    cfg = SystemConfig(slots=5)
+    env = IsacVectorEnv(cfg, 3, beam_decoder(cfg, True, True, 2))
+    rng = np.random.default_rng(0)
+    acts = [rng.standard_normal((5, 3, d)) for d in env.act_dims]
+    runs = []
+    for _ in range(2):
+        env.reset(7)
+        runs.append([env.step([a[t] for a in acts])[2] for t in range(5)])
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.all(np.isfinite(runs[0]))
