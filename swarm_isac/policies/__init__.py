@@ -7,12 +7,14 @@ from pathlib import Path
 
 from swarm_isac.config import SystemConfig
 from swarm_isac.policies.base import Policy
+from swarm_isac.policies.ga import GeneticPolicy
 from swarm_isac.policies.model_based import HoverPolicy, RandomPolicy
 
 BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-mrt": lambda cfg, seed: HoverPolicy(cfg, "mrt"),
     "hover-zf": lambda cfg, seed: HoverPolicy(cfg, "zf"),
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
+    "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }
 
 
@@ -74,6 +76,7 @@ def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) ->
 
 __all__ = [
     "BASELINES",
+    "GeneticPolicy",
     "HoverPolicy",
     "Policy",
     "RandomPolicy",

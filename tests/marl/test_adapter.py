@@ -1,0 +1,21 @@
+"""The external-env adapter on mpe2's simple_spread (continuous actions)."""
+
+import numpy as np
+import pytest
+
+from swarm_isac.config import build_training_config
+from swarm_isac.marl.adapter import ParallelEnvAdapter
+from swarm_isac.marl.trainer import train
+
+simple_spread_v3 = pytest.importorskip("mpe2.simple_spread_v3")
+
+
+def test_adapter_shapes_and_training_runs():
+    env = ParallelEnvAdapter(
+        lambda: simple_spread_v3.parallel_env(continuous_actions=True, max_cycles=5), 2
+    )
+    obs, state = env.reset(0)
+    assert len(obs) == 3 and obs[0].shape == (2, 18) and state.shape == (2, env.state_dim)
+    tcfg = build_training_config("happo", ["hidden_sizes=[16]", "n_envs=2"])
+    rows = train(env, tcfg, 2, seed=0, progress=False)
+    assert len(rows) == 2 and np.isfinite(rows[-1]["return"])
