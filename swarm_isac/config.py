@@ -266,15 +266,17 @@ def load_config(path: str | Path | None = None, sets: list[str] | None = None) -
 
 # --- training: the paper's Table CHAPPOParameters and the method presets ---
 #
-# From the table: 5 parallel environments, mini-batch = those 5 episodes, 2 hidden layers of
-# 512, learning rate 1e-4, gamma 0.99, lambda_s = 1 and lambda_c = 5 (system config), R_min =
-# -800, L = 2, the reduced grading set R_1 and Kronecker rank r = 2.
+# From the table: 5 parallel environments, mini-batch 5 (read as B of eq. CriticUpdate: one
+# update uses the 5 episodes x T slots just played), 2 hidden layers of 512, learning rate
+# 1e-4, gamma 0.99, lambda_s = 1 and lambda_c = 5 (system config), R_min = -800, L = 2, the
+# reduced grading set R_1 and Kronecker rank r = 2.
 #
-# Not given by the paper, chosen here (override with ``--hp key=value``): GAE lambda 0.95,
-# 5 PPO epochs per episode over 1 mini-batch (the 5 x T samples of the episode), clip 0.2,
-# entropy coefficient 0, gradient-norm clip 0.5, Huber value loss with delta 10, value
-# normalisation and per-batch advantage normalisation on, initial log-std -0.5, tanh
-# activations, Adam (eps 1e-5), one torch thread (deterministic and fast at this size).
+# Not given by the paper, chosen here (override with ``--hp key=value``): GAE lambda 0.95;
+# 10 PPO epochs over that batch, each split into 4 SGD mini-batches; clip 0.2; entropy
+# coefficient 0; gradient-norm clip 0.5; Huber value loss with delta 10; value normalisation
+# and per-batch advantage normalisation on; initial log-std -1.6 (std 0.2: with std 1 the
+# 192 beam factors are pure noise and nothing is learnt in 240 episodes); tanh activations;
+# Adam (eps 1e-5); one torch thread (deterministic, and fastest at this size).
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr"]
 
@@ -308,15 +310,15 @@ class TrainingConfig(BaseModel):
     lr: float = Field(1e-4, gt=0, le=1.0, description="Adam learning rate, actors and critic")
     gamma: float = Field(0.99, ge=0, le=1, description="reward discount factor")
     gae_lambda: float = Field(0.95, ge=0, le=1, description="GAE lambda")
-    ppo_epochs: int = Field(5, ge=1, le=100, description="passes over each episode's batch")
-    num_minibatches: int = Field(1, ge=1, le=1024, description="mini-batches per pass")
+    ppo_epochs: int = Field(10, ge=1, le=100, description="passes over each episode's batch")
+    num_minibatches: int = Field(4, ge=1, le=1024, description="SGD mini-batches per pass")
     clip_eps: float = Field(0.2, gt=0, lt=1, description="PPO clip epsilon")
     entropy_coef: float = Field(0.0, ge=0, description="entropy bonus weight")
     max_grad_norm: float = Field(0.5, gt=0, description="gradient-norm clip")
     huber_delta: float = Field(10.0, gt=0, description="Huber value-loss delta")
     value_norm: bool = Field(True, description="normalise value targets (running mean/std)")
     adv_norm: bool = Field(True, description="normalise advantages per batch")
-    log_std_init: float = Field(-0.5, ge=-10, le=2, description="initial Gaussian log-std")
+    log_std_init: float = Field(-1.6, ge=-10, le=2, description="initial Gaussian log-std")
     kronecker_rank: int = Field(2, ge=1, le=16, description="Kronecker rank r")
     curriculum_levels: int = Field(2, ge=1, le=100, description="curriculum L")
     curriculum_r_min: float = Field(-800.0, description="advance when episode return > R_min")
