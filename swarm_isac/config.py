@@ -272,7 +272,9 @@ def load_config(path: str | Path | None = None, sets: list[str] | None = None) -
 # reduced grading set R_1 and Kronecker rank r = 2.
 #
 # Not given by the paper, chosen here (override with ``--hp key=value``): GAE lambda 0.95;
-# 10 PPO epochs over that batch, each split into 4 SGD mini-batches; clip 0.2; entropy
+# 10 PPO epochs over that batch, each split into 4 SGD mini-batches, an agent's epochs stopped
+# early once its approx-KL passes 0.03 (without it the product of ratios that weights the
+# later agents explodes within a few dozen episodes); clip 0.2; entropy
 # coefficient 0; gradient-norm clip 0.5; Huber value loss with delta 10; value normalisation
 # and per-batch advantage normalisation on; initial log-std -1.6 (std 0.2: with std 1 the
 # 192 beam factors are pure noise and nothing is learnt in 240 episodes); tanh activations;
@@ -313,6 +315,9 @@ class TrainingConfig(BaseModel):
     ppo_epochs: int = Field(10, ge=1, le=100, description="passes over each episode's batch")
     num_minibatches: int = Field(4, ge=1, le=1024, description="SGD mini-batches per pass")
     clip_eps: float = Field(0.2, gt=0, lt=1, description="PPO clip epsilon")
+    target_kl: float | None = Field(
+        0.03, gt=0, description="stop an agent's epochs once its approx-KL exceeds this"
+    )
     entropy_coef: float = Field(0.0, ge=0, description="entropy bonus weight")
     max_grad_norm: float = Field(0.5, gt=0, description="gradient-norm clip")
     huber_delta: float = Field(10.0, gt=0, description="Huber value-loss delta")

@@ -22,6 +22,10 @@ from swarm_isac.marl.networks import Critic, ValueNorm
 from swarm_isac.policies.actor import Actor
 
 
+class TrainingDiverged(ValueError):
+    """A loss became non-finite (printed as one line by the CLI)."""
+
+
 @dataclass
 class Rollout:
     """One episode of B environments: obs[i] (T, B, d_i), actions[i] (T, B, a_i),
@@ -91,7 +95,8 @@ def update_actor(
     gen: torch.Generator,
 ) -> dict[str, float]:
     """PPO epochs of one agent on its clipped surrogate; obs (S, d), actions (S, a), the rest
-    (S,). Returns approx-KL (last mini-batch), clip fraction and entropy."""
+    (S,). Stops after the epoch in which approx-KL exceeds ``cfg.target_kl`` (CleanRL's
+    flag). Returns approx-KL (last mini-batch), clip fraction and entropy."""
     clip_fracs, approx_kl, entropy = [], 0.0, 0.0
     for _ in range(cfg.ppo_epochs):
         for idx in _minibatches(obs.shape[0], cfg.num_minibatches, gen):
@@ -99,6 +104,10 @@ def update_actor(
             logp = dist.log_prob(actions[idx]).sum(-1)
             loss, ratio = clipped_surrogate(logp, logp_old[idx], weighted_adv[idx], cfg.clip_eps)
             ent = dist.entropy().sum(-1).mean()
+            if not torch.isfinite(loss):
+                raise TrainingDiverged(
+                    "training diverged (non-finite actor loss); try a smaller lr or target_kl"
+                )
             opt.zero_grad()
             (loss - cfg.entropy_coef * ent).backward()
             nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
@@ -108,6 +117,8 @@ def update_actor(
                 approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
                 clip_fracs.append(float(((ratio - 1).abs() > cfg.clip_eps).float().mean()))
                 entropy = float(ent)
+        if cfg.target_kl is not None and approx_kl > cfg.target_kl:
+            break
     return {"approx_kl": approx_kl, "clip_frac": float(np.mean(clip_fracs)), "entropy": entropy}
 
 
