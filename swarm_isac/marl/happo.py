@@ -80,6 +80,11 @@ def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> float:
     return float("nan") if var == 0 else float(1 - (target - pred).var() / var)
 
 
+def flat(x: torch.Tensor) -> torch.Tensor:
+    """[T, B, ...] -> [T*B, ...]."""
+    return x.reshape(-1, *x.shape[2:])
+
+
 def _minibatches(n: int, count: int, gen: torch.Generator) -> list[torch.Tensor]:
     return list(torch.randperm(n, generator=gen).chunk(count))
 
@@ -188,7 +193,6 @@ def happo_update(
     """One HAPPO update from an episode; returns the logged statistics (approx-KL and clip
     fraction averaged over agents, value loss, explained variance)."""
     advantages, returns = gae(batch.rewards, batch.values, cfg.gamma, cfg.gae_lambda)
-    flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731  [T, B, ...] -> [T*B, ...]
     adv = flat(advantages)
     if cfg.adv_norm:
         adv = (adv - adv.mean()) / (adv.std() + 1e-8)

@@ -90,7 +90,9 @@ class Learner:
             rec["r"].append(torch.as_tensor(reward, dtype=torch.float32))
             for k, val in info.items():
                 infos.setdefault(k, []).append(np.asarray(val))
-        per_agent = lambda key: [torch.stack(x) for x in zip(*rec[key], strict=True)]  # noqa: E731
+        def per_agent(key: str) -> list[torch.Tensor]:
+            return [torch.stack(x) for x in zip(*rec[key], strict=True)]
+
         rollout = Rollout(
             per_agent("obs"),
             per_agent("act"),
