@@ -6,9 +6,13 @@ from swarm_isac.experiments.rollout import rollout
 from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
 from swarm_isac.policies import load
 
-# a smaller, faster learner than the paper's (2 x 512, lr 1e-4) so the test fits CI
-SHORT = ["hidden_sizes=[128, 128]", "lr=1e-3"]
-EPISODES = 40
+# A smaller, faster learner than the paper's (2 x 512, lr 1e-4) so that the test fits CI.
+# R_min is lowered so that the curriculum walks through its levels in the first episodes: at
+# level 0 (R_1's small kappas) trace(PCRB) hardly enters the reward, and a 60-episode run
+# that stays there learns the communication beams first (measured: eval trace 10.4 at
+# episode 60 with R_min = -800, 6.6 with the walk-through; random: 72).
+SHORT = ["hidden_sizes=[128, 128]", "lr=1e-3", "curriculum_r_min=-1e9"]
+EPISODES = 60
 
 
 def test_c_happo_beats_random_by_5x(tmp_path):
