@@ -202,7 +202,7 @@ def train(
                 gen = torch.Generator().manual_seed(episode_seed(seed, episode))
                 rollout, info = learner.collect(timed, episode_seed(seed, episode), gen)
                 episode_return = float(rollout.rewards.sum(0).mean())
-                level = 0 if curriculum is None else curriculum.level
+                level = tcfg.curriculum_levels if curriculum is None else curriculum.level
                 if curriculum is not None and curriculum.observe(episode_return):
                     env.set_config(curriculum.config())
                 stats = happo_update(
