@@ -54,3 +54,10 @@ def test_ga_beats_random_and_respects_safety():
     assert ga.pcrb_trace.mean() < rnd.pcrb_trace.mean()
     step = np.linalg.norm(np.diff(ga.uav_positions, axis=1), axis=-1)
     assert step.max() <= cfg.max_step_m * (1 + 1e-9)
+
+
+def test_shipped_policy_loads_by_name():
+    policy = load("c-happo-n2")
+    assert isinstance(policy, LearnedPolicy) and policy.training.method == "c-happo"
+    rec = rollout(policy, SystemConfig(slots=3), 1, seed=0)
+    assert np.isfinite(rec.pcrb_trace).all()
