@@ -1,7 +1,7 @@
 """HAPPO on a task nobody here wrote: mpe2's simple_spread_v3 with continuous actions,
 through ``swarm_isac.marl.adapter.ParallelEnvAdapter``.
 
-    python benchmarks/simple_spread.py --episodes 300 --seed 0 [--csv curve.csv]
+    python benchmarks/simple_spread.py --episodes 800 --seed 0 [--csv curve.csv]
 
 Prints the team return (mean over agents, summed over the 25 steps of an episode, mean over
 the parallel copies) every tenth of the run. Hyper-parameters are the usual small-MPE ones,
@@ -19,12 +19,21 @@ from swarm_isac.config import build_training_config
 from swarm_isac.marl.adapter import ParallelEnvAdapter
 from swarm_isac.marl.trainer import train
 
-MPE_HP = ["n_envs=8", "hidden_sizes=[64, 64]", "lr=1e-3", "log_std_init=-0.5"]
+# HARL's MPE settings, roughly: many parallel copies, 5 epochs over one mini-batch, no KL stop
+MPE_HP = [
+    "n_envs=32",
+    "hidden_sizes=[128, 128]",
+    "lr=5e-4",
+    "ppo_epochs=5",
+    "num_minibatches=1",
+    "target_kl=null",
+    "log_std_init=-0.5",
+]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--episodes", type=int, default=800)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--csv", help="write episode,return rows here")
