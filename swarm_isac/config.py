@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -308,7 +308,9 @@ class TrainingConfig(BaseModel):
 
     method: Method = "c-happo"
     n_envs: int = Field(5, ge=1, le=4096, description="parallel environments per episode")
-    hidden_sizes: list[int] = Field([512, 512], min_length=1, description="MLP hidden widths")
+    hidden_sizes: list[Annotated[int, Field(ge=1, le=65536)]] = Field(
+        [512, 512], min_length=1, description="MLP hidden widths"
+    )
     lr: float = Field(1e-4, gt=0, le=1.0, description="Adam learning rate, actors and critic")
     gamma: float = Field(0.99, ge=0, le=1, description="reward discount factor")
     gae_lambda: float = Field(0.95, ge=0, le=1, description="GAE lambda")

@@ -83,6 +83,13 @@ class BeamDecoder:
     rank: int
     power_w: float
 
+    def __post_init__(self) -> None:
+        if self.qr and self.mx * self.my < self.n_beams:
+            raise ValueError(
+                f"QR decoding needs mx * my >= n_uavs + 1 (got {self.mx * self.my} antennas "
+                f"for {self.n_beams} beams); use a method without QR (happo, nqr)"
+            )
+
     @property
     def action_dim(self) -> int:
         """Length of the BS actor's output: 2 (Mx + My)(N+1) r or 2 M (N+1) reals."""
