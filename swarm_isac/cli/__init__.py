@@ -10,11 +10,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from swarm_isac.cli import config_cmd, mission_cmd, replay_cmd, sim_cmd, simulate_cmd
+from swarm_isac.cli import config_cmd, mission_cmd, replay_cmd, serve_cmd, sim_cmd, simulate_cmd
 from swarm_isac.cli.common import UserError
 from swarm_isac.config import ConfigError
 
-COMMANDS = [config_cmd, simulate_cmd, replay_cmd, sim_cmd, mission_cmd]
+COMMANDS = [config_cmd, simulate_cmd, replay_cmd, sim_cmd, mission_cmd, serve_cmd]
 
 
 def build_parser() -> argparse.ArgumentParser:

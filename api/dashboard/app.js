@@ -1,0 +1,217 @@
+"use strict";
+// The dashboard: token, mission list, start/abort, and one mission watched live.
+const API = "api/v1";
+const TOKEN_KEY = "swarm-isac-token";
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  token: localStorage.getItem(TOKEN_KEY),
+  selected: null,      // mission id
+  records: [],         // slot records of the selected mission, in slot order
+  socket: null,
+  redraw: false,
+  gammaMinDb: null,    // the mission's SINR threshold, dB
+  bsPosition: null,    // the mission's BS, ENU m
+};
+
+class Unauthorized extends Error {}
+
+async function api(path, options = {}) {
+  const headers = { Authorization: `Bearer ${state.token}`, ...(options.headers || {}) };
+  if (options.body) headers["Content-Type"] = "application/json";
+  const response = await fetch(`${API}${path}`, { ...options, headers });
+  if (response.status === 401) throw new Unauthorized("the token was refused");
+  const body = response.headers.get("content-type")?.includes("json") ? await response.json() : null;
+  if (!response.ok) throw new Error(describeError(response.status, body));
+  return body;
+}
+
+function describeError(status, body) {
+  const detail = body && body.detail;
+  if (Array.isArray(detail)) {
+    return detail.map((d) => `${d.loc.filter((p) => p !== "body").join(".")}: ${d.msg}`).join("\n");
+  }
+  return `${status}: ${detail || "request failed"}`;
+}
+
+// --- token -------------------------------------------------------------------
+function askToken(message = "") {
+  $("token-error").textContent = message;
+  $("token-input").value = "";
+  if (!$("token-dialog").open) $("token-dialog").showModal();
+}
+
+async function useToken(token) {
+  state.token = token;
+  try {
+    await loadPolicies();
+  } catch (err) {
+    if (err instanceof Unauthorized) { askToken("That token was refused; try again."); return; }
+    throw err;
+  }
+  localStorage.setItem(TOKEN_KEY, token);
+  $("token-dialog").close();
+  await refreshMissions();
+}
+
+function handle(err) {
+  if (err instanceof Unauthorized) { localStorage.removeItem(TOKEN_KEY); askToken("The token was refused."); }
+  else console.error(err);
+}
+
+// --- policies and missions ---------------------------------------------------
+async function loadPolicies() {
+  const policies = await api("/policies");
+  const select = $("start-policy");
+  select.replaceChildren(...policies.map((p) => {
+    const option = document.createElement("option");
+    option.value = p.name;
+    option.textContent = p.n_uavs ? `${p.name} (N=${p.n_uavs})` : p.name;
+    return option;
+  }));
+  select.value = policies.some((p) => p.name === "hover-zf") ? "hover-zf" : policies[0]?.name;
+}
+
+async function refreshMissions() {
+  const page = await api("/missions?limit=50");
+  const body = $("missions").tBodies[0];
+  body.replaceChildren(...page.items.map((m) => {
+    const row = document.createElement("tr");
+    row.dataset.id = m.id;
+    row.className = m.id === state.selected ? "selected" : "";
+    for (const text of [m.id, m.policy, m.state, `${m.slot}/${m.slots}`]) {
+      const cell = document.createElement("td");
+      cell.textContent = text;
+      row.appendChild(cell);
+    }
+    row.addEventListener("click", () => select(m.id).catch(handle));
+    return row;
+  }));
+  if (state.selected === null && page.items.length) await select(page.items[0].id);
+}
+
+async function startMission(event) {
+  event.preventDefault();
+  $("start-error").textContent = "";
+  const body = {
+    policy: $("start-policy").value,
+    vehicles: { stub: Number($("start-vehicles").value) },
+    link: $("start-link").value,
+    slots: Number($("start-slots").value),
+    time_scale: Number($("start-time-scale").value),
+  };
+  try {
+    const mission = await api("/missions", { method: "POST", body: JSON.stringify(body) });
+    await select(mission.id);
+    await refreshMissions();
+  } catch (err) {
+    if (err instanceof Unauthorized) handle(err);
+    else $("start-error").textContent = err.message;
+  }
+}
+
+async function abortMission() {
+  if (state.selected === null) return;
+  try {
+    await api(`/missions/${state.selected}/abort`, { method: "POST",
+      body: JSON.stringify({ reason: "aborted from the dashboard" }) });
+  } catch (err) { if (err instanceof Unauthorized) handle(err); else $("mission-reason").textContent = err.message; }
+}
+
+// --- the selected mission, live ----------------------------------------------
+async function select(id) {
+  if (state.socket) { state.socket.onclose = null; state.socket.close(); }
+  state.selected = id;
+  state.records = [];
+  document.querySelectorAll("#missions tbody tr").forEach((r) =>
+    r.classList.toggle("selected", Number(r.dataset.id) === id));
+  const mission = await api(`/missions/${id}`);
+  state.gammaMinDb = mission.system_config.gamma_min_db;
+  state.bsPosition = mission.system_config.bs_position_m;
+  showState(mission.state, mission.reason, mission.slot, mission.slots);
+  $("mission-title").textContent = `Mission ${id} - ${mission.policy}, ${mission.link}`;
+  $("mission-title").dataset.slots = mission.slots;
+  openStream(id);
+}
+
+function openStream(id) {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const base = location.pathname.replace(/[^/]*$/, "");
+  const url = `${scheme}://${location.host}${base}${API}/missions/${id}/stream?token=${encodeURIComponent(state.token)}`;
+  const socket = new WebSocket(url);
+  state.socket = socket;
+  socket.onmessage = (event) => {
+    if (state.selected !== id) return;
+    const message = JSON.parse(event.data);
+    if (message.type === "slot") {
+      state.records.push(message.record);
+      showState(null, null, message.record.slot, Number($("mission-title").dataset.slots));
+      state.redraw = true;
+    } else if (message.type === "state") {
+      showState(message.state, message.reason);
+      if (message.final) refreshMissions().catch(handle);
+    }
+  };
+}
+
+function showState(missionState, reason, slot, slots) {
+  if (missionState !== null) {
+    $("mission-state").textContent = missionState;
+    $("mission-state").className = `state ${missionState}`;
+    const ended = ["completed", "aborted", "failed", "interrupted"].includes(missionState);
+    $("abort-button").disabled = ended;
+  }
+  if (reason !== null && reason !== undefined) $("mission-reason").textContent = reason;
+  if (slot !== undefined) $("mission-slot").textContent = `slot ${slot} / ${slots}`;
+}
+
+function draw() {
+  if (state.redraw) {
+    state.redraw = false;
+    const recs = state.records;
+    const n = recs.length ? recs[recs.length - 1].uav_positions.length : 0;
+    const scene = {
+      bs: state.bsPosition,
+      uavTrails: Array.from({ length: n }, (_, i) => recs.map((r) => r.uav_positions[i]).filter(Boolean)),
+      truth: recs.map((r) => r.target_truth.slice(0, 3)),
+      estimate: recs.map((r) => r.target_estimate.slice(0, 3)),
+    };
+    Plots.drawScene($("view-top"), [0, 1], scene);
+    Plots.drawScene($("view-side"), [0, 2], scene);
+    Plots.drawChart($("chart-pcrb"), [{ name: "pcrb", points: recs.map((r) => [r.slot, r.pcrb_trace]) }],
+      { log: true, yLabel: "trace(PCRB)" });
+    Plots.drawChart($("chart-sinr"), Array.from({ length: n }, (_, i) => ({
+      name: `u${i + 1}`, points: recs.map((r) => [r.slot, r.sinr_comm_db[i]]) })),
+      { yLabel: "SINR (dB)", refValue: state.gammaMinDb });
+    showVehicles(recs.length ? recs[recs.length - 1].vehicles : []);
+  }
+  requestAnimationFrame(draw);
+}
+
+function showVehicles(vehicles) {
+  $("vehicles").tBodies[0].replaceChildren(...vehicles.map((v) => {
+    const row = document.createElement("tr");
+    for (const text of [v.id, v.connected ? "yes" : "no", v.armed ? "yes" : "no", v.mode, v.lost ? "LOST" : ""]) {
+      const cell = document.createElement("td");
+      cell.textContent = text;
+      row.appendChild(cell);
+    }
+    return row;
+  }));
+}
+
+// --- start -------------------------------------------------------------------
+$("token-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  useToken($("token-input").value.trim()).catch(handle);
+});
+$("forget-token").addEventListener("click", () => { localStorage.removeItem(TOKEN_KEY); askToken(); });
+$("start-form").addEventListener("submit", startMission);
+$("abort-button").addEventListener("click", abortMission);
+setInterval(() => { if (state.token && !$("token-dialog").open) refreshMissions().catch(handle); }, 2000);
+requestAnimationFrame(draw);
+
+const fromLink = new URLSearchParams(location.hash.slice(1)).get("token");
+if (fromLink) history.replaceState(null, "", location.pathname);
+if (fromLink || state.token) useToken(fromLink || state.token).catch(handle);
+else askToken();

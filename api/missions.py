@@ -1,0 +1,279 @@
+"""Runs the missions: checks a request, launches its vehicles and its runner thread, records
+every state and slot, fans them out live, and stops everything cleanly on shutdown."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+
+from api.catalogue import find_policy
+from api.metrics import ServiceMetrics
+from api.schemas import MissionCreate, StubVehicles
+from api.settings import ServiceSettings
+from api.store import TERMINAL_STATES, MissionRow, Store
+from api.stream import Hub
+from sim import StubSwarm
+from swarm_isac.config import ConfigError, SystemConfig
+from swarm_isac.mission import MissionRunner, MissionSpec
+from swarm_isac.mission.telemetry import vehicle_reports
+
+log = logging.getLogger("swarm_isac.api")
+
+INTERRUPTED_REASON = "the service stopped while the mission was running"
+
+
+class MissionRejected(ValueError):
+    """The request cannot fly; ``errors`` are FastAPI-style {loc, msg, type} entries (422)."""
+
+    def __init__(self, errors: list[dict[str, Any]]) -> None:
+        super().__init__("; ".join(e["msg"] for e in errors))
+        self.errors = errors
+
+
+class MissionConflict(RuntimeError):
+    """The request is valid but cannot start now (409): capacity or vehicles in use."""
+
+
+def jsonable(value: Any) -> Any:
+    """numpy arrays and scalars -> lists and numbers, enums -> values, non-finite -> None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [jsonable(v) for v in value]
+    if isinstance(value, Enum):
+        return value.value
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _field_error(field_path: str, message: str) -> dict[str, Any]:
+    loc = ["body", *field_path.split(".")] if field_path else ["body"]
+    return {"loc": loc, "msg": message, "type": "value_error"}
+
+
+def config_errors(err: ConfigError) -> list[dict[str, Any]]:
+    """'field: reason; field: reason' -> entries; SystemConfig keys go under ``config``."""
+    errors = []
+    for part in str(err).split("; "):
+        path, sep, _ = part.partition(": ")
+        path = path if sep and " " not in path else ""
+        head = path.split(".")[0]
+        if head in SystemConfig.model_fields and head not in MissionSpec.model_fields:
+            path = f"config.{path}"
+        errors.append(_field_error(path, part))
+    return errors
+
+
+@dataclass
+class LiveMission:
+    """A mission between its launch and its final state (guarded by the manager's lock)."""
+
+    id: int
+    request: MissionCreate
+    system_config: dict[str, Any]
+    connection_strings: list[str]
+    runner: MissionRunner | None = None
+    abort_reason: str | None = None
+    thread: threading.Thread | None = None
+    last_state: str = "created"
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class _Recorder:
+    """The MissionListener of one mission: store, count, publish."""
+
+    def __init__(self, manager: MissionManager, live: LiveMission) -> None:
+        self.manager = manager
+        self.live = live
+
+    def on_state(self, state, reason: str) -> None:
+        state = jsonable(state)
+        self.live.last_state = state
+        self.manager.store.record_state(self.live.id, state, reason)
+        self.manager.hub.publish(
+            self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
+        )
+
+    def on_slot(self, record: dict) -> None:
+        record = jsonable(record)
+        self.manager.store.record_slot(self.live.id, record)
+        self.manager.metrics.slots.inc()
+        text = json.dumps(slot_message(self.live.id, record))
+        self.manager.hub.publish(self.live.id, text, slot=record["slot"])
+
+
+def slot_message(mission_id: int, record: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "slot", "mission_id": mission_id, "record": record}
+
+
+def state_message(
+    mission_id: int, state: str, reason: str, final: bool, summary: dict | None = None
+) -> dict[str, Any]:
+    message = {"type": "state", "mission_id": mission_id, "state": state, "reason": reason,
+               "final": final}
+    if final:
+        message["summary"] = summary
+    return message
+
+
+class MissionManager:
+    def __init__(self, store: Store, settings: ServiceSettings, metrics: ServiceMetrics) -> None:
+        self.store = store
+        self.settings = settings
+        self.metrics = metrics
+        self.hub = Hub(settings.stream_queue_messages, metrics.stream_dropped.inc)
+        self._lock = threading.Lock()
+        self._live: dict[int, LiveMission] = {}
+        self._stopping = False
+
+    # checks
+    def check(self, request: MissionCreate) -> SystemConfig:
+        """The SystemConfig the mission would fly; MissionRejected if it cannot. Launches
+        nothing."""
+        n = request.vehicle_count
+        policy = find_policy(self.settings.policies_dir, request.policy)
+        if policy is None:
+            raise MissionRejected([_field_error("policy", f"policy: unknown name "
+                                                f"{request.policy!r}; see GET /api/v1/policies")])
+        if policy.n_uavs is not None and policy.n_uavs != n:
+            raise MissionRejected([_field_error("vehicles", f"vehicles: policy {policy.name!r} "
+                                                f"flies N = {policy.n_uavs} UAVs, got {n}")])
+        stubbed = isinstance(request.vehicles, StubVehicles)
+        if request.link == "kinematic" and not stubbed:
+            raise MissionRejected([_field_error("vehicles", "vehicles: link 'kinematic' flies "
+                                                "in-process vehicles; give {'stub': N}")])
+        try:
+            return request.to_spec([f"placeholder:{i}" for i in range(n)]).check()
+        except ConfigError as err:
+            raise MissionRejected(config_errors(err)) from None
+
+    # launch
+    def start(self, request: MissionCreate) -> MissionRow:
+        """Check, record and launch a mission; MissionRejected (422) or MissionConflict (409)."""
+        system_config = self.check(request).model_dump(mode="json")
+        given = [] if isinstance(request.vehicles, StubVehicles) else list(request.vehicles)
+        with self._lock:
+            if self._stopping:
+                raise MissionConflict("the service is shutting down")
+            if len(self._live) >= self.settings.max_running_missions:
+                raise MissionConflict(
+                    f"{len(self._live)} missions are running, the limit is "
+                    f"{self.settings.max_running_missions}; abort one or wait"
+                )
+            busy = {c: m.id for m in self._live.values() for c in m.connection_strings}
+            if clash := [c for c in given if c in busy]:
+                raise MissionConflict(f"vehicles: {clash[0]} is flying mission {busy[clash[0]]}")
+            row = self.store.create_mission(request.public(), system_config)
+            live = LiveMission(row.id, request, system_config, given)
+            self._live[row.id] = live
+            self.hub.open(row.id)
+            live.thread = threading.Thread(
+                target=self._fly, args=(live,), name=f"mission-{row.id}", daemon=True
+            )
+        self.metrics.missions_started.inc()
+        self.metrics.missions_running.inc()
+        live.thread.start()
+        return row
+
+    def _vehicles(self, live: LiveMission, stack: ExitStack) -> list[str]:
+        request = live.request
+        if not isinstance(request.vehicles, StubVehicles):
+            return live.connection_strings
+        n = request.vehicles.stub
+        if request.link == "kinematic":
+            return [f"kinematic:{i + 1}" for i in range(n)]
+        swarm = StubSwarm(
+            n,
+            flavour="px4" if request.link == "mavsdk" else "ardupilot",
+            speedup=request.time_scale,
+            signing_key=request.signing_key,
+            bs_geodetic=tuple(live.system_config["bs_geodetic"]),
+        )
+        return list(stack.enter_context(swarm).connection_strings)
+
+    def _fly(self, live: LiveMission) -> None:
+        recorder = _Recorder(self, live)
+        summary = vehicles = None
+        try:
+            with ExitStack() as stack:
+                connections = self._vehicles(live, stack)
+                self.store.set_connection_strings(live.id, connections)
+                runner = MissionRunner(live.request.to_spec(connections), listener=recorder)
+                with self._lock:
+                    live.runner = runner
+                    if live.abort_reason is not None:
+                        runner.abort(live.abort_reason)
+                summary = jsonable(runner.run())
+                vehicles = jsonable(vehicle_reports(runner))
+        except Exception as err:  # a mission's failure must never take the service down
+            log.exception("mission %s failed", live.id)
+            if live.last_state not in TERMINAL_STATES:
+                recorder.on_state("failed", f"{type(err).__name__}: {err}")
+        self._finish(live, summary, vehicles)
+
+    def _finish(self, live: LiveMission, summary: dict | None, vehicles: list | None) -> None:
+        """Record the end; a mission cut short by shutdown ends ``interrupted``."""
+        self.store.record_end(live.id, summary, vehicles)
+        row = self.store.get(live.id)
+        state, reason = row.state, row.reason
+        if self._stopping and state not in ("completed", "failed"):
+            state, reason = "interrupted", INTERRUPTED_REASON
+        elif state not in TERMINAL_STATES:
+            state, reason = "failed", f"the runtime ended in state {state!r}"
+        if state != row.state:
+            self.store.record_state(live.id, state, reason)
+        with self._lock:
+            del self._live[live.id]
+        self.metrics.missions_running.dec()
+        self.metrics.missions_finished.labels(state).inc()
+        self.hub.close(live.id, json.dumps(state_message(live.id, state, reason, True, summary)))
+        live.done.set()
+
+    # control
+    def abort(self, mission_id: int, reason: str) -> bool:
+        """Command a live mission's vehicles to hold then return; False if it is not live."""
+        with self._lock:
+            live = self._live.get(mission_id)
+            if live is None:
+                return False
+            if live.abort_reason is None:
+                live.abort_reason = reason
+            runner = live.runner
+        if runner is not None:
+            runner.abort(reason)
+        return True
+
+    def vehicle_states(self, mission_id: int) -> list[dict[str, Any]] | None:
+        """The vehicles of a live mission as they are now (also while taking off and
+        returning); None if the mission is not flying."""
+        with self._lock:
+            live = self._live.get(mission_id)
+            runner = None if live is None else live.runner
+        if runner is None or not runner.links:
+            return None
+        return jsonable(vehicle_reports(runner))
+
+    def running_count(self) -> int:
+        with self._lock:
+            return len(self._live)
+
+    def close(self, timeout_s: float = 30.0) -> None:
+        """Abort every live mission (vehicles return), wait for them, mark them interrupted."""
+        with self._lock:
+            self._stopping = True
+            lives = list(self._live.values())
+        for live in lives:
+            self.abort(live.id, "the service is shutting down")
+        for live in lives:
+            live.done.wait(timeout_s)

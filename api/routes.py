@@ -1,0 +1,239 @@
+"""The REST and WebSocket routes under /api/v1."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Depends, HTTPException, Path, Query, Request, WebSocket
+from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from starlette.websockets import WebSocketDisconnect
+
+from api.catalogue import list_policies
+from api.missions import MissionConflict, MissionRejected, slot_message, state_message
+from api.schemas import (
+    AbortRequest,
+    Health,
+    MissionCreate,
+    MissionDetail,
+    MissionOut,
+    MissionPage,
+    PolicyOut,
+    TelemetryPage,
+    Transition,
+)
+from api.service import Service
+from api.store import MissionRow
+
+MissionId = Annotated[int, Path(ge=1, le=2**62, description="mission id")]
+STREAM_BACKLOG_PAGE = 1000
+
+
+def service(request: Request) -> Service:
+    return request.app.state.service
+
+
+def authenticated(request: Request) -> None:
+    service(request).auth.require(request)
+
+
+open_router = APIRouter(prefix="/api/v1")
+router = APIRouter(
+    prefix="/api/v1",
+    dependencies=[Depends(authenticated)],
+    responses={401: {"description": "missing or wrong bearer token"}},
+)
+
+
+@open_router.get("/healthz", response_model=Health, tags=["service"])
+def healthz(request: Request) -> Health:
+    """Liveness; needs no token."""
+    return Health(status="ok", running_missions=service(request).manager.running_count())
+
+
+@router.get("/metrics", tags=["service"], response_class=Response,
+            responses={200: {"content": {"text/plain": {}}}})
+def metrics(request: Request) -> Response:
+    """Prometheus text exposition."""
+    svc = service(request)
+    svc.metrics.stream_subscribers.set(svc.manager.hub.subscriber_count())
+    body, content_type = svc.metrics.render()
+    return Response(body, media_type=content_type)
+
+
+@router.get("/policies", response_model=list[PolicyOut], tags=["policies"])
+def policies(request: Request) -> list[PolicyOut]:
+    """Model-based baselines and trained policies (with their manifests)."""
+    entries = list_policies(service(request).settings.policies_dir)
+    return [PolicyOut(name=p.name, kind=p.kind, n_uavs=p.n_uavs, manifest=p.manifest)
+            for p in entries]
+
+
+def mission_out(row: MissionRow) -> dict:
+    request = row.request
+    return {
+        "id": row.id, "state": row.state, "reason": row.reason, "slot": row.slot,
+        "slots": request["slots"], "policy": request["policy"], "link": request["link"],
+        "vehicles": row.connection_strings, "created_at": row.created_at,
+        "updated_at": row.updated_at, "request": request,
+    }
+
+
+def mission_detail(svc: Service, row: MissionRow) -> MissionDetail:
+    transitions = [Transition(at=t.at, state=t.state, reason=t.reason)
+                   for t in svc.store.transitions(row.id)]
+    latest = svc.store.latest_record(row.id)
+    vehicles = svc.manager.vehicle_states(row.id)
+    if vehicles is None:
+        vehicles = row.final_vehicle_states or (latest["vehicles"] if latest else [])
+    return MissionDetail(**mission_out(row), system_config=row.system_config, latest=latest,
+                         vehicle_states=vehicles, transitions=transitions, summary=row.summary)
+
+
+def existing(svc: Service, mission_id: int) -> MissionRow:
+    row = svc.store.get(mission_id)
+    if row is None:
+        raise HTTPException(404, detail=f"mission {mission_id} does not exist")
+    return row
+
+
+@router.post("/missions", status_code=201, response_model=MissionDetail, tags=["missions"],
+             responses={409: {"description": "too many missions, or a vehicle is in use"}})
+def create_mission(request: Request, body: MissionCreate) -> MissionDetail:
+    """Start a tracking mission; 422 names the field and the reason, nothing is launched."""
+    svc = service(request)
+    try:
+        row = svc.manager.start(body)
+    except MissionRejected as err:
+        raise RequestValidationError(err.errors) from None
+    except MissionConflict as err:
+        raise HTTPException(409, detail=str(err)) from None
+    return mission_detail(svc, existing(svc, row.id))
+
+
+@router.get("/missions", response_model=MissionPage, tags=["missions"])
+def list_missions(
+    request: Request,
+    offset: Annotated[int, Query(ge=0, le=2**31)] = 0,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+) -> MissionPage:
+    """Missions, newest first."""
+    rows, total = service(request).store.page(offset, limit)
+    return MissionPage(items=[MissionOut(**mission_out(r)) for r in rows], total=total,
+                       offset=offset, limit=limit)
+
+
+@router.get("/missions/{mission_id}", response_model=MissionDetail, tags=["missions"],
+            responses={404: {"description": "no such mission"}})
+def get_mission(request: Request, mission_id: MissionId) -> MissionDetail:
+    """State with reason, slot, the latest slot record (trace(PCRB), SINRs, vehicles)."""
+    svc = service(request)
+    return mission_detail(svc, existing(svc, mission_id))
+
+
+@router.post("/missions/{mission_id}/abort", status_code=202, response_model=MissionDetail,
+             tags=["missions"], responses={404: {"description": "no such mission"},
+                                           409: {"description": "the mission has ended"}})
+def abort_mission(
+    request: Request, mission_id: MissionId, body: Annotated[AbortRequest | None, Body()] = None
+) -> MissionDetail:
+    """Command the vehicles to hold, then return; the mission ends ``aborted``."""
+    svc = service(request)
+    row = existing(svc, mission_id)
+    reason = (body or AbortRequest()).reason
+    if not svc.manager.abort(mission_id, reason):
+        raise HTTPException(409, detail=f"mission {mission_id} has already ended ({row.state})")
+    return mission_detail(svc, existing(svc, mission_id))
+
+
+@router.get("/missions/{mission_id}/telemetry", response_model=TelemetryPage,
+            tags=["missions"], responses={404: {"description": "no such mission"}})
+def telemetry(
+    request: Request,
+    mission_id: MissionId,
+    after: Annotated[int, Query(ge=0, le=2**31, description="slots after this one")] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 500,
+) -> TelemetryPage:
+    """Per-slot records in slot order."""
+    svc = service(request)
+    existing(svc, mission_id)
+    items = svc.store.telemetry(mission_id, after, limit)
+    return TelemetryPage(items=items, next_after=items[-1]["slot"] if items else after)
+
+
+@open_router.websocket("/missions/{mission_id}/stream")
+async def stream(websocket: WebSocket, mission_id: int) -> None:
+    """One JSON message per slot (``type: slot``; stored slots first), state changes
+    (``type: state``), then a final state message (``final: true``) and close. Authenticate
+    with ``?token=TOKEN`` or the bearer header; ``?after=SLOT`` skips older slots."""
+    svc: Service = websocket.app.state.service
+    if not svc.auth.websocket_allowed(websocket):
+        await websocket.send_denial_response(
+            JSONResponse({"detail": "missing or wrong token (?token=TOKEN)"}, 401)
+        )
+        return
+    row = await run_in_threadpool(svc.store.get, mission_id)
+    if row is None:
+        await websocket.send_denial_response(
+            JSONResponse({"detail": f"mission {mission_id} does not exist"}, 404)
+        )
+        return
+    await websocket.accept()
+    sub = svc.manager.hub.subscribe(mission_id, asyncio.get_running_loop())
+    try:
+        after = max(0, int(websocket.query_params.get("after", "0") or 0))
+        last = await _send_stored_slots(websocket, svc, mission_id, after)
+        if sub is None:  # already ended: its final state is stored
+            row = await run_in_threadpool(svc.store.get, mission_id)
+            final = state_message(mission_id, row.state, row.reason, True, row.summary)
+            await websocket.send_text(json.dumps(final))
+        else:
+            await _relay(websocket, sub, last)
+        await websocket.close()
+    except (WebSocketDisconnect, RuntimeError):
+        pass  # the client went away
+    except ValueError:
+        await websocket.close(code=1008, reason="after: must be an integer slot number")
+    finally:
+        if sub is not None:
+            svc.manager.hub.unsubscribe(mission_id, sub)
+
+
+async def _send_stored_slots(websocket: WebSocket, svc: Service, mission_id: int, after: int):
+    """Send stored slots after ``after``; returns the last slot sent (or ``after``)."""
+    while True:
+        page = await run_in_threadpool(svc.store.telemetry, mission_id, after,
+                                       STREAM_BACKLOG_PAGE)
+        for record in page:
+            await websocket.send_text(json.dumps(slot_message(mission_id, record)))
+        if page:
+            after = page[-1]["slot"]
+        if len(page) < STREAM_BACKLOG_PAGE:
+            return after
+
+
+async def _relay(websocket: WebSocket, sub, last_slot: int) -> None:
+    """Forward live messages until the end marker, skipping slots already sent; returns early
+    if the client disconnects."""
+    gone = asyncio.ensure_future(websocket.receive())
+    try:
+        while True:
+            get = asyncio.ensure_future(sub.queue.get())
+            await asyncio.wait({get, gone}, return_when=asyncio.FIRST_COMPLETED)
+            if not get.done():
+                get.cancel()
+                if gone.result()["type"] == "websocket.disconnect":
+                    return
+                gone = asyncio.ensure_future(websocket.receive())
+                continue
+            message = get.result()
+            if message is None:
+                return
+            slot, text = message
+            if slot is None or slot > last_slot:
+                await websocket.send_text(text)
+    finally:
+        gone.cancel()

@@ -1,0 +1,191 @@
+"""The API's request and response models (pydantic); their bounds are the validation rules."""
+
+from __future__ import annotations
+
+import re
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model, field_validator
+
+from swarm_isac.mission.spec import MissionSpec
+
+MAX_VEHICLES = 16
+
+_HOST = r"(?:[A-Za-z0-9][A-Za-z0-9.\-]{0,252}|\[[0-9A-Fa-f:.]{2,45}\])"
+CONNECTION_PATTERN = (
+    rf"^(?:(?:udpin|udpout|udp|udpbcast|tcp|tcpin):{_HOST}:[0-9]{{1,5}}"
+    r"|/dev/[A-Za-z0-9._\-/]{1,100}(?:,[0-9]{1,7})?|COM[0-9]{1,3}(?:,[0-9]{1,7})?)$"
+)
+_PORT = re.compile(r":([0-9]{1,5})$")
+
+
+def _check_connection(text: str) -> str:
+    """A connection string whose network port, if any, lies in 1..65535."""
+    port = _PORT.search(text)
+    if port and not 1 <= int(port.group(1)) <= 65535:
+        raise ValueError(f"port {port.group(1)} is outside the allowed range 1..65535")
+    return text
+
+
+ConnectionString = Annotated[
+    str,
+    Field(
+        pattern=CONNECTION_PATTERN,
+        max_length=300,
+        description="pymavlink form for links mavlink and mavsdk: udpin:HOST:PORT, "
+        "udpout:HOST:PORT, tcp:HOST:PORT, or a serial device /dev/ttyX,BAUD",
+        examples=["udpout:127.0.0.1:14550"],
+    ),
+    AfterValidator(_check_connection),
+]
+
+
+class StubVehicles(BaseModel):
+    """Launch this many built-in stub vehicles for the mission (closed when it ends)."""
+
+    model_config = ConfigDict(extra="forbid")
+    stub: int = Field(ge=1, le=MAX_VEHICLES, description="number of stub vehicles")
+
+
+class _MissionCreateBase(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
+            ]
+        },
+    )
+
+    @field_validator("vehicles", check_fields=False)
+    @classmethod
+    def _distinct(cls, value: StubVehicles | list[str]) -> StubVehicles | list[str]:
+        if isinstance(value, list):
+            if not 1 <= len(value) <= MAX_VEHICLES:
+                raise ValueError(f"needs 1..{MAX_VEHICLES} connection strings, got {len(value)}")
+            if len(set(value)) != len(value):
+                raise ValueError("each connection string may appear only once")
+        return value
+
+    @property
+    def vehicle_count(self) -> int:
+        vehicles = self.vehicles
+        return vehicles.stub if isinstance(vehicles, StubVehicles) else len(vehicles)
+
+    def to_spec(self, connection_strings: list[str]) -> MissionSpec:
+        """The runtime's MissionSpec flying these vehicles."""
+        fields = {name: getattr(self, name) for name in MissionSpec.model_fields}
+        return MissionSpec.model_validate({**fields, "vehicles": connection_strings})
+
+    def public(self) -> dict[str, Any]:
+        """The request as stored and shown: JSON-ready, the signing key left out."""
+        return self.model_dump(mode="json", exclude={"signing_key"})
+
+
+def _mission_create_fields() -> dict[str, Any]:
+    """MissionSpec's fields, with ``vehicles`` as the API takes them."""
+    fields: dict[str, Any] = {}
+    for name, info in MissionSpec.model_fields.items():
+        fields[name] = (info.annotation, info)
+    fields["vehicles"] = (
+        StubVehicles | list[ConnectionString],
+        Field(description=f"1..{MAX_VEHICLES} distinct connection strings, or {{'stub': N}}"),
+    )
+    return fields
+
+
+MissionCreate = create_model(
+    "MissionCreate",
+    __base__=_MissionCreateBase,
+    __doc__="A tracking mission to start: swarm_isac.mission.MissionSpec, whose ``vehicles`` may "
+    "also be {'stub': N} (built-in stub vehicles, or in-process ones for link 'kinematic').",
+    **_mission_create_fields(),
+)
+
+
+class AbortRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    reason: str = Field("aborted by operator", min_length=1, max_length=500)
+
+
+class VehicleState(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    id: str | int
+    connected: bool
+    armed: bool
+    mode: str
+    position_enu_m: list[float | None] | None = None
+    lost: bool = False
+
+
+class SlotRecord(BaseModel):
+    """One slot of a mission (SI units; SINRs linear unless the name ends in _db)."""
+
+    model_config = ConfigDict(extra="allow")
+    slot: int
+    time_s: float
+    pcrb_trace: float | None
+    sinr_comm: list[float | None] = []
+    sinr_comm_db: list[float | None] = []
+    sinr_bs_sensing: float | None = None
+    uav_positions: list[list[float | None]] = Field([], description="N x 3 ENU, m")
+    target_truth: list[float | None] = Field([], description="[x, y, z, vx, vy, vz], m, m/s")
+    target_estimate: list[float | None] = []
+    beam_powers_w: list[float | None] = []
+    safety_interventions: int = 0
+    vehicles: list[VehicleState] = []
+
+
+class Transition(BaseModel):
+    at: datetime
+    state: str
+    reason: str
+
+
+class MissionOut(BaseModel):
+    id: int
+    state: str
+    reason: str
+    slot: int = Field(description="last slot flown (0 before the first)")
+    slots: int
+    policy: str
+    link: str
+    vehicles: list[str] = Field(description="connection strings (stubs: once launched)")
+    created_at: datetime
+    updated_at: datetime
+    request: MissionCreate
+
+
+class MissionDetail(MissionOut):
+    system_config: dict[str, Any] = Field(description="the SystemConfig flown (its YAML keys)")
+    latest: SlotRecord | None = Field(description="the last slot record: PCRB, SINRs, vehicles")
+    vehicle_states: list[VehicleState] = Field(
+        description="the vehicles now while the mission flies, else as in the last slot"
+    )
+    transitions: list[Transition]
+    summary: dict[str, Any] | None = None
+
+
+class MissionPage(BaseModel):
+    items: list[MissionOut]
+    total: int
+    offset: int
+    limit: int
+
+
+class TelemetryPage(BaseModel):
+    items: list[SlotRecord]
+    next_after: int | None = Field(description="pass as ?after= for the next page; null: none")
+
+
+class PolicyOut(BaseModel):
+    name: str
+    kind: Literal["baseline", "trained"]
+    n_uavs: int | None = Field(description="the N the policy flies; null = any N")
+    manifest: dict[str, Any] | None = None
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    running_missions: int

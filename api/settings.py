@@ -1,0 +1,53 @@
+"""Where the service keeps its state and how it is reached: data directory, database, token."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8000
+REPO_POLICIES_DIR = Path(__file__).resolve().parents[1] / "policies"
+
+
+def default_data_dir() -> Path:
+    """``$SWARM_ISAC_DATA_DIR``, else ``$XDG_DATA_HOME/swarm-isac`` (``~/.local/share``)."""
+    if env := os.environ.get("SWARM_ISAC_DATA_DIR"):
+        return Path(env)
+    xdg = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(xdg) / "swarm-isac"
+
+
+@dataclass(frozen=True)
+class ServiceSettings:
+    """Everything the service reads at start-up.
+
+    ``api_token`` None means: use the token file in ``data_dir``, creating it on first start.
+    ``max_running_missions`` bounds the missions (and so the stub vehicles) flying at once.
+    """
+
+    data_dir: Path
+    database_url: str
+    api_token: str | None = None
+    policies_dir: Path = REPO_POLICIES_DIR
+    max_running_missions: int = 8
+    stream_queue_messages: int = 1024
+
+    @classmethod
+    def from_env(cls, data_dir: Path | None = None, **overrides) -> ServiceSettings:
+        """Settings from the environment (``SWARM_ISAC_DATABASE_URL``, ``SWARM_ISAC_API_TOKEN``,
+        ``SWARM_ISAC_POLICIES_DIR``) with ``data_dir`` defaulting to ``default_data_dir()``."""
+        data_dir = Path(data_dir) if data_dir is not None else default_data_dir()
+        url = os.environ.get("SWARM_ISAC_DATABASE_URL") or (
+            f"sqlite:///{(data_dir / 'missions.sqlite3').resolve()}"
+        )
+        policies = os.environ.get("SWARM_ISAC_POLICIES_DIR")
+        values = {
+            "data_dir": data_dir,
+            "database_url": url,
+            "api_token": os.environ.get("SWARM_ISAC_API_TOKEN") or None,
+            "policies_dir": Path(policies) if policies else REPO_POLICIES_DIR,
+        }
+        values.update(overrides)
+        return cls(**values)

@@ -1,0 +1,73 @@
+"""``swarm-isac serve``: the mission service (REST API, live stream, dashboard)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+DEMO_VEHICLES = 2
+DEMO_SLOTS = 100
+
+
+def port_number(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be in 1..65535, got {text}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from api.settings import DEFAULT_HOST, DEFAULT_PORT
+
+    parser = sub.add_parser(
+        "serve",
+        help="run the mission service: REST API, WebSocket stream and dashboard",
+        description="Serve the mission API under /api/v1 (OpenAPI docs at /docs) and the live "
+        "dashboard at /. Missions and telemetry are kept in DATA_DIR/missions.sqlite3 (or "
+        "$SWARM_ISAC_DATABASE_URL). The bearer token is $SWARM_ISAC_API_TOKEN or "
+        "DATA_DIR/api-token, generated and printed on the first start.",
+    )
+    parser.add_argument("--host", default=DEFAULT_HOST, help=f"bind address ({DEFAULT_HOST})")
+    parser.add_argument("--port", type=port_number, default=DEFAULT_PORT,
+                        help=f"TCP port ({DEFAULT_PORT})")
+    parser.add_argument("--data-dir", type=Path,
+                        help="state folder ($SWARM_ISAC_DATA_DIR or ~/.local/share/swarm-isac)")
+    parser.add_argument(
+        "--demo",
+        action="store_true",
+        help=f"also start a {DEMO_SLOTS}-slot mission on {DEMO_VEHICLES} built-in stub vehicles "
+        "with the best shipped policy, and print the token",
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from api.app import create_app
+    from api.catalogue import best_shipped_policy
+    from api.schemas import MissionCreate
+    from api.service import Service
+    from api.settings import ServiceSettings
+
+    service = Service(ServiceSettings.from_env(args.data_dir))
+    shown_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
+    url = f"http://{shown_host}:{args.port}/"
+    if service.token_created:
+        print(f"API token (generated now, stored in {service.settings.data_dir / 'api-token'}, "
+              f"not shown again): {service.token}")
+    if args.demo:
+        policy = best_shipped_policy(service.settings.policies_dir, DEMO_VEHICLES)
+        row = service.manager.start(MissionCreate.model_validate(
+            {"policy": policy, "vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
+        ))
+        print(f"demo: mission {row.id} flying {policy!r} on {DEMO_VEHICLES} stub vehicles")
+        print(f"API token: {service.token}")
+    for line in (f"dashboard: {url}", f"API docs:  {url}docs", "press Ctrl-C to stop"):
+        print(line, flush=True)
+    try:
+        uvicorn.run(create_app(service), host=args.host, port=args.port, log_level="warning")
+    finally:
+        service.close()
+    print("mission service stopped")
+    return 0

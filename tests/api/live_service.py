@@ -1,0 +1,112 @@
+"""A real ``swarm-isac serve`` on a free loopback port, with its own data directory, and
+helpers to drive it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+from websockets.sync.client import connect
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+TOKEN = "test-token-0123456789"
+START_TIMEOUT_S = 60.0
+FINAL_STATES = {"completed", "aborted", "failed", "interrupted"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class ServiceProcess:
+    """``swarm-isac serve`` as a child process; ``stop()`` sends Ctrl-C and waits."""
+
+    def __init__(self, data_dir: Path, token: str | None = TOKEN, **env: str) -> None:
+        self.data_dir = data_dir
+        self.port = free_port()
+        self.base_url = f"http://127.0.0.1:{self.port}"
+        self.token = token
+        self.env = {**os.environ, "PYTHONPATH": str(REPO_ROOT), **env}
+        self.env.pop("SWARM_ISAC_API_TOKEN", None)
+        self.env.pop("SWARM_ISAC_DATABASE_URL", None)
+        if token is not None:
+            self.env["SWARM_ISAC_API_TOKEN"] = token
+        self.proc: subprocess.Popen | None = None
+        self.output = ""
+
+    def start(self) -> ServiceProcess:
+        cmd = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
+               "serve", "--port", str(self.port), "--data-dir", str(self.data_dir)]
+        self.proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"serve exited: {self.proc.stdout.read()}")
+            try:
+                if httpx.get(f"{self.base_url}/api/v1/healthz", timeout=1.0).status_code == 200:
+                    return self
+            except httpx.TransportError:
+                time.sleep(0.1)
+        raise RuntimeError("serve did not become healthy")
+
+    def stop(self) -> str:
+        """Ctrl-C, wait for the clean shutdown; returns everything it printed."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.proc is not None:
+            self.output += self.proc.stdout.read()
+            self.proc.stdout.close()
+            self.proc = None
+        return self.output
+
+    def child_pids(self) -> list[int]:
+        path = Path(f"/proc/{self.proc.pid}/task/{self.proc.pid}/children")
+        return [int(p) for p in path.read_text().split()]
+
+    def client(self, token: str | None = None) -> httpx.Client:
+        token = token or self.token
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=f"{self.base_url}/api/v1", headers=headers, timeout=30.0)
+
+    def stream(self, mission_id: int, token: str | None = None, after: int = 0):
+        url = (f"ws://127.0.0.1:{self.port}/api/v1/missions/{mission_id}/stream"
+               f"?token={token or self.token}&after={after}")
+        return connect(url, open_timeout=10, close_timeout=5)
+
+
+def watch(service: ServiceProcess, mission_id: int, timeout_s: float = 180.0) -> list[dict]:
+    """Every message of a mission's stream until the server closes it."""
+    messages = []
+    with service.stream(mission_id) as ws:
+        deadline = time.monotonic() + timeout_s
+        for text in ws:
+            messages.append(json.loads(text))
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"mission {mission_id} still streaming after {timeout_s} s")
+    return messages
+
+
+def wait_for_state(client: httpx.Client, mission_id: int, states: set[str],
+                   timeout_s: float = 180.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        mission = client.get(f"/missions/{mission_id}").json()
+        if mission["state"] in states:
+            return mission
+        time.sleep(0.1)
+    raise TimeoutError(f"mission {mission_id} never reached {states}")

@@ -1,0 +1,118 @@
+"""Missions end to end: start, watch over the WebSocket, finish; telemetry; two at once."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+from live_service import FINAL_STATES, watch
+
+from sim import StubSwarm
+
+MINIMAL = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
+
+
+def test_start_watch_and_finish(service, client):
+    response = client.post("/missions", json=MINIMAL)
+    assert response.status_code == 201, response.text
+    mission = response.json()
+    assert {"id", "state", "reason", "slot"} <= mission.keys()
+    assert mission["state"] in {"created", "preflight"} and mission["slot"] == 0
+
+    messages = watch(service, mission["id"])
+    slots = [m["record"]["slot"] for m in messages if m["type"] == "slot"]
+    assert slots == list(range(1, 31))
+    assert messages[-1]["type"] == "state" and messages[-1]["final"]
+    assert messages[-1]["state"] == "completed", messages[-1]
+    assert [m["state"] for m in messages if m["type"] == "state"][:3] == [
+        "preflight", "taking_off", "tracking"] or messages[0]["type"] == "state"
+    assert all(len(m["record"]["uav_positions"]) == 2 for m in messages if m["type"] == "slot")
+
+    done = client.get(f"/missions/{mission['id']}").json()
+    assert done["state"] == "completed" and done["slot"] == 30
+    assert done["latest"]["slot"] == 30 and done["latest"]["pcrb_trace"] > 0
+    assert len(done["vehicle_states"]) == 2
+    assert done["summary"]["slots_flown"] == 30
+    assert [t["state"] for t in done["transitions"]][-2:] == ["returning", "completed"]
+    assert len(done["vehicles"]) == 2 and all(v.startswith("udpout:127.0.0.1:")
+                                                for v in done["vehicles"])
+
+    page = client.get(f"/missions/{mission['id']}/telemetry", params={"after": 10, "limit": 5})
+    assert [r["slot"] for r in page.json()["items"]] == [11, 12, 13, 14, 15]
+    assert page.json()["next_after"] == 15
+
+    # a finished mission's stream replays its slots, then its final state
+    replay = watch(service, mission["id"])
+    assert [m["record"]["slot"] for m in replay if m["type"] == "slot"] == list(range(1, 31))
+    assert replay[-1] == {**messages[-1], "summary": done["summary"]}
+
+    listing = client.get("/missions", params={"limit": 1}).json()
+    assert listing["total"] == 1 and listing["items"][0]["id"] == mission["id"]
+    metrics = client.get("/metrics").text
+    assert "swarm_isac_missions_started_total 1.0" in metrics
+    assert 'swarm_isac_missions_finished_total{state="completed"} 1.0' in metrics
+    assert "swarm_isac_mission_slots_total 30.0" in metrics
+
+
+def test_two_missions_at_once_on_separate_vehicles(service, client):
+    with StubSwarm(2, speedup=20) as own:
+        first = client.post("/missions", json=MINIMAL).json()
+        second = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
+        assert second.status_code == 201, second.text
+        second = second.json()
+        clash = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
+        assert clash.status_code == 409 and "is flying mission" in clash.json()["detail"]
+        ends = {m: watch(service, m)[-1] for m in (first["id"], second["id"])}
+    assert {e["state"] for e in ends.values()} == {"completed"}, ends
+    a, b = (client.get(f"/missions/{m}").json() for m in (first["id"], second["id"]))
+    assert b["vehicles"] == own.connection_strings
+    assert not set(a["vehicles"]) & set(b["vehicles"])
+    assert a["slot"] == b["slot"] == 30
+
+
+def modes_until_landed(client, mission_id: int) -> set[str]:
+    """The vehicle modes GET /missions/{id} shows while the mission is returning."""
+    modes = set()
+    while True:
+        live = client.get(f"/missions/{mission_id}").json()
+        if live["state"] != "returning":
+            return modes
+        modes |= {v["mode"] for v in live["vehicle_states"]}
+        time.sleep(0.05)
+
+
+def test_abort_mid_flight_holds_then_returns(service, client):
+    mission = client.post("/missions", json={**MINIMAL, "slots": 100000, "time_scale": 10}).json()
+    with service.stream(mission["id"]) as ws:
+        for text in ws:
+            message = json.loads(text)
+            if message["type"] == "slot" and message["record"]["slot"] >= 3:
+                break
+        response = client.post(f"/missions/{mission['id']}/abort", json={"reason": "test abort"})
+        assert response.status_code == 202, response.text
+        modes_while_returning = set()
+        rest = []
+        for text in ws:
+            rest.append(json.loads(text))
+            if rest[-1]["type"] == "state" and rest[-1]["state"] == "returning":
+                modes_while_returning = modes_until_landed(client, mission["id"])
+    changes = [m["state"] for m in rest if m["type"] == "state" and not m["final"]]
+    assert changes[-2:] == ["returning", "aborted"], changes
+    assert rest[-1]["final"] and rest[-1]["state"] == "aborted"
+    assert rest[-1]["reason"].startswith("test abort")
+    done = client.get(f"/missions/{mission['id']}").json()
+    assert done["state"] == "aborted" and done["slot"] < 100000
+    assert [t["state"] for t in done["transitions"]][-2:] == ["returning", "aborted"]
+    # the vehicles were sent home (ArduPilot RTL) and had landed and disarmed at the end
+    assert modes_while_returning & {"BRAKE", "RTL", "LAND"}, modes_while_returning
+    assert done["vehicle_states"] and not any(v["armed"] for v in done["vehicle_states"])
+    again = client.post(f"/missions/{mission['id']}/abort")
+    assert again.status_code == 409
+
+
+@pytest.mark.parametrize("link", ["kinematic"])
+def test_kinematic_missions_need_no_vehicles(service, client, link):
+    mission = client.post("/missions", json={**MINIMAL, "link": link}).json()
+    end = watch(service, mission["id"])[-1]
+    assert end["state"] in FINAL_STATES and end["state"] == "completed", end
