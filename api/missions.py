@@ -21,8 +21,8 @@ from api.settings import ServiceSettings
 from api.store import TERMINAL_STATES, MissionRow, Store
 from api.stream import Hub
 from sim import StubSwarm
-from swarm_isac.config import ConfigError, SystemConfig
-from swarm_isac.mission import MissionRunner, MissionSpec
+from swarm_isac.config import ConfigError, SystemConfig, build_config
+from swarm_isac.mission import MissionRunner
 from swarm_isac.mission.telemetry import vehicle_reports
 
 log = logging.getLogger("swarm_isac.api")
@@ -62,16 +62,13 @@ def _field_error(field_path: str, message: str) -> dict[str, Any]:
     return {"loc": loc, "msg": message, "type": "value_error"}
 
 
-def config_errors(err: ConfigError) -> list[dict[str, Any]]:
-    """'field: reason; field: reason' -> entries; SystemConfig keys go under ``config``."""
+def config_errors(err: ConfigError, prefix: str = "") -> list[dict[str, Any]]:
+    """ConfigError's 'field: reason; field: reason' -> one entry per field, under ``prefix``."""
     errors = []
     for part in str(err).split("; "):
         path, sep, _ = part.partition(": ")
         path = path if sep and " " not in path else ""
-        head = path.split(".")[0]
-        if head in SystemConfig.model_fields and head not in MissionSpec.model_fields:
-            path = f"config.{path}"
-        errors.append(_field_error(path, part))
+        errors.append(_field_error(".".join(p for p in (prefix, path) if p), part))
     return errors
 
 
@@ -153,6 +150,10 @@ class MissionManager:
         if request.link == "kinematic" and not stubbed:
             raise MissionRejected([_field_error("vehicles", "vehicles: link 'kinematic' flies "
                                                 "in-process vehicles; give {'stub': N}")])
+        try:  # the overrides alone first, so that their errors point into ``config``
+            build_config(request.config, {"n_uavs": n, "slots": request.slots})
+        except ConfigError as err:
+            raise MissionRejected(config_errors(err, "config")) from None
         try:
             return request.to_spec([f"placeholder:{i}" for i in range(n)]).check()
         except ConfigError as err:

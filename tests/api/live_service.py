@@ -18,7 +18,6 @@ from websockets.sync.client import connect
 REPO_ROOT = Path(__file__).resolve().parents[2]
 TOKEN = "test-token-0123456789"
 START_TIMEOUT_S = 60.0
-FINAL_STATES = {"completed", "aborted", "failed", "interrupted"}
 
 
 def free_port() -> int:
@@ -101,12 +100,12 @@ def watch(service: ServiceProcess, mission_id: int, timeout_s: float = 180.0) ->
     return messages
 
 
-def wait_for_state(client: httpx.Client, mission_id: int, states: set[str],
-                   timeout_s: float = 180.0) -> dict:
+def wait_for_mission(client: httpx.Client, mission_id: int, done, timeout_s: float = 180.0) -> dict:
+    """Poll GET /missions/{id} until ``done(mission)``; returns that mission."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         mission = client.get(f"/missions/{mission_id}").json()
-        if mission["state"] in states:
+        if done(mission):
             return mission
         time.sleep(0.1)
-    raise TimeoutError(f"mission {mission_id} never reached {states}")
+    raise TimeoutError(f"mission {mission_id}: condition not met within {timeout_s} s")

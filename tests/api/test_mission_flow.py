@@ -6,7 +6,7 @@ import json
 import time
 
 import pytest
-from live_service import FINAL_STATES, watch
+from live_service import watch
 
 from sim import StubSwarm
 
@@ -111,8 +111,10 @@ def test_abort_mid_flight_holds_then_returns(service, client):
     assert again.status_code == 409
 
 
-@pytest.mark.parametrize("link", ["kinematic"])
-def test_kinematic_missions_need_no_vehicles(service, client, link):
+@pytest.mark.parametrize("link", ["kinematic", "mavsdk"])
+def test_other_links_fly_stub_missions(service, client, link):
+    """kinematic: in-process vehicles; mavsdk: PX4-flavoured stub vehicles."""
     mission = client.post("/missions", json={**MINIMAL, "link": link}).json()
-    end = watch(service, mission["id"])[-1]
-    assert end["state"] in FINAL_STATES and end["state"] == "completed", end
+    messages = watch(service, mission["id"])
+    assert messages[-1]["state"] == "completed", messages[-1]
+    assert [m["record"]["slot"] for m in messages if m["type"] == "slot"] == list(range(1, 31))
