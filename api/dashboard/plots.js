@@ -122,8 +122,8 @@ const Plots = (() => {
     const f = frame(pts.map((p) => p[0]), vs, W, H, pad, false);
     grid(svg, f, W, H, pad, "slot", yLabel, log ? (t) => fmt(Math.pow(10, t)) : fmt);
     if (refValue !== null) {
-      el("line", { class: "grid", x1: pad, x2: W - pad, y1: f.y(tf(refValue)), y2: f.y(tf(refValue)),
-        stroke: "#999", "stroke-dasharray": "4 3" }, svg);
+      el("line", { class: "threshold", x1: pad, x2: W - pad, y1: f.y(tf(refValue)),
+        y2: f.y(tf(refValue)) }, svg);
     }
     usable.forEach((s, i) => {
       el("polyline", { class: "series", "data-series": s.name, "data-points": s.points.length,

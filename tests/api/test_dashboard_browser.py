@@ -1,0 +1,77 @@
+"""Headless Chromium opens the dashboard, enters the token, starts a mission (the random
+policy, whose UAVs wander) and sees the UAV markers move and the trace(PCRB) chart grow. Needs /usr/bin/chromium (``make test``
+installs it); without it this test fails, it does not skip."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from live_service import TOKEN
+from playwright.sync_api import sync_playwright
+
+CHROMIUM = os.environ.get("SWARM_ISAC_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync"]
+SCREENSHOT_COPY = os.environ.get("SWARM_ISAC_DASHBOARD_SCREENSHOT")  # e.g. docs/dashboard.png
+WAIT_MS = 120_000
+
+
+def uav_positions(page) -> list[tuple[float, float]]:
+    return page.eval_on_selector_all(
+        "#view-top circle.uav", "cs => cs.map(c => [Number(c.dataset.x), Number(c.dataset.y)])"
+    )
+
+
+def pcrb_points(page) -> int:
+    return page.eval_on_selector_all(
+        "#chart-pcrb polyline.series", "ls => ls.length ? Number(ls[0].dataset.points) : 0"
+    )
+
+
+def test_dashboard_shows_a_live_mission(service, tmp_path):
+    assert Path(CHROMIUM).exists(), f"{CHROMIUM} is missing: run `make test` (it installs it)"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            page.goto(f"{service.base_url}/")
+            page.wait_for_selector("#token-dialog[open]")
+            page.fill("#token-input", TOKEN)
+            page.click("#token-submit")
+            page.wait_for_selector("#token-dialog", state="hidden")
+            page.wait_for_selector("#start-policy option[value='random']", state="attached")
+
+            page.select_option("#start-policy", "random")  # the hover baselines stay put
+            page.fill("#start-vehicles", "2")
+            page.fill("#start-slots", "80")
+            page.fill("#start-time-scale", "8")
+            page.click("#start-button")
+            page.wait_for_function("document.querySelectorAll('#view-top circle.uav').length == 2",
+                                   timeout=WAIT_MS)
+            page.wait_for_function(
+                "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points) >= 3",
+                timeout=WAIT_MS)
+            first_positions, first_points = uav_positions(page), pcrb_points(page)
+            page.wait_for_function(
+                f"Number(document.querySelector('#chart-pcrb polyline.series').dataset.points)"
+                f" >= {first_points + 20}", timeout=WAIT_MS)
+            assert pcrb_points(page) > first_points
+            later = uav_positions(page)
+            assert len(later) == 2 and later != first_positions, (first_positions, later)
+            assert page.text_content("#mission-state") == "tracking"
+            shot = tmp_path / "dashboard.png"
+            page.screenshot(path=str(shot), full_page=True)
+            if SCREENSHOT_COPY:
+                shutil.copyfile(shot, SCREENSHOT_COPY)
+
+            # the listing shows the mission; the abort control ends it
+            assert page.locator("#missions tbody tr").count() == 1
+            page.click("#abort-button")
+            page.wait_for_function(
+                "document.querySelector('#mission-state').textContent == 'aborted'",
+                timeout=WAIT_MS)
+        finally:
+            browser.close()
