@@ -37,7 +37,8 @@ class ServiceSettings:
     @classmethod
     def from_env(cls, data_dir: Path | None = None, **overrides) -> ServiceSettings:
         """Settings from the environment (``SWARM_ISAC_DATABASE_URL``, ``SWARM_ISAC_API_TOKEN``,
-        ``SWARM_ISAC_POLICIES_DIR``) with ``data_dir`` defaulting to ``default_data_dir()``."""
+        ``SWARM_ISAC_POLICIES_DIR``, ``SWARM_ISAC_MAX_RUNNING_MISSIONS``) with ``data_dir``
+        defaulting to ``default_data_dir()``."""
         data_dir = Path(data_dir) if data_dir is not None else default_data_dir()
         url = os.environ.get("SWARM_ISAC_DATABASE_URL") or (
             f"sqlite:///{(data_dir / 'missions.sqlite3').resolve()}"
@@ -49,5 +50,7 @@ class ServiceSettings:
             "api_token": os.environ.get("SWARM_ISAC_API_TOKEN") or None,
             "policies_dir": Path(policies) if policies else REPO_POLICIES_DIR,
         }
+        if limit := os.environ.get("SWARM_ISAC_MAX_RUNNING_MISSIONS"):
+            values["max_running_missions"] = int(limit)
         values.update(overrides)
         return cls(**values)

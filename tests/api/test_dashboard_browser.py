@@ -1,6 +1,7 @@
 """Headless Chromium opens the dashboard, enters the token, starts a mission (the random
-policy, whose UAVs wander) and sees the UAV markers move and the trace(PCRB) chart grow. Needs /usr/bin/chromium (``make test``
-installs it); without it this test fails, it does not skip."""
+policy, whose UAVs wander) and sees the UAV markers move and the trace(PCRB) chart grow.
+Needs /usr/bin/chromium (``make test`` installs it); without it this test fails, it does not
+skip."""
 
 from __future__ import annotations
 
@@ -51,13 +52,10 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.click("#start-button")
             page.wait_for_function("document.querySelectorAll('#view-top circle.uav').length == 2",
                                    timeout=WAIT_MS)
-            page.wait_for_function(
-                "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points) >= 3",
-                timeout=WAIT_MS)
+            points_js = "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points)"
+            page.wait_for_function(f"{points_js} >= 3", timeout=WAIT_MS)
             first_positions, first_points = uav_positions(page), pcrb_points(page)
-            page.wait_for_function(
-                f"Number(document.querySelector('#chart-pcrb polyline.series').dataset.points)"
-                f" >= {first_points + 20}", timeout=WAIT_MS)
+            page.wait_for_function(f"{points_js} >= {first_points + 20}", timeout=WAIT_MS)
             assert pcrb_points(page) > first_points
             later = uav_positions(page)
             assert len(later) == 2 and later != first_positions, (first_positions, later)
