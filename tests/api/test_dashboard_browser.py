@@ -18,6 +18,7 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--disable-component-update", "--disable-sync"]
 SCREENSHOT_COPY = os.environ.get("SWARM_ISAC_DASHBOARD_SCREENSHOT")  # e.g. docs/dashboard.png
 WAIT_MS = 120_000
+POINTS_JS = "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points)"
 
 
 def uav_positions(page) -> list[tuple[float, float]]:
@@ -52,10 +53,9 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.click("#start-button")
             page.wait_for_function("document.querySelectorAll('#view-top circle.uav').length == 2",
                                    timeout=WAIT_MS)
-            points_js = "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points)"
-            page.wait_for_function(f"{points_js} >= 3", timeout=WAIT_MS)
+            page.wait_for_function(f"{POINTS_JS} >= 3", timeout=WAIT_MS)
             first_positions, first_points = uav_positions(page), pcrb_points(page)
-            page.wait_for_function(f"{points_js} >= {first_points + 20}", timeout=WAIT_MS)
+            page.wait_for_function(f"{POINTS_JS} >= {first_points + 20}", timeout=WAIT_MS)
             assert pcrb_points(page) > first_points
             later = uav_positions(page)
             assert len(later) == 2 and later != first_positions, (first_positions, later)
