@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -12,11 +12,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The mission service with a live mission on 2 stub vehicles; prints the dashboard URL and
+# the token; Ctrl-C stops it all.
 demo: $(STAMP)
-	$(BIN)/swarm-isac simulate --policy hover-zf --episodes 20 --seed 0 --out runs/demo
+	$(BIN)/swarm-isac serve --demo --data-dir runs/demo-service
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest
+
+# The dashboard's browser test drives /usr/bin/chromium (Debian's package). Where it cannot
+# be installed that test fails and says so.
+chromium:
+	@test -x /usr/bin/chromium || (command -v apt-get >/dev/null \
+	  && apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	  || echo "make: could not install chromium; the dashboard browser test will fail" >&2
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

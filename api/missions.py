@@ -7,6 +7,7 @@ import json
 import logging
 import math
 import threading
+import time
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from enum import Enum
@@ -84,6 +85,8 @@ class LiveMission:
     abort_reason: str | None = None
     thread: threading.Thread | None = None
     last_state: str = "created"
+    swarm: StubSwarm | None = None
+    ended: bool = False  # its end is recorded (by its thread, or by the shutdown)
     done: threading.Event = field(default_factory=threading.Event)
 
 
@@ -194,14 +197,14 @@ class MissionManager:
         n = request.vehicles.stub
         if request.link == "kinematic":
             return [f"kinematic:{i + 1}" for i in range(n)]
-        swarm = StubSwarm(
+        live.swarm = stack.enter_context(StubSwarm(
             n,
             flavour="px4" if request.link == "mavsdk" else "ardupilot",
             speedup=request.time_scale,
             signing_key=request.signing_key,
             bs_geodetic=tuple(live.system_config["bs_geodetic"]),
-        )
-        return list(stack.enter_context(swarm).connection_strings)
+        ))
+        return list(live.swarm.connection_strings)
 
     def _fly(self, live: LiveMission) -> None:
         recorder = _Recorder(self, live)
@@ -225,6 +228,10 @@ class MissionManager:
 
     def _finish(self, live: LiveMission, summary: dict | None, vehicles: list | None) -> None:
         """Record the end; a mission cut short by shutdown ends ``interrupted``."""
+        with self._lock:
+            if live.ended:
+                return
+            live.ended = True
         self.store.record_end(live.id, summary, vehicles)
         row = self.store.get(live.id)
         state, reason = row.state, row.reason
@@ -234,8 +241,11 @@ class MissionManager:
             state, reason = "failed", f"the runtime ended in state {state!r}"
         if state != row.state:
             self.store.record_state(live.id, state, reason)
+        self._release(live, state, reason, summary)
+
+    def _release(self, live: LiveMission, state: str, reason: str, summary: dict | None) -> None:
         with self._lock:
-            del self._live[live.id]
+            self._live.pop(live.id, None)
         self.metrics.missions_running.dec()
         self.metrics.missions_finished.labels(state).inc()
         self.hub.close(live.id, json.dumps(state_message(live.id, state, reason, True, summary)))
@@ -269,12 +279,27 @@ class MissionManager:
         with self._lock:
             return len(self._live)
 
-    def close(self, timeout_s: float = 30.0) -> None:
-        """Abort every live mission (vehicles return), wait for them, mark them interrupted."""
+    def close(self, timeout_s: float) -> None:
+        """Abort every live mission (its vehicles return) and wait up to ``timeout_s`` for the
+        vehicles to land; missions cut short end ``interrupted``, their stub vehicles stopped."""
         with self._lock:
             self._stopping = True
             lives = list(self._live.values())
+        if lives:
+            log.warning("stopping: %d mission(s) aborted, waiting up to %.0f s for their "
+                        "vehicles to land", len(lives), timeout_s)
         for live in lives:
             self.abort(live.id, "the service is shutting down")
+        deadline = time.monotonic() + timeout_s
         for live in lives:
-            live.done.wait(timeout_s)
+            live.done.wait(max(0.0, deadline - time.monotonic()))
+        for live in lives:
+            with self._lock:
+                if live.ended:
+                    continue
+                live.ended = True
+            reason = f"{INTERRUPTED_REASON}; its vehicles had not landed after {timeout_s:.0f} s"
+            self.store.record_state(live.id, "interrupted", reason)
+            if live.swarm is not None:
+                live.swarm.close()
+            self._release(live, "interrupted", reason, None)

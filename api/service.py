@@ -30,5 +30,5 @@ class Service:
         if self._closed:
             return
         self._closed = True
-        self.manager.close()
+        self.manager.close(self.settings.shutdown_timeout_s)
         self.store.close()

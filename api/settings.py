@@ -24,7 +24,9 @@ class ServiceSettings:
     """Everything the service reads at start-up.
 
     ``api_token`` None means: use the token file in ``data_dir``, creating it on first start.
-    ``max_running_missions`` bounds the missions (and so the stub vehicles) flying at once.
+    ``max_running_missions`` bounds the missions (and so the stub vehicles) flying at once;
+    ``shutdown_timeout_s`` is how long a stopping service waits for aborted missions' vehicles
+    to land.
     """
 
     data_dir: Path
@@ -33,12 +35,14 @@ class ServiceSettings:
     policies_dir: Path = REPO_POLICIES_DIR
     max_running_missions: int = 8
     stream_queue_messages: int = 1024
+    shutdown_timeout_s: float = 30.0
 
     @classmethod
     def from_env(cls, data_dir: Path | None = None, **overrides) -> ServiceSettings:
         """Settings from the environment (``SWARM_ISAC_DATABASE_URL``, ``SWARM_ISAC_API_TOKEN``,
-        ``SWARM_ISAC_POLICIES_DIR``, ``SWARM_ISAC_MAX_RUNNING_MISSIONS``) with ``data_dir``
-        defaulting to ``default_data_dir()``."""
+        ``SWARM_ISAC_POLICIES_DIR``, ``SWARM_ISAC_MAX_RUNNING_MISSIONS``,
+        ``SWARM_ISAC_SHUTDOWN_TIMEOUT_S``) with ``data_dir`` defaulting to
+        ``default_data_dir()``."""
         data_dir = Path(data_dir) if data_dir is not None else default_data_dir()
         url = os.environ.get("SWARM_ISAC_DATABASE_URL") or (
             f"sqlite:///{(data_dir / 'missions.sqlite3').resolve()}"
@@ -52,5 +56,7 @@ class ServiceSettings:
         }
         if limit := os.environ.get("SWARM_ISAC_MAX_RUNNING_MISSIONS"):
             values["max_running_missions"] = int(limit)
+        if wait := os.environ.get("SWARM_ISAC_SHUTDOWN_TIMEOUT_S"):
+            values["shutdown_timeout_s"] = float(wait)
         values.update(overrides)
         return cls(**values)

@@ -62,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
             {"policy": policy, "vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
         ))
         print(f"demo: mission {row.id} flying {policy!r} on {DEMO_VEHICLES} stub vehicles")
-        print(f"API token: {service.token}")
+        if not service.token_created:
+            print(f"API token: {service.token}")
+        print(f"open (token included): {url}#token={service.token}")
     for line in (f"dashboard: {url}", f"API docs:  {url}docs", "press Ctrl-C to stop"):
         print(line, flush=True)
     try:

@@ -41,10 +41,12 @@ class ServiceProcess:
             self.env["SWARM_ISAC_API_TOKEN"] = token
         self.proc: subprocess.Popen | None = None
         self.output = ""
+        self.extra_args: list[str] = []
 
     def start(self) -> ServiceProcess:
         cmd = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
-               "serve", "--port", str(self.port), "--data-dir", str(self.data_dir)]
+               "serve", "--port", str(self.port), "--data-dir", str(self.data_dir),
+               *self.extra_args]
         self.proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -74,8 +76,9 @@ class ServiceProcess:
         return self.output
 
     def child_pids(self) -> list[int]:
-        path = Path(f"/proc/{self.proc.pid}/task/{self.proc.pid}/children")
-        return [int(p) for p in path.read_text().split()]
+        """The processes the service started (stub vehicles), from any of its threads."""
+        tasks = Path(f"/proc/{self.proc.pid}/task").glob("*/children")
+        return sorted(int(p) for task in tasks for p in task.read_text().split())
 
     def client(self, token: str | None = None) -> httpx.Client:
         token = token or self.token

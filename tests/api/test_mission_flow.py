@@ -31,6 +31,7 @@ def test_start_watch_and_finish(service, client):
 
     done = client.get(f"/missions/{mission['id']}").json()
     assert done["state"] == "completed" and done["slot"] == 30
+    assert service.child_pids() == []  # its stub vehicles were stopped with it
     assert done["latest"]["slot"] == 30 and done["latest"]["pcrb_trace"] > 0
     assert len(done["vehicle_states"]) == 2
     assert done["summary"]["slots_flown"] == 30

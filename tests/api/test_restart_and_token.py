@@ -38,7 +38,7 @@ def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_pat
             assert kept["state"] == "completed" and kept["slot"] == 20
             assert client.get(f"/missions/{done['id']}/telemetry").json()["items"] == before
             cut = client.get(f"/missions/{running['id']}").json()
-            assert cut["state"] == "interrupted" and cut["reason"] == INTERRUPTED_REASON
+            assert cut["state"] == "interrupted" and cut["reason"].startswith(INTERRUPTED_REASON)
             assert cut["slot"] >= 1
             # the vehicles were told to come home before the service went down
             assert "returning" in [t["state"] for t in cut["transitions"]]

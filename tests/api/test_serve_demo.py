@@ -1,0 +1,41 @@
+"""``swarm-isac serve --demo`` (what ``make demo`` runs): prints the dashboard URL and the
+token, flies a mission on 2 stub vehicles, and Ctrl-C stops everything cleanly."""
+
+from __future__ import annotations
+
+import time
+
+from live_service import ServiceProcess, wait_for_mission
+
+
+def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
+    demo = ServiceProcess(tmp_path / "data", token=None, SWARM_ISAC_SHUTDOWN_TIMEOUT_S="3")
+    demo.extra_args = ["--demo"]
+    demo.start()
+    token = (tmp_path / "data" / "api-token").read_text().strip()
+    demo.token = token
+    with demo.client() as client:
+        mission = wait_for_mission(client, 1, lambda m: m["state"] == "tracking")
+        assert mission["policy"] == "hover-zf" and len(mission["vehicles"]) == 2
+    vehicles = demo.child_pids()
+    assert len(vehicles) == 2  # the two stub vehicle processes
+    output = demo.stop()
+    assert f"http://127.0.0.1:{demo.port}/" in output and token in output
+    assert "mission service stopped" in output
+    time.sleep(0.5)
+    assert not [pid for pid in vehicles if alive(pid)]
+
+    again = ServiceProcess(tmp_path / "data", token=token).start()
+    try:
+        with again.client() as client:
+            assert client.get("/missions/1").json()["state"] == "interrupted"
+    finally:
+        again.stop()
+
+
+def alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
