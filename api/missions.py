@@ -19,8 +19,9 @@ from api.catalogue import find_policy
 from api.metrics import ServiceMetrics
 from api.schemas import MissionCreate, StubVehicles
 from api.settings import ServiceSettings
-from api.store import TERMINAL_STATES, MissionRow, Store
+from api.store import TERMINAL_STATES, MissionRow, Store, utc_now
 from api.stream import Hub
+from api.views import detail_fields
 from sim import StubSwarm
 from swarm_isac.config import ConfigError, SystemConfig, build_config
 from swarm_isac.mission import MissionRunner
@@ -81,6 +82,7 @@ class LiveMission:
     request: MissionCreate
     system_config: dict[str, Any]
     connection_strings: list[str]
+    view: dict[str, Any]  # MissionDetail's fields, kept current (under the manager's lock)
     runner: MissionRunner | None = None
     abort_reason: str | None = None
     thread: threading.Thread | None = None
@@ -98,16 +100,23 @@ class _Recorder:
         self.live = live
 
     def on_state(self, state, reason: str) -> None:
-        state = jsonable(state)
+        state, at = jsonable(state), utc_now()
         self.live.last_state = state
-        self.manager.store.record_state(self.live.id, state, reason)
+        self.manager.store.record_state(self.live.id, state, reason, at)
+        with self.manager._lock:
+            view = self.live.view
+            view.update(state=state, reason=reason, updated_at=at)
+            view["transitions"] = [*view["transitions"], {"at": at, "state": state,
+                                                          "reason": reason}]
         self.manager.hub.publish(
             self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
         )
 
     def on_slot(self, record: dict) -> None:
-        record = jsonable(record)
-        self.manager.store.record_slot(self.live.id, record)
+        record, at = jsonable(record), utc_now()
+        self.manager.store.record_slot(self.live.id, record, at)
+        with self.manager._lock:
+            self.live.view.update(slot=record["slot"], latest=record, updated_at=at)
         self.manager.metrics.slots.inc()
         text = json.dumps(slot_message(self.live.id, record))
         self.manager.hub.publish(self.live.id, text, slot=record["slot"])
@@ -179,7 +188,9 @@ class MissionManager:
             if clash := [c for c in given if c in busy]:
                 raise MissionConflict(f"vehicles: {clash[0]} is flying mission {busy[clash[0]]}")
             row = self.store.create_mission(request.public(), system_config)
-            live = LiveMission(row.id, request, system_config, given)
+            row, transitions, _ = self.store.detail(row.id)
+            view = detail_fields(row, transitions, None)
+            live = LiveMission(row.id, request, system_config, given, view)
             self._live[row.id] = live
             self.hub.open(row.id)
             live.thread = threading.Thread(
@@ -213,6 +224,8 @@ class MissionManager:
             with ExitStack() as stack:
                 connections = self._vehicles(live, stack)
                 self.store.set_connection_strings(live.id, connections)
+                with self._lock:
+                    live.view["vehicles"] = list(connections)
                 runner = MissionRunner(live.request.to_spec(connections), listener=recorder)
                 with self._lock:
                     live.runner = runner
@@ -265,15 +278,17 @@ class MissionManager:
             runner.abort(reason)
         return True
 
-    def vehicle_states(self, mission_id: int) -> list[dict[str, Any]] | None:
-        """The vehicles of a live mission as they are now (also while taking off and
-        returning); None if the mission is not flying."""
+    def live_view(self, mission_id: int) -> dict[str, Any] | None:
+        """MissionDetail's fields of a flying mission, from memory, with its vehicles as they
+        are now (also while taking off and returning); None if it is not flying."""
         with self._lock:
             live = self._live.get(mission_id)
-            runner = None if live is None else live.runner
-        if runner is None or not runner.links:
-            return None
-        return jsonable(vehicle_reports(runner))
+            if live is None:
+                return None
+            view, runner = dict(live.view), live.runner
+        if runner is not None and runner.links:
+            view["vehicle_states"] = jsonable(vehicle_reports(runner))
+        return view
 
     def running_count(self) -> int:
         with self._lock:

@@ -23,10 +23,9 @@ from api.schemas import (
     MissionPage,
     PolicyOut,
     TelemetryPage,
-    Transition,
 )
 from api.service import Service
-from api.store import MissionRow
+from api.views import detail_fields, mission_fields
 
 MissionId = Annotated[int, Path(ge=1, le=2**62, description="mission id")]
 STREAM_BACKLOG_PAGE = 1000
@@ -72,37 +71,20 @@ def policies(request: Request) -> list[PolicyOut]:
             for p in entries]
 
 
-def mission_out(row: MissionRow) -> dict:
-    request = row.request
-    return {
-        "id": row.id, "state": row.state, "reason": row.reason, "slot": row.slot,
-        "slots": request["slots"], "policy": request["policy"], "link": request["link"],
-        "vehicles": row.connection_strings, "created_at": row.created_at,
-        "updated_at": row.updated_at, "request": request,
-    }
-
-
-def mission_detail(svc: Service, row: MissionRow) -> MissionDetail:
-    transitions = [Transition(at=t.at, state=t.state, reason=t.reason)
-                   for t in svc.store.transitions(row.id)]
-    latest = svc.store.latest_record(row.id)
-    vehicles = svc.manager.vehicle_states(row.id)
-    if vehicles is None:
-        vehicles = row.final_vehicle_states or (latest["vehicles"] if latest else [])
-    return MissionDetail(**mission_out(row), system_config=row.system_config, latest=latest,
-                         vehicle_states=vehicles, transitions=transitions, summary=row.summary)
-
-
-def existing(svc: Service, mission_id: int) -> MissionRow:
-    row = svc.store.get(mission_id)
-    if row is None:
+def mission_detail(svc: Service, mission_id: int) -> dict:
+    """MissionDetail's fields: from memory while the mission flies, else from the store."""
+    view = svc.manager.live_view(mission_id)
+    if view is not None:
+        return view
+    found = svc.store.detail(mission_id)
+    if found is None:
         raise HTTPException(404, detail=f"mission {mission_id} does not exist")
-    return row
+    return detail_fields(*found)
 
 
 @router.post("/missions", status_code=201, response_model=MissionDetail, tags=["missions"],
              responses={409: {"description": "too many missions, or a vehicle is in use"}})
-def create_mission(request: Request, body: MissionCreate) -> MissionDetail:
+def create_mission(request: Request, body: MissionCreate) -> dict:
     """Start a tracking mission; 422 names the field and the reason, nothing is launched."""
     svc = service(request)
     try:
@@ -111,7 +93,7 @@ def create_mission(request: Request, body: MissionCreate) -> MissionDetail:
         raise RequestValidationError(err.errors) from None
     except MissionConflict as err:
         raise HTTPException(409, detail=str(err)) from None
-    return mission_detail(svc, existing(svc, row.id))
+    return mission_detail(svc, row.id)
 
 
 @router.get("/missions", response_model=MissionPage, tags=["missions"])
@@ -122,16 +104,17 @@ def list_missions(
 ) -> MissionPage:
     """Missions, newest first."""
     rows, total = service(request).store.page(offset, limit)
-    return MissionPage(items=[MissionOut(**mission_out(r)) for r in rows], total=total,
+    return MissionPage(items=[MissionOut(**mission_fields(r)) for r in rows], total=total,
                        offset=offset, limit=limit)
 
 
 @router.get("/missions/{mission_id}", response_model=MissionDetail, tags=["missions"],
             responses={404: {"description": "no such mission"}})
-def get_mission(request: Request, mission_id: MissionId) -> MissionDetail:
+async def get_mission(request: Request, mission_id: MissionId) -> dict:
     """State with reason, slot, the latest slot record (trace(PCRB), SINRs, vehicles)."""
     svc = service(request)
-    return mission_detail(svc, existing(svc, mission_id))
+    view = svc.manager.live_view(mission_id)  # a flying mission is answered from memory
+    return view if view is not None else await run_in_threadpool(mission_detail, svc, mission_id)
 
 
 @router.post("/missions/{mission_id}/abort", status_code=202, response_model=MissionDetail,
@@ -139,14 +122,15 @@ def get_mission(request: Request, mission_id: MissionId) -> MissionDetail:
                                            409: {"description": "the mission has ended"}})
 def abort_mission(
     request: Request, mission_id: MissionId, body: Annotated[AbortRequest | None, Body()] = None
-) -> MissionDetail:
+) -> dict:
     """Command the vehicles to hold, then return; the mission ends ``aborted``."""
     svc = service(request)
-    row = existing(svc, mission_id)
     reason = (body or AbortRequest()).reason
     if not svc.manager.abort(mission_id, reason):
-        raise HTTPException(409, detail=f"mission {mission_id} has already ended ({row.state})")
-    return mission_detail(svc, existing(svc, mission_id))
+        ended = mission_detail(svc, mission_id)
+        raise HTTPException(409, detail=f"mission {mission_id} has already ended "
+                                        f"({ended['state']})")
+    return mission_detail(svc, mission_id)
 
 
 @router.get("/missions/{mission_id}/telemetry", response_model=TelemetryPage,
@@ -159,7 +143,8 @@ def telemetry(
 ) -> TelemetryPage:
     """Per-slot records in slot order."""
     svc = service(request)
-    existing(svc, mission_id)
+    if svc.store.get(mission_id) is None:
+        raise HTTPException(404, detail=f"mission {mission_id} does not exist")
     items = svc.store.telemetry(mission_id, after, limit)
     return TelemetryPage(items=items, next_after=items[-1]["slot"] if items else after)
 

@@ -133,14 +133,17 @@ class Store:
                 .values(connection_strings=connection_strings)
             )
 
-    def record_state(self, mission_id: int, state: str, reason: str) -> None:
+    def record_state(
+        self, mission_id: int, state: str, reason: str, at: datetime | None = None
+    ) -> None:
+        at = at or utc_now()
         with self._session.begin() as s:
             s.execute(
                 update(MissionRow)
                 .where(MissionRow.id == mission_id)
-                .values(state=state, reason=reason, updated_at=utc_now())
+                .values(state=state, reason=reason, updated_at=at)
             )
-            s.add(TransitionRow(mission_id=mission_id, state=state, reason=reason))
+            s.add(TransitionRow(mission_id=mission_id, at=at, state=state, reason=reason))
 
     def record_end(
         self,
@@ -156,7 +159,9 @@ class Store:
                 .values(summary=summary, final_vehicle_states=vehicle_states)
             )
 
-    def record_slot(self, mission_id: int, record: dict[str, Any]) -> None:
+    def record_slot(
+        self, mission_id: int, record: dict[str, Any], at: datetime | None = None
+    ) -> None:
         """Store one slot record (JSON-ready) and advance the mission's slot counter."""
         with self._session.begin() as s:
             s.add(
@@ -171,7 +176,7 @@ class Store:
             s.execute(
                 update(MissionRow)
                 .where(MissionRow.id == mission_id)
-                .values(slot=int(record["slot"]), updated_at=utc_now())
+                .values(slot=int(record["slot"]), updated_at=at or utc_now())
             )
 
     def get(self, mission_id: int) -> MissionRow | None:
@@ -187,10 +192,29 @@ class Store:
             ).all()
             return list(rows), total
 
-    def transitions(self, mission_id: int) -> list[TransitionRow]:
+    def detail(
+        self, mission_id: int
+    ) -> tuple[MissionRow, list[dict[str, Any]], dict[str, Any] | None] | None:
+        """A mission, its transitions ({at, state, reason}) and its latest slot record, read
+        in one session; None if there is no such mission."""
         with self._session() as s:
-            query = select(TransitionRow).where(TransitionRow.mission_id == mission_id)
-            return list(s.scalars(query.order_by(TransitionRow.id)).all())
+            row = s.get(MissionRow, mission_id)
+            if row is None:
+                return None
+            transitions = s.execute(
+                select(TransitionRow.at, TransitionRow.state, TransitionRow.reason)
+                .where(TransitionRow.mission_id == mission_id)
+                .order_by(TransitionRow.id)
+            ).all()
+            latest = s.scalar(
+                select(TelemetryRow.record)
+                .where(TelemetryRow.mission_id == mission_id)
+                .order_by(TelemetryRow.slot.desc())
+                .limit(1)
+            )
+        return row, [t._asdict() for t in transitions], None if latest is None else json.loads(
+            latest
+        )
 
     def telemetry(self, mission_id: int, after_slot: int, limit: int) -> list[dict[str, Any]]:
         """Slot records with slot > after_slot, in slot order, at most ``limit``."""
@@ -202,16 +226,6 @@ class Store:
                 .limit(limit)
             ).all()
         return [json.loads(t) for t in texts]
-
-    def latest_record(self, mission_id: int) -> dict[str, Any] | None:
-        with self._session() as s:
-            text = s.scalar(
-                select(TelemetryRow.record)
-                .where(TelemetryRow.mission_id == mission_id)
-                .order_by(TelemetryRow.slot.desc())
-                .limit(1)
-            )
-        return None if text is None else json.loads(text)
 
     def mark_unfinished(self, state: str, reason: str) -> list[int]:
         """Give every mission not in a terminal state ``state``; returns their ids."""
