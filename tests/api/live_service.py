@@ -91,10 +91,11 @@ class ServiceProcess:
         return connect(url, open_timeout=10, close_timeout=5)
 
 
-def watch(service: ServiceProcess, mission_id: int, timeout_s: float = 180.0) -> list[dict]:
+def watch(service: ServiceProcess, mission_id: int, after: int = 0,
+          timeout_s: float = 180.0) -> list[dict]:
     """Every message of a mission's stream until the server closes it."""
     messages = []
-    with service.stream(mission_id) as ws:
+    with service.stream(mission_id, after=after) as ws:
         deadline = time.monotonic() + timeout_s
         for text in ws:
             messages.append(json.loads(text))

@@ -6,7 +6,7 @@ import json
 import time
 
 import pytest
-from live_service import watch
+from live_service import wait_for_mission, watch
 
 from sim import StubSwarm
 
@@ -119,3 +119,17 @@ def test_other_links_fly_stub_missions(service, client, link):
     messages = watch(service, mission["id"])
     assert messages[-1]["state"] == "completed", messages[-1]
     assert [m["record"]["slot"] for m in messages if m["type"] == "slot"] == list(range(1, 31))
+
+
+def test_a_late_subscriber_gets_every_slot_once(service, client):
+    """Joining mid-mission: the stored slots first, then the live ones, no gap, no repeat;
+    ``after`` skips the older ones."""
+    mission = client.post("/missions", json={**MINIMAL, "link": "kinematic", "slots": 60,
+                                             "time_scale": 10}).json()
+    wait_for_mission(client, mission["id"], lambda m: m["slot"] >= 5)
+    late = watch(service, mission["id"])
+    assert [m["record"]["slot"] for m in late if m["type"] == "slot"] == list(range(1, 61))
+    assert late[-1]["final"] and late[-1]["state"] == "completed"
+    tail = [m["record"]["slot"] for m in watch(service, mission["id"], after=50)
+            if m["type"] == "slot"]
+    assert tail == list(range(51, 61))

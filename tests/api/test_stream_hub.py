@@ -1,0 +1,71 @@
+"""The fan-out hub: every subscriber gets every message in order; a subscriber that cannot
+keep up loses messages (counted), never the final one; a finished mission takes none."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import threading
+
+import numpy as np
+
+from api.missions import jsonable
+from api.stream import CLOSED, Hub
+
+
+def drain(queue: asyncio.Queue) -> list:
+    items = []
+    while not queue.empty():
+        items.append(queue.get_nowait())
+    return items
+
+
+def test_publish_from_threads_reaches_every_subscriber_in_order():
+    drops = []
+    hub = Hub(max_messages=1000, on_drop=lambda: drops.append(1))
+
+    async def scenario():
+        loop = asyncio.get_running_loop()
+        hub.open(7)
+        subs = [hub.subscribe(7, loop) for _ in range(5)]
+
+        def mission_thread():
+            for slot in range(1, 101):
+                hub.publish(7, f"slot {slot}", slot=slot)
+            hub.close(7, "final")
+
+        worker = threading.Thread(target=mission_thread)
+        worker.start()
+        await asyncio.to_thread(worker.join)
+        await asyncio.sleep(0.05)  # let the loop run the handed-over deliveries
+        return [drain(s.queue) for s in subs]
+
+    for messages in asyncio.run(scenario()):
+        assert messages[:100] == [(slot, f"slot {slot}") for slot in range(1, 101)]
+        assert messages[100:] == [(None, "final"), CLOSED]
+    assert drops == []
+    assert hub.subscribe(7, None) is None  # the mission has ended
+
+
+def test_a_slow_subscriber_loses_counted_messages_but_never_the_end():
+    drops = []
+    hub = Hub(max_messages=10, on_drop=lambda: drops.append(1))
+
+    async def scenario():
+        hub.open(1)
+        sub = hub.subscribe(1, asyncio.get_running_loop())
+        for slot in range(1, 31):
+            hub.publish(1, str(slot), slot=slot)
+        hub.close(1, "final")
+        await asyncio.sleep(0.05)
+        return sub, drain(sub.queue)
+
+    sub, messages = asyncio.run(scenario())
+    assert messages[-2:] == [(None, "final"), CLOSED]
+    assert [m[0] for m in messages[:-2]] == list(range(3, 11))  # the end evicted the oldest
+    assert sub.dropped == len(drops) == 22
+
+
+def test_jsonable_turns_numpy_and_non_finite_values_into_json():
+    value = {"a": np.arange(3), "b": np.float64(math.inf), "c": [np.int64(2), math.nan]}
+    assert jsonable(value) == {"a": [0, 1, 2], "b": None, "c": [2, None]}
