@@ -103,11 +103,10 @@ class _Recorder:
         state, at = jsonable(state), utc_now()
         self.live.last_state = state
         self.manager.store.record_state(self.live.id, state, reason, at)
-        with self.manager._lock:
-            view = self.live.view
-            view.update(state=state, reason=reason, updated_at=at)
-            view["transitions"] = [*view["transitions"], {"at": at, "state": state,
-                                                          "reason": reason}]
+        transitions = [*self.live.view["transitions"], {"at": at, "state": state,
+                                                        "reason": reason}]
+        self.manager.update_view(self.live, state=state, reason=reason, updated_at=at,
+                                 transitions=transitions)
         self.manager.hub.publish(
             self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
         )
@@ -115,8 +114,7 @@ class _Recorder:
     def on_slot(self, record: dict) -> None:
         record, at = jsonable(record), utc_now()
         self.manager.store.record_slot(self.live.id, record, at)
-        with self.manager._lock:
-            self.live.view.update(slot=record["slot"], latest=record, updated_at=at)
+        self.manager.update_view(self.live, slot=record["slot"], latest=record, updated_at=at)
         self.manager.metrics.slots.inc()
         text = json.dumps(slot_message(self.live.id, record))
         self.manager.hub.publish(self.live.id, text, slot=record["slot"])
@@ -224,8 +222,7 @@ class MissionManager:
             with ExitStack() as stack:
                 connections = self._vehicles(live, stack)
                 self.store.set_connection_strings(live.id, connections)
-                with self._lock:
-                    live.view["vehicles"] = list(connections)
+                self.update_view(live, vehicles=list(connections))
                 runner = MissionRunner(live.request.to_spec(connections), listener=recorder)
                 with self._lock:
                     live.runner = runner
@@ -278,6 +275,11 @@ class MissionManager:
             runner.abort(reason)
         return True
 
+    def update_view(self, live: LiveMission, **fields: Any) -> None:
+        """Keep a flying mission's in-memory view in step with what was just stored."""
+        with self._lock:
+            live.view = {**live.view, **fields}
+
     def live_view(self, mission_id: int) -> dict[str, Any] | None:
         """MissionDetail's fields of a flying mission, from memory, with its vehicles as they
         are now (also while taking off and returning); None if it is not flying."""
@@ -285,9 +287,9 @@ class MissionManager:
             live = self._live.get(mission_id)
             if live is None:
                 return None
-            view, runner = dict(live.view), live.runner
+            view, runner = live.view, live.runner
         if runner is not None and runner.links:
-            view["vehicle_states"] = jsonable(vehicle_reports(runner))
+            view = {**view, "vehicle_states": jsonable(vehicle_reports(runner))}
         return view
 
     def running_count(self) -> int:

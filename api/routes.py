@@ -71,15 +71,18 @@ def policies(request: Request) -> list[PolicyOut]:
             for p in entries]
 
 
-def mission_detail(svc: Service, mission_id: int) -> dict:
-    """MissionDetail's fields: from memory while the mission flies, else from the store."""
-    view = svc.manager.live_view(mission_id)
-    if view is not None:
-        return view
+def stored_detail(svc: Service, mission_id: int) -> dict:
+    """MissionDetail's fields from the store; 404 if there is no such mission."""
     found = svc.store.detail(mission_id)
     if found is None:
         raise HTTPException(404, detail=f"mission {mission_id} does not exist")
     return detail_fields(*found)
+
+
+def mission_detail(svc: Service, mission_id: int) -> dict:
+    """MissionDetail's fields: from memory while the mission flies, else from the store."""
+    view = svc.manager.live_view(mission_id)
+    return view if view is not None else stored_detail(svc, mission_id)
 
 
 @router.post("/missions", status_code=201, response_model=MissionDetail, tags=["missions"],
@@ -114,7 +117,7 @@ async def get_mission(request: Request, mission_id: MissionId) -> dict:
     """State with reason, slot, the latest slot record (trace(PCRB), SINRs, vehicles)."""
     svc = service(request)
     view = svc.manager.live_view(mission_id)  # a flying mission is answered from memory
-    return view if view is not None else await run_in_threadpool(mission_detail, svc, mission_id)
+    return view if view is not None else await run_in_threadpool(stored_detail, svc, mission_id)
 
 
 @router.post("/missions/{mission_id}/abort", status_code=202, response_model=MissionDetail,
@@ -150,7 +153,11 @@ def telemetry(
 
 
 @open_router.websocket("/missions/{mission_id}/stream")
-async def stream(websocket: WebSocket, mission_id: int) -> None:
+async def stream(
+    websocket: WebSocket,
+    mission_id: MissionId,
+    after: Annotated[int, Query(ge=0, le=2**31, description="skip the slots up to this")] = 0,
+) -> None:
     """One JSON message per slot (``type: slot``; stored slots first), state changes
     (``type: state``), then a final state message (``final: true``) and close. Authenticate
     with ``?token=TOKEN`` or the bearer header; ``?after=SLOT`` skips older slots."""
@@ -169,7 +176,6 @@ async def stream(websocket: WebSocket, mission_id: int) -> None:
     await websocket.accept()
     sub = svc.manager.hub.subscribe(mission_id, asyncio.get_running_loop())
     try:
-        after = max(0, int(websocket.query_params.get("after", "0") or 0))
         last = await _send_stored_slots(websocket, svc, mission_id, after)
         if sub is None:  # already ended: its final state is stored
             row = await run_in_threadpool(svc.store.get, mission_id)
@@ -180,8 +186,6 @@ async def stream(websocket: WebSocket, mission_id: int) -> None:
         await websocket.close()
     except (WebSocketDisconnect, RuntimeError):
         pass  # the client went away
-    except ValueError:
-        await websocket.close(code=1008, reason="after: must be an integer slot number")
     finally:
         if sub is not None:
             svc.manager.hub.unsubscribe(mission_id, sub)
