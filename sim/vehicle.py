@@ -106,7 +106,6 @@ class StubVehicle:
         self.last_setpoint = -math.inf
         self.last_setpoint_msg = None
         self.armed_at: float | None = None
-        self.rejected = 0
         self.last_command: tuple[tuple, int] = ((), 0)  # a resend is answered, not redone
         self.running = True
 
@@ -138,6 +137,8 @@ class StubVehicle:
 
     # flight
     def set_mode(self, name: str) -> None:
+        if name == self.mode:
+            return  # asking again for the current mode changes nothing
         self.mode, self.rtl_phase = name, ""
         self.target_velocity = None
         role = {v: k for k, v in ROLES[self.flavour].items()}.get(name)
@@ -262,9 +263,7 @@ class StubVehicle:
     # input
     def handle(self, msg) -> None:
         kind = msg.get_type()
-        if kind == "BAD_DATA":
-            if "signature" in str(getattr(msg, "reason", "")):
-                self.rejected += 1
+        if kind == "BAD_DATA":  # garbage, or a message without our signature: ignored
             return
         target = getattr(msg, "target_system", None)
         if target not in (None, 0, self.mav.srcSystem):
