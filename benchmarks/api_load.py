@@ -31,10 +31,10 @@ import httpx
 import numpy as np
 from websockets.asyncio.client import connect
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT / "tests" / "api"))  # the service launcher the tests use
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from live_service import ServiceProcess, wait_for_mission  # noqa: E402
+# the service launcher the tests use
+from tests.api.live_service import ServiceProcess, wait_for_mission  # noqa: E402
 
 TEN_HZ = {"slot_period_s": 1.0, "time_scale": 10.0}
 

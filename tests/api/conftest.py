@@ -8,7 +8,8 @@ from pathlib import Path
 
 import httpx
 import pytest
-from live_service import ServiceProcess
+
+from tests.api.live_service import ServiceProcess
 
 
 @pytest.fixture

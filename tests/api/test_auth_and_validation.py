@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from live_service import TOKEN
 from websockets.exceptions import InvalidStatus
+
+from tests.api.live_service import TOKEN
 
 GOOD = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
 PROTECTED = [

@@ -9,8 +9,9 @@ import os
 import shutil
 from pathlib import Path
 
-from live_service import TOKEN
 from playwright.sync_api import sync_playwright
+
+from tests.api.live_service import TOKEN
 
 CHROMIUM = os.environ.get("SWARM_ISAC_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",

@@ -6,9 +6,8 @@ import json
 import time
 
 import pytest
-from live_service import wait_for_mission, watch
 
-from sim import StubSwarm
+from tests.api.live_service import wait_for_mission, watch
 
 MINIMAL = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
 
@@ -56,15 +55,15 @@ def test_start_watch_and_finish(service, client):
     assert "swarm_isac_mission_slots_total 30.0" in metrics
 
 
-def test_two_missions_at_once_on_separate_vehicles(service, client):
-    with StubSwarm(2, speedup=20) as own:
-        first = client.post("/missions", json=MINIMAL).json()
-        second = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
-        assert second.status_code == 201, second.text
-        second = second.json()
-        clash = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
-        assert clash.status_code == 409 and "is flying mission" in clash.json()["detail"]
-        ends = {m: watch(service, m)[-1] for m in (first["id"], second["id"])}
+def test_two_missions_at_once_on_separate_vehicles(service, client, stub_swarm):
+    own = stub_swarm(2, speedup=20)
+    first = client.post("/missions", json=MINIMAL).json()
+    second = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
+    assert second.status_code == 201, second.text
+    second = second.json()
+    clash = client.post("/missions", json={**MINIMAL, "vehicles": own.connection_strings})
+    assert clash.status_code == 409 and "is flying mission" in clash.json()["detail"]
+    ends = {m: watch(service, m)[-1] for m in (first["id"], second["id"])}
     assert {e["state"] for e in ends.values()} == {"completed"}, ends
     a, b = (client.get(f"/missions/{m}").json() for m in (first["id"], second["id"]))
     assert b["vehicles"] == own.connection_strings

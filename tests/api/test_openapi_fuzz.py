@@ -11,7 +11,8 @@ import zlib
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
-from live_service import TOKEN, ServiceProcess
+
+from tests.api.live_service import TOKEN, ServiceProcess
 
 MAX_EXAMPLES = 40
 

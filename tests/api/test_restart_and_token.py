@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import stat
 
-from live_service import ServiceProcess, wait_for_mission, watch
-
 from api.missions import INTERRUPTED_REASON
 from api.service import Service
 from api.settings import ServiceSettings
 from api.store import Store
+from tests.api.live_service import ServiceProcess, wait_for_mission, watch
 
 SHORT = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 20, "time_scale": 20}
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from live_service import ServiceProcess, wait_for_mission
+from tests.api.live_service import ServiceProcess, wait_for_mission
 
 
 def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
