@@ -53,6 +53,11 @@ def run(args: argparse.Namespace) -> int:
     service = Service(ServiceSettings.from_env(args.data_dir))
     shown_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     url = f"http://{shown_host}:{args.port}/"
+    if service.interrupted_ids:
+        print(f"marked {len(service.interrupted_ids)} mission(s) left flying by the last run "
+              f"interrupted: {service.interrupted_ids}")
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"note: listening on {args.host}, reachable from other machines")
     if service.token_created:
         print(f"API token (generated now, stored in {service.settings.data_dir / 'api-token'}, "
               f"not shown again): {service.token}")

@@ -107,3 +107,16 @@ def test_unknown_missions_are_404(shared_service):
             assert client.request(method, path).status_code == 404
         assert client.get("/missions", params={"limit": 0}).status_code == 422
         assert client.get("/missions/1/telemetry", params={"after": -1}).status_code == 422
+
+
+def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
+    base = shared_service.base_url
+    schema = httpx.get(f"{base}/openapi.json").json()
+    assert {"/api/v1/missions", "/api/v1/missions/{mission_id}", "/api/v1/policies",
+            "/api/v1/missions/{mission_id}/telemetry", "/api/v1/healthz"} <= schema["paths"].keys()
+    page = httpx.get(f"{base}/docs").text
+    assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
+    assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
+    dashboard = httpx.get(f"{base}/").text
+    assert "app.js" in dashboard and "http" not in dashboard.split("<body>")[1].replace(
+        'href="docs"', "")
