@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import socket
 from pathlib import Path
+
+from swarm_isac.cli.common import UserError
 
 DEMO_VEHICLES = 2
 DEMO_SLOTS = 100
@@ -41,16 +44,44 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
+def check_port_free(host: str, port: int) -> None:
+    """UserError now, before anything starts, if the address is taken."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as err:
+            raise UserError(f"--host/--port: cannot listen on {host}:{port}: {err.strerror}; "
+                            "choose another with --port") from None
+
+
+def open_service(data_dir: Path | None):
+    """The Service, or a UserError naming the data directory or the database URL."""
+    from sqlalchemy.exc import SQLAlchemyError
+
+    from api.service import Service
+    from api.settings import ServiceSettings
+
+    settings = ServiceSettings.from_env(data_dir)
+    try:
+        return Service(settings)
+    except OSError as err:
+        raise UserError(f"--data-dir {settings.data_dir}: {err.strerror or err}") from None
+    except SQLAlchemyError as err:
+        raise UserError(f"database {settings.database_url} (SWARM_ISAC_DATABASE_URL): "
+                        f"{type(err).__name__}: {err.args[0] if err.args else err}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
     from api.catalogue import best_shipped_policy
     from api.schemas import MissionCreate
-    from api.service import Service
-    from api.settings import ServiceSettings
 
-    service = Service(ServiceSettings.from_env(args.data_dir))
+    check_port_free(args.host, args.port)
+    service = open_service(args.data_dir)
     shown_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     url = f"http://{shown_host}:{args.port}/"
     if service.interrupted_ids:

@@ -43,11 +43,13 @@ class ServiceProcess:
         self.output = ""
         self.extra_args: list[str] = []
 
+    def command(self) -> list[str]:
+        return [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
+                "serve", "--port", str(self.port), "--data-dir", str(self.data_dir),
+                *self.extra_args]
+
     def start(self) -> ServiceProcess:
-        cmd = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
-               "serve", "--port", str(self.port), "--data-dir", str(self.data_dir),
-               *self.extra_args]
-        self.proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen(self.command(), env=self.env, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < deadline:

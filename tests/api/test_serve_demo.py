@@ -3,6 +3,7 @@ token, flies a mission on 2 stub vehicles, and Ctrl-C stops everything cleanly."
 
 from __future__ import annotations
 
+import subprocess
 import time
 
 from tests.api.live_service import ServiceProcess, wait_for_mission
@@ -12,14 +13,16 @@ def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
     demo = ServiceProcess(tmp_path / "data", token=None, SWARM_ISAC_SHUTDOWN_TIMEOUT_S="3")
     demo.extra_args = ["--demo"]
     demo.start()
-    token = (tmp_path / "data" / "api-token").read_text().strip()
-    demo.token = token
-    with demo.client() as client:
-        mission = wait_for_mission(client, 1, lambda m: m["state"] == "tracking")
-        assert mission["policy"] == "hover-zf" and len(mission["vehicles"]) == 2
-    vehicles = demo.child_pids()
-    assert len(vehicles) == 2  # the two stub vehicle processes
-    output = demo.stop()
+    try:
+        token = (tmp_path / "data" / "api-token").read_text().strip()
+        demo.token = token
+        with demo.client() as client:
+            mission = wait_for_mission(client, 1, lambda m: m["state"] == "tracking")
+            assert mission["policy"] == "hover-zf" and len(mission["vehicles"]) == 2
+        vehicles = demo.child_pids()
+        assert len(vehicles) == 2  # the two stub vehicle processes
+    finally:
+        output = demo.stop()
     assert f"http://127.0.0.1:{demo.port}/" in output and token in output
     assert "mission service stopped" in output
     time.sleep(0.5)
@@ -31,6 +34,22 @@ def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
             assert client.get("/missions/1").json()["state"] == "interrupted"
     finally:
         again.stop()
+
+
+def test_serve_refuses_a_taken_port_before_starting_anything(tmp_path):
+    first = ServiceProcess(tmp_path / "one").start()
+    try:
+        second = ServiceProcess(tmp_path / "two")
+        second.port = first.port
+        second.extra_args = ["--demo"]
+        done = subprocess.run(second.command(), env=second.env, capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 2
+        assert f"cannot listen on 127.0.0.1:{first.port}" in done.stderr
+        assert "Traceback" not in done.stderr
+        assert not (tmp_path / "two").exists()  # no data directory, no mission, no vehicles
+    finally:
+        first.stop()
 
 
 def alive(pid: int) -> bool:
