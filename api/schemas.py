@@ -154,7 +154,9 @@ class MissionOut(BaseModel):
     vehicles: list[str] = Field(description="connection strings (stubs: once launched)")
     created_at: datetime
     updated_at: datetime
-    request: MissionCreate
+    request: dict[str, Any] = Field(
+        description="the MissionCreate as accepted, without its signing key"
+    )
 
 
 class MissionDetail(MissionOut):
