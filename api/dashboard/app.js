@@ -12,7 +12,11 @@ const state = {
   redraw: false,
   gammaMinDb: null,    // the mission's SINR threshold, dB
   bsPosition: null,    // the mission's BS, ENU m
+  vehiclesNow: [],     // the selected mission's vehicles as GET /missions/{id} last said
+  ended: false,        // the selected mission has reached a final state
 };
+
+const FINAL_STATES = ["completed", "aborted", "failed", "interrupted"];
 
 class Unauthorized extends Error {}
 
@@ -126,6 +130,9 @@ async function select(id) {
   document.querySelectorAll("#missions tbody tr").forEach((r) =>
     r.classList.toggle("selected", Number(r.dataset.id) === id));
   const mission = await api(`/missions/${id}`);
+  state.vehiclesNow = mission.vehicle_states;
+  state.ended = FINAL_STATES.includes(mission.state);
+  state.redraw = true;
   state.gammaMinDb = mission.system_config.gamma_min_db;
   state.bsPosition = mission.system_config.bs_position_m;
   showState(mission.state, mission.reason, mission.slot, mission.slots);
@@ -145,6 +152,7 @@ function openStream(id) {
     const message = JSON.parse(event.data);
     if (message.type === "slot") {
       state.records.push(message.record);
+      state.vehiclesNow = message.record.vehicles;
       showState(null, null, message.record.slot, Number($("mission-title").dataset.slots));
       state.redraw = true;
     } else if (message.type === "state") {
@@ -158,21 +166,33 @@ function showState(missionState, reason, slot, slots) {
   if (missionState !== null) {
     $("mission-state").textContent = missionState;
     $("mission-state").className = `state ${missionState}`;
-    const ended = ["completed", "aborted", "failed", "interrupted"].includes(missionState);
-    $("abort-button").disabled = ended;
+    state.ended = FINAL_STATES.includes(missionState);
+    $("abort-button").disabled = state.ended;
   }
   if (reason !== null && reason !== undefined) $("mission-reason").textContent = reason;
   if (slot !== undefined) $("mission-slot").textContent = `slot ${slot} / ${slots}`;
+}
+
+// The vehicles between slots too (taking off, returning): poll the mission while it flies.
+async function refreshVehicles() {
+  if (state.selected === null || state.ended) return;
+  const id = state.selected;
+  const mission = await api(`/missions/${id}`);
+  if (state.selected !== id) return;
+  state.vehiclesNow = mission.vehicle_states;
+  state.redraw = true;
 }
 
 function draw() {
   if (state.redraw) {
     state.redraw = false;
     const recs = state.records;
-    const n = recs.length ? recs[recs.length - 1].uav_positions.length : 0;
+    const now = state.vehiclesNow.map((v) => v.position_enu_m);
+    const n = Math.max(recs.length ? recs[recs.length - 1].uav_positions.length : 0, now.length);
     const scene = {
       bs: state.bsPosition,
-      uavTrails: Array.from({ length: n }, (_, i) => recs.map((r) => r.uav_positions[i]).filter(Boolean)),
+      uavTrails: Array.from({ length: n }, (_, i) => [...recs.map((r) => r.uav_positions[i]), now[i]]
+        .filter((p) => p && p.every((c) => c !== null))),
       truth: recs.map((r) => r.target_truth.slice(0, 3)),
       estimate: recs.map((r) => r.target_estimate.slice(0, 3)),
     };
@@ -183,7 +203,8 @@ function draw() {
     Plots.drawChart($("chart-sinr"), Array.from({ length: n }, (_, i) => ({
       name: `u${i + 1}`, points: recs.map((r) => [r.slot, r.sinr_comm_db[i]]) })),
       { yLabel: "SINR (dB)", refValue: state.gammaMinDb });
-    showVehicles(recs.length ? recs[recs.length - 1].vehicles : []);
+    showVehicles(state.vehiclesNow.length ? state.vehiclesNow
+      : (recs.length ? recs[recs.length - 1].vehicles : []));
   }
   requestAnimationFrame(draw);
 }
@@ -209,6 +230,7 @@ $("forget-token").addEventListener("click", () => { localStorage.removeItem(TOKE
 $("start-form").addEventListener("submit", startMission);
 $("abort-button").addEventListener("click", abortMission);
 setInterval(() => { if (state.token && !$("token-dialog").open) refreshMissions().catch(handle); }, 2000);
+setInterval(() => { if (state.token && !$("token-dialog").open) refreshVehicles().catch(handle); }, 1000);
 requestAnimationFrame(draw);
 
 const fromLink = new URLSearchParams(location.hash.slice(1)).get("token");
