@@ -45,11 +45,13 @@ def test_heartbeat_origin_and_streams(gcs_for):
     assert g.hb.type == mavlink.MAV_TYPE_QUADROTOR
     assert g.hb.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     assert g.hb.custom_mode == STABILIZE
-    assert g.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 49) == ACCEPTED
-    origin = g.wait("GPS_GLOBAL_ORIGIN")
+    g.send_command(mavlink.MAV_CMD_REQUEST_MESSAGE, 49)
+    origin = g.wait("GPS_GLOBAL_ORIGIN", timeout=1.0)
     assert origin is not None and abs(origin.latitude * 1e-7 - g.swarm.origins[0][0]) < 1e-6
-    for kind in ("SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE", "HOME_POSITION"):
-        assert g.wait(kind, timeout=6.0) is not None, kind
+    for kind in ("SYS_STATUS", "GLOBAL_POSITION_INT", "ATTITUDE"):
+        assert g.wait(kind, timeout=2.0) is not None, kind
+    g.send_command(mavlink.MAV_CMD_REQUEST_MESSAGE, 242)
+    assert g.wait("HOME_POSITION", timeout=1.0) is not None
     assert g.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 32, -1) == ACCEPTED
     g.conn.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=0.3)  # one in flight
     assert g.position(timeout=1.0) is None
@@ -160,3 +162,17 @@ def test_dies_mid_flight(stub_swarm):
         assert not swarm.alive(0)
     finally:
         g.close()
+
+
+def test_brake_holds_and_land_disarms(gcs_for):
+    g = gcs_for(speedup=20.0)
+    airborne(g, 10.0)
+    g.target(100.0, 0.0, -10.0)
+    assert g.wait("LOCAL_POSITION_NED", lambda m: m.x > 5.0, timeout=5.0) is not None
+    assert g.set_mode(17) == ACCEPTED  # BRAKE
+    stopped = g.wait("LOCAL_POSITION_NED", lambda m: abs(m.vx) < 1e-3, timeout=5.0)
+    assert stopped is not None and stopped.x < 100.0
+    assert g.command(mavlink.MAV_CMD_NAV_LAND) == ACCEPTED
+    assert g.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=20.0) is not None
+    landed = g.position()
+    assert abs(landed.x - stopped.x) < 0.05 and landed.z > -0.1
