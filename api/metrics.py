@@ -32,6 +32,10 @@ class ServiceMetrics:
         self.missions_finished = Counter(
             "swarm_isac_missions_finished", "missions ended, by final state", ["state"], registry=r
         )
+        self.missions_stored = Gauge(
+            "swarm_isac_missions_stored", "missions in the history, by state", ["state"],
+            registry=r,
+        )
         self.missions_running = Gauge(
             "swarm_isac_missions_running", "missions flying now", registry=r
         )

@@ -59,6 +59,8 @@ def metrics(request: Request) -> Response:
     """Prometheus text exposition."""
     svc = service(request)
     svc.metrics.stream_subscribers.set(svc.manager.hub.subscriber_count())
+    for state, count in svc.store.count_by_state().items():
+        svc.metrics.missions_stored.labels(state).set(count)
     body, content_type = svc.metrics.render()
     return Response(body, media_type=content_type)
 

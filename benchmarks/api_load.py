@@ -1,7 +1,8 @@
 """Mission service under load: REST latency and WebSocket fan-out.
 
 1. ``GET /api/v1/missions/{id}`` latency, p50 and p99, under C concurrent clients (default
-   50) polling a mission while it flies (2 stub vehicles at a 10 Hz slot rate).
+   50) polling a mission while it flies (2 stub vehicles at a 10 Hz slot rate); also one
+   client alone, and the server's own mean handling time (from /metrics, all requests).
 2. WebSocket fan-out: S subscribers (default 100) on one mission at a 10 Hz slot rate
    (slot period 1 s, time scale 10); counts each subscriber's missing slots (dropped
    messages), the server's own drop counter, and the spread of one slot's arrival times
@@ -104,6 +105,7 @@ def main() -> int:
                     "policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 100000, **TEN_HZ,
                 }).json()
                 wait_for_mission(client, polled["id"], lambda m: m["state"] == "tracking")
+                alone, _ = asyncio.run(poll_latencies_s(service, polled["id"], 1, 200))
                 latencies, errors = asyncio.run(
                     poll_latencies_s(service, polled["id"], args.clients, args.requests))
                 text, route = client.get("/metrics").text, 'route="/api/v1/missions/{mission_id}"'
@@ -139,6 +141,8 @@ def main() -> int:
             "p99_ms": round(1e3 * float(np.percentile(latencies, 99)), 2),
             "throughput_rps": round(latencies.size / latencies.sum() * args.clients, 1),
             "server_mean_ms": round(server_mean_ms, 2),
+            "one_client_p50_ms": round(1e3 * float(np.percentile(alone, 50)), 2),
+            "one_client_p99_ms": round(1e3 * float(np.percentile(alone, 99)), 2),
         },
         "websocket_fan_out": {
             "subscribers": args.subscribers, "slots": args.slots, "slot_rate_hz": 10,

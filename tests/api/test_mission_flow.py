@@ -53,6 +53,7 @@ def test_start_watch_and_finish(service, client):
     assert "swarm_isac_missions_started_total 1.0" in metrics
     assert 'swarm_isac_missions_finished_total{state="completed"} 1.0' in metrics
     assert "swarm_isac_mission_slots_total 30.0" in metrics
+    assert 'swarm_isac_missions_stored{state="completed"} 1.0' in metrics
 
 
 def test_two_missions_at_once_on_separate_vehicles(service, client, stub_swarm):

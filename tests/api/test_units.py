@@ -1,14 +1,17 @@
-"""The fan-out hub: every subscriber gets every message in order; a subscriber that cannot
-keep up loses messages (counted), never the final one; a finished mission takes none."""
+"""In-process units: the fan-out hub (every subscriber gets every message in order; one that
+cannot keep up loses messages, counted, never the final one), JSON conversion, and the
+policy catalogue."""
 
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 import threading
 
 import numpy as np
 
+from api.catalogue import best_shipped_policy, list_policies
 from api.missions import jsonable
 from api.stream import CLOSED, Hub
 
@@ -69,3 +72,17 @@ def test_a_slow_subscriber_loses_counted_messages_but_never_the_end():
 def test_jsonable_turns_numpy_and_non_finite_values_into_json():
     value = {"a": np.arange(3), "b": np.float64(math.inf), "c": [np.int64(2), math.nan]}
     assert jsonable(value) == {"a": [0, 1, 2], "b": None, "c": [2, None]}
+
+
+def test_the_demo_flies_the_best_trained_policy_for_its_n_else_hover_zf(tmp_path):
+    assert best_shipped_policy(tmp_path, 2) == "hover-zf"
+    for name, n, score in [("good-n2", 2, 3.0), ("better-n4", 4, 1.0), ("best-n2", 2, 2.0)]:
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "manifest.json").write_text(json.dumps(
+            {"config": {"n_uavs": n}, "metrics": {"mean_pcrb_trace": score}}))
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "manifest.json").write_text("{not json")
+    assert best_shipped_policy(tmp_path, 2) == "best-n2"
+    assert best_shipped_policy(tmp_path, 4) == "better-n4"
+    assert best_shipped_policy(tmp_path, 3) == "hover-zf"
+    assert "broken" not in {p.name for p in list_policies(tmp_path)}
