@@ -34,9 +34,8 @@ class ServiceProcess:
         self.port = free_port()
         self.base_url = f"http://127.0.0.1:{self.port}"
         self.token = token
-        self.env = {**os.environ, "PYTHONPATH": str(REPO_ROOT), **env}
-        self.env.pop("SWARM_ISAC_API_TOKEN", None)
-        self.env.pop("SWARM_ISAC_DATABASE_URL", None)
+        inherited = {k: v for k, v in os.environ.items() if not k.startswith("SWARM_ISAC_")}
+        self.env = {**inherited, "PYTHONPATH": str(REPO_ROOT), **env}
         if token is not None:
             self.env["SWARM_ISAC_API_TOKEN"] = token
         self.proc: subprocess.Popen | None = None

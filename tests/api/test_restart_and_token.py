@@ -79,3 +79,23 @@ def test_token_is_generated_once_stored_0600_and_printed_once(tmp_path):
             assert client.get("/missions").status_code == 401
     finally:
         assert token not in second.stop()
+
+
+def test_database_url_overrides_the_data_directory_file(tmp_path):
+    elsewhere = tmp_path / "elsewhere.sqlite3"
+    svc = ServiceProcess(tmp_path / "data", SWARM_ISAC_DATABASE_URL=f"sqlite:///{elsewhere}")
+    svc.start()
+    try:
+        with svc.client() as client:
+            mission = client.post("/missions", json={**SHORT, "link": "kinematic"}).json()
+            assert watch(svc, mission["id"])[-1]["state"] == "completed"
+    finally:
+        svc.stop()
+    assert elsewhere.stat().st_size > 0
+    assert not (tmp_path / "data" / "missions.sqlite3").exists()
+    store = Store(f"sqlite:///{elsewhere}")
+    try:
+        assert store.get(mission["id"]).state == "completed"
+        assert len(store.telemetry(mission["id"], 0, 100)) == 20
+    finally:
+        store.close()
