@@ -15,6 +15,7 @@ from swarm_isac.cli import (
     evaluate_cmd,
     mission_cmd,
     replay_cmd,
+    serve_cmd,
     sim_cmd,
     simulate_cmd,
     train_cmd,
@@ -22,7 +23,16 @@ from swarm_isac.cli import (
 from swarm_isac.cli.common import UserError
 from swarm_isac.config import ConfigError
 
-COMMANDS = [config_cmd, simulate_cmd, replay_cmd, train_cmd, evaluate_cmd, sim_cmd, mission_cmd]
+COMMANDS = [
+    config_cmd,
+    simulate_cmd,
+    replay_cmd,
+    train_cmd,
+    evaluate_cmd,
+    sim_cmd,
+    mission_cmd,
+    serve_cmd,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -46,13 +46,14 @@ def run(args: argparse.Namespace) -> int:
     except (RuntimeError, OSError) as err:
         raise UserError(str(err)) from None
     with swarm:
-        for i, conn in enumerate(swarm.connection_strings):
-            print(f"vehicle {i} (system id {i + 1}, {args.flavour}): {conn}")
-        vehicles = " ".join(f"--vehicle {c}" for c in swarm.connection_strings)
-        link = "mavsdk" if args.flavour == "px4" else "mavlink"
-        print(f"fly them: swarm-isac mission {vehicles} --link {link} --policy hover-zf")
-        print("Ctrl-C stops the swarm", file=sys.stderr, flush=True)
-        try:
+        try:  # Ctrl-C at any point after the start is the normal way to stop: exit 0
+            for i, conn in enumerate(swarm.connection_strings):
+                print(f"vehicle {i} (system id {i + 1}, {args.flavour}): {conn}", flush=True)
+            vehicles = " ".join(f"--vehicle {c}" for c in swarm.connection_strings)
+            link = "mavsdk" if args.flavour == "px4" else "mavlink"
+            print(f"fly them: swarm-isac mission {vehicles} --link {link} --policy hover-zf",
+                  flush=True)
+            print("Ctrl-C stops the swarm", file=sys.stderr, flush=True)
             swarm.wait()
         except KeyboardInterrupt:
             print("stopping the swarm", file=sys.stderr)

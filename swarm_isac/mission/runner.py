@@ -31,7 +31,7 @@ from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links
 from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
 from swarm_isac.mission.telemetry import slot_record, summarise_mission
-from swarm_isac.policies import make_policy
+from swarm_isac.policies import load as load_policy
 
 LOG = logging.getLogger(__name__)
 
@@ -50,7 +50,7 @@ class MissionRunner:
     def __init__(self, spec: MissionSpec, listener: MissionListener | None = None) -> None:
         self.spec = spec
         self.cfg = spec.check()
-        self.policy = make_policy(spec.policy, self.cfg, spec.seed)
+        self.policy = load_policy(spec.policy, self.cfg, spec.seed)
         self.listener = listener
         self.limits = SafetyLimits(
             self.cfg.max_step_m,

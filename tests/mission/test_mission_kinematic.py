@@ -122,3 +122,18 @@ def test_the_safety_filter_overrides_a_reckless_policy():
     assert gaps.min() >= runner.cfg.min_separation_m - 1e-6
     assert path[..., 2].min() >= runner.cfg.altitude_floor_m - 1e-6
     assert path[..., 0].max() <= 200.0 + 1e-6 and path[..., 0].max() > 190.0
+
+
+def test_a_shipped_learned_policy_flies_a_mission():
+    """The mission loads shipped policies like ``evaluate`` does. The learned UAVs move, and
+    the flown positions are the vehicles' (not exactly the waypoints), so the PCRB matches
+    the simulation's episode closely rather than exactly."""
+    from swarm_isac.policies import load
+
+    spec = MissionSpec(policy="c-happo-n2", vehicles=["kinematic"] * 2, link="kinematic",
+                       slots=10, time_scale=1e5, seed=2)
+    summary = MissionRunner(spec).run()
+    cfg = build_config({"n_uavs": 2, "slots": 10})
+    sim = rollout(load("c-happo-n2", cfg, 2), cfg, episodes=1, seed=2)
+    assert summary["state"] == "completed" and summary["slots_flown"] == 10
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=0.05)

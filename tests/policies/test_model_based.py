@@ -61,7 +61,7 @@ def test_random_waypoints_stay_in_the_speed_ball(cfg):
 def test_registry(cfg):
     for name in ("hover-mrt", "hover-zf", "random"):
         assert isinstance(make_policy(name, cfg, 0), Policy)
-    with pytest.raises(UnknownPolicyError, match="known: hover-mrt, hover-zf, random"):
+    with pytest.raises(UnknownPolicyError, match="known: ga, hover-mrt, hover-zf, random"):
         make_policy("nope", cfg)
 
 
