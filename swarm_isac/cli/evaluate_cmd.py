@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import add_config_options, config_from_args
-from swarm_isac.cli.simulate_cmd import positive_int, run_and_report
+from swarm_isac.cli.common import add_config_options, config_from_args, positive_int
+from swarm_isac.cli.simulate_cmd import run_and_report
 from swarm_isac.config import build_config, parse_override
 from swarm_isac.policies import BASELINES, load, resolve_learned
 

@@ -8,8 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-from swarm_isac.cli.common import add_config_options, positive_float
-from swarm_isac.cli.simulate_cmd import positive_int
+from swarm_isac.cli.common import add_config_options, positive_float, positive_int
 from swarm_isac.config import load_config
 from swarm_isac.mission.spec import MissionSpec, MissionState
 from swarm_isac.mission.telemetry import write_mission_csv

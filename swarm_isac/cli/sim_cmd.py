@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from swarm_isac.cli.common import UserError, positive_float
-from swarm_isac.cli.simulate_cmd import positive_int
+from swarm_isac.cli.common import UserError, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -9,18 +9,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.cli.common import add_config_options, config_from_args, positive_int
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.plots import plot_run
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
 from swarm_isac.policies import BASELINES, Policy, make_policy
-
-
-def positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import UserError, add_config_options, config_from_args
-from swarm_isac.cli.simulate_cmd import positive_int
+from swarm_isac.cli.common import UserError, add_config_options, config_from_args, positive_int
 from swarm_isac.config import METHODS, TrainingConfig, build_config, build_training_config
 
 

@@ -36,6 +36,12 @@ class VehicleState:
     last_heartbeat: float | None = None
     status_texts: list[str] = field(default_factory=list)
 
+    def snapshot(self) -> VehicleState:
+        """An independent copy (the links hand these out while their reader threads write)."""
+        pos = None if self.position_ned_m is None else self.position_ned_m.copy()
+        texts = list(self.status_texts)
+        return VehicleState(self.armed, self.mode, pos, self.last_heartbeat, texts)
+
     def heartbeat_age_s(self, now: float | None = None) -> float:
         """Wall-clock seconds since the last heartbeat (inf if none yet)."""
         if self.last_heartbeat is None:

@@ -262,9 +262,7 @@ class MavlinkLink:
 
     def state(self) -> VehicleState:
         with self._lock:
-            s = self._state
-            pos = None if s.position_ned_m is None else s.position_ned_m.copy()
-            return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
+            return self._state.snapshot()
 
     def hold(self) -> None:
         self._want_mode(ROLES[self.flavour]["hold"])

@@ -144,9 +144,7 @@ class MavsdkLink:
 
     def state(self) -> VehicleState:
         with self._lock:
-            s = self._state
-            pos = None if s.position_ned_m is None else s.position_ned_m.copy()
-            return VehicleState(s.armed, s.mode, pos, s.last_heartbeat, list(s.status_texts))
+            return self._state.snapshot()
 
     def hold(self) -> None:
         if self._action is not None:
