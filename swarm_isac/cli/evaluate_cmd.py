@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import add_config_options, config_from_args, positive_int
-from swarm_isac.cli.simulate_cmd import run_and_report
+from swarm_isac.cli.common import config_from_args
+from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
 from swarm_isac.config import build_config, parse_override
 from swarm_isac.policies import BASELINES, load, resolve_learned
 
@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="evaluate a checkpoint, shipped policy or baseline for K episodes",
         description="Run K episodes with deterministic actions (the Gaussian mean of each "
         "learned actor) and write what simulate writes: OUT/slots.csv, OUT/summary.json "
-        "(mean trace(PCRB) with a 95%% CI, violation rate, mean return) and the plots. "
+        "(mean trace(PCRB) with a 95% CI, violation rate, mean return) and the plots. "
         "A learned policy acts in the system it was trained for unless --config is given; "
         "--set overrides either.",
     )
@@ -27,12 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="checkpoint file, shipped policy name (a folder under policies/ with "
         f"manifest.json) or baseline ({', '.join(sorted(BASELINES))})",
     )
-    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes K (20)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    parser.add_argument("--out", type=Path, help="output folder (runs/evaluate-NAME)")
-    parser.add_argument("--json", action="store_true", help="print the summary as the last line")
-    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    add_config_options(parser)
+    add_rollout_options(parser, "evaluate-NAME")
     parser.set_defaults(run=run)
 
 

@@ -28,13 +28,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--policy", default="hover-zf", help=f"policy name ({', '.join(sorted(BASELINES))})"
     )
+    add_rollout_options(parser, "simulate-POLICY")
+    parser.set_defaults(run=run)
+
+
+def add_rollout_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    """The options ``simulate`` and ``evaluate`` share (what ``run_and_report`` reads)."""
     parser.add_argument("--episodes", type=positive_int, default=20, help="episodes K (20)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    parser.add_argument("--out", type=Path, help="output folder (runs/simulate-POLICY)")
+    parser.add_argument("--out", type=Path, help=f"output folder (runs/{default_out})")
     parser.add_argument("--json", action="store_true", help="print the summary as the last line")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     add_config_options(parser)
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
