@@ -66,7 +66,6 @@ class IsacVectorEnv:
         ):
             raise ValueError("set_config: n_uavs, mx and my cannot change during training")
         self.cfg = cfg
-        self.episode_length = cfg.slots
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.limits = safety_limits(cfg)
         self.core = IsacCore(cfg, batch=self.n_envs, seed=None)
