@@ -41,9 +41,33 @@ TELEMETRY = (  # message ids streamed at the mission's telemetry rate
 )
 
 
+FRAME_MARKERS = (bytes([mavlink.PROTOCOL_MARKER_V2]), bytes([mavlink.PROTOCOL_MARKER_V1]))
+
+
 def _name(enum: str, value: int) -> str:
     entry = mavlink.enums[enum].get(value)
     return entry.name.removeprefix(f"{enum}_") if entry else str(value)
+
+
+def resync_at_datagrams(conn: mavutil.mavudp) -> None:
+    """Make ``conn`` drop a frame cut short by the end of its datagram.
+
+    pymavlink parses UDP as one byte stream, so a truncated frame swallows the start of the
+    next datagram (often the COMMAND_ACK being waited for) and both are lost. A sender puts
+    whole frames in each datagram (ArduPilot, PX4, mavlink-router, these stubs), so when a
+    datagram starts with a frame marker while the parser holds an incomplete frame, that
+    frame is dropped and parsing starts afresh. A bridge that split frames across datagrams
+    would lose a frame only when a continuation happened to start with a marker byte.
+    """
+    read, mav = conn.recv, conn.mav
+
+    def recv(n=None):
+        data = read(n)
+        if data[:1] in FRAME_MARKERS and 0 < mav.buf_len() < mav.expected_length:
+            mav.buf, mav.buf_index = bytearray(), 0
+        return data
+
+    conn.recv = recv
 
 
 class MavlinkLink:
@@ -77,6 +101,8 @@ class MavlinkLink:
             )
         except Exception as err:  # pymavlink raises OSError, ValueError, SerialException...
             raise LinkError(f"{self.connection}: cannot open: {err}") from None
+        if isinstance(self._conn, mavutil.mavudp):
+            resync_at_datagrams(self._conn)
         if self._secret is not None:
             self._conn.setup_signing(self._secret, sign_outgoing=True)
         self._heartbeat()
