@@ -3,10 +3,19 @@ always cleaned up."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from swarm_isac.config import SystemConfig
+
+# Property tests draw the same examples on every run, so CI cannot fail by chance;
+# HYPOTHESIS_PROFILE=explore searches afresh (and keeps failures in .hypothesis/).
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", max_examples=500)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 @pytest.fixture

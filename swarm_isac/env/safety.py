@@ -78,7 +78,10 @@ def _safe_fraction(previous: np.ndarray, proposed: np.ndarray, min_sep: float) -
         root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * a)
     crosses = (a > 0) & (disc > 0) & (root >= 0) & (root < 1.0)
     alpha = np.where(crosses, np.maximum(root - 1e-9, 0.0), 1.0)
-    return alpha.min(axis=(1, 2))
+    # A pair already at the minimum (c <= 0 up to rounding, where the smaller root falls
+    # below 0) may not close in at all.
+    closing = (c <= 0.0) & (b < 0.0)
+    return np.where(closing, 0.0, alpha).min(axis=(1, 2))
 
 
 def safe_waypoints(previous: np.ndarray, candidate: np.ndarray, limits: SafetyLimits) -> np.ndarray:

@@ -46,3 +46,16 @@ def test_converging_uavs_are_stopped_apart():
     cand = np.array([[[4.0, 0, 50], [4, 0, 50]]])  # both aim at the same point
     out = safe_waypoints(prev, cand, LIMITS)
     assert np.linalg.norm(out[0, 0] - out[0, 1]) >= 5.0 - 1e-6
+
+
+def test_a_pair_exactly_at_the_minimum_does_not_close_in():
+    """Hypothesis found it: UAVs spaced exactly Delta d_min apart (|dp|^2 - d_min^2 rounds
+    below 0), one flying at its neighbour, came 2.4 m inside the minimum."""
+    rng = np.random.default_rng(0)
+    for sep in rng.uniform(0.5, 8.0, 300):
+        prev = np.stack([np.arange(4) * sep, np.zeros(4), np.full(4, 30.0)], axis=-1)[None]
+        cand = prev.copy()
+        cand[0, 2, 0] += 2.4  # UAV 2 at UAV 3
+        flown = safe_waypoints(prev, cand, SafetyLimits(2.4, sep, 10.0))
+        d = np.linalg.norm(flown[:, :, None] - flown[:, None], axis=-1)[0]
+        assert d[np.triu_indices(4, 1)].min() >= sep * (1 - 1e-9), sep
