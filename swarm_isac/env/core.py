@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env.safety import SafetyLimits
+from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power
 from swarm_isac.tracking import (
     ekf_update,
@@ -95,30 +96,33 @@ def safety_limits(cfg: SystemConfig) -> SafetyLimits:
 class IsacCore:
     """B independent episodes of the paper's system, stepped slot by slot.
 
-    ``fading_rng`` and ``measurement_rng`` are public so that a caller (replay) can choose
-    its own streams after ``reset``; ``fading_rng`` is None when fading is off (LoS only).
+    ``fading_rng`` and ``measurement_rng`` (``BatchRng``, or any numpy Generator) are public
+    so that a caller (replay) can choose its own streams after ``reset``; ``fading_rng`` is
+    None when fading is off (LoS only).
     """
 
-    def __init__(self, cfg: SystemConfig, batch: int = 1, seed: int | None = 0) -> None:
+    def __init__(self, cfg: SystemConfig, batch: int = 1, seed: Seeds = 0) -> None:
         self.cfg = cfg
         self.batch = batch
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self._seeds: BatchSeeds | None = None
         self.reset(seed)
 
-    def reset(
-        self, seed: int | None = None, uav_positions: np.ndarray | None = None
-    ) -> Observation:
+    def reset(self, seed: Seeds = None, uav_positions: np.ndarray | None = None) -> Observation:
         """Start B new episodes; returns the observation for slot 1.
 
+        seed: an int (one stream for the batch), B ints (one stream per environment:
+        environment b then plays the same episode in any batch), or None (the next episode
+        of the seeds given last: what an auto-reset does; fresh entropy before any seed).
         uav_positions: optional (B, N, 3) or (N, 3) start positions (default: the config's).
         """
         cfg, b = self.cfg, self.batch
-        fading_ss, meas_ss, init_ss = np.random.SeedSequence(seed).spawn(3)
-        self.fading_rng = np.random.default_rng(fading_ss) if cfg.fading else None
-        self.measurement_rng = np.random.default_rng(meas_ss)
-        init_rng = np.random.default_rng(init_ss)
+        if seed is not None or self._seeds is None:
+            self._seeds = BatchSeeds(seed, b)
+        fading_rng, self.measurement_rng, init_rng = self._seeds.spawn(3)
+        self.fading_rng = fading_rng if cfg.fading else None
         self.truth_path = ground_truth(
             cfg.target_state0,
             np.asarray(cfg.target_acceleration_mps2),

@@ -31,7 +31,7 @@ class IsacParallelEnv(ParallelEnv):
     def __init__(
         self, cfg: SystemConfig, kronecker: bool = True, qr: bool = True, rank: int = 2
     ) -> None:
-        self._vec = IsacVectorEnv(cfg, 1, beam_decoder(cfg, kronecker, qr, rank))
+        self._vec = IsacVectorEnv(cfg, 1, beam_decoder(cfg, kronecker, qr, rank), autoreset=False)
         self.possible_agents = agent_names(cfg.n_uavs)
         self.agents: list[str] = []
         self.observation_spaces = {

@@ -4,8 +4,10 @@ Agents ``uav_0 .. uav_{N-1}`` and ``bs``; every agent's observation is eq. Obser
 critic's input eq. State (``env.features``). Raw actions are decoded by ``env.decoders``
 (speed mapping + safety projection; Kronecker / raw W, QR, power normalisation) and played
 by ``IsacCore``. All B episodes have the same length T, so an episode ends for all of them
-at once and the caller starts the next one with ``reset(seed)`` (one seed for the batch;
-the core spawns independent fading and measurement streams from it).
+at once; with ``autoreset`` (the default) the step that ends it already returns the first
+observation of the next episode (each environment's next episode of its own seed) and keeps
+the last one in ``final_obs`` / ``final_state``. ``reset(seed)`` takes one seed for the
+batch or one per environment (``env.seeding``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from swarm_isac.env.core import IsacCore, Observation, safety_limits
 from swarm_isac.env.decoders import BeamDecoder, decode_waypoints
 from swarm_isac.env.features import observation_dim, observation_vector, state_dim, state_vector
 from swarm_isac.env.safety import SafetyLimits
+from swarm_isac.env.seeding import Seeds
 
 
 def agent_names(n_uavs: int) -> list[str]:
@@ -45,9 +48,14 @@ class IsacVectorEnv:
     over agents of (B, 3) for each UAV and (B, decoder.action_dim) for the BS; reward (B,).
     """
 
-    def __init__(self, cfg: SystemConfig, n_envs: int, decoder: BeamDecoder) -> None:
+    def __init__(
+        self, cfg: SystemConfig, n_envs: int, decoder: BeamDecoder, autoreset: bool = True
+    ) -> None:
         self.n_envs = n_envs
         self.decoder = decoder
+        self.autoreset = autoreset
+        self.final_obs: list[np.ndarray] | None = None
+        self.final_state: np.ndarray | None = None
         self.agents = agent_names(cfg.n_uavs)
         n = cfg.n_uavs
         self.obs_dims = [observation_dim(n)] * (n + 1)
@@ -75,8 +83,11 @@ class IsacVectorEnv:
         s = state_vector(obs, self.core.truth, self.bs, self.cfg.slots)
         return [o] * len(self.agents), s
 
-    def reset(self, seed: int | None) -> tuple[list[np.ndarray], np.ndarray]:
-        """Start B new episodes; returns (per-agent observations, global state)."""
+    def reset(self, seed: Seeds) -> tuple[list[np.ndarray], np.ndarray]:
+        """Start B new episodes; returns (per-agent observations, global state).
+
+        seed: an int for the batch, B ints (one per environment), or None (each
+        environment's next episode of the seeds given last)."""
         self._obs = self.core.reset(seed)
         return self._vectors(self._obs)
 
@@ -84,10 +95,15 @@ class IsacVectorEnv:
         self, actions: list[np.ndarray]
     ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, bool, dict[str, np.ndarray]]:
         """Play one slot. Returns (observations, state, reward (B,), done, info) with info
-        ``pcrb_trace`` (B,) rho_t and ``violation_rate`` (B,) share of UAVs under gamma_min."""
+        ``pcrb_trace`` (B,) rho_t and ``violation_rate`` (B,) share of UAVs under gamma_min.
+        When ``done`` and ``autoreset``, observations and state are the next episode's first
+        and the episode's last are in ``final_obs`` and ``final_state``."""
         waypoints, beams = decode_actions(self._obs, actions, self.limits, self.decoder)
         res = self.core.step(waypoints, beams)
         self._obs = self.core.observation()
         obs, state = self._vectors(self._obs)
+        if res.done and self.autoreset:
+            self.final_obs, self.final_state = obs, state
+            obs, state = self.reset(None)
         info = {"pcrb_trace": res.pcrb_trace, "violation_rate": res.violations.mean(axis=1)}
         return obs, state, res.reward, res.done, info

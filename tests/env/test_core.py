@@ -42,3 +42,54 @@ def test_reward_matches_eq_reward(cfg):
     np.testing.assert_allclose(slot_reward(rho, sinr, cfg), want)
     lin = cfg.model_copy(update={"reward_comm_db": False})
     np.testing.assert_allclose(slot_reward(rho, sinr, lin)[1], -0.1 + 5 * (1.0 - cfg.gamma_min))
+
+
+def _episode(cfg, seed, batch, slots=20, truth_noise=False):
+    """trace(PCRB), estimates and comm SINRs of ``slots`` slots under hover-zf, faded."""
+    cfg = cfg.model_copy(update={"truth_process_noise": truth_noise})
+    core = IsacCore(cfg, batch=batch, seed=seed)
+    policy = make_policy("hover-zf", cfg)
+    obs, out = core.observation(), []
+    for _ in range(slots):
+        res = core.step(obs.uav_positions, policy.act(obs).beams)
+        out.append(np.concatenate([res.pcrb_trace[:, None], res.estimate, res.links.sinr_comm], 1))
+        obs = core.observation()
+    return np.stack(out, axis=1)  # (B, slots, 1 + 6 + N)
+
+
+@pytest.mark.parametrize("truth_noise", [False, True])
+def test_per_env_seeds_give_each_env_its_own_episode_in_any_batch(cfg, truth_noise):
+    batch = _episode(cfg, [11, 22, 33], 3, truth_noise=truth_noise)
+    for k, seed in enumerate([11, 22, 33]):
+        alone = _episode(cfg, [seed], 1, truth_noise=truth_noise)[0]
+        np.testing.assert_allclose(batch[k], alone, rtol=1e-10)
+    reordered = _episode(cfg, [33, 22], 2, truth_noise=truth_noise)
+    np.testing.assert_allclose(reordered[1], batch[1], rtol=1e-10)
+    assert not np.allclose(batch[0], batch[1])
+
+
+def test_one_int_seed_for_one_env_is_that_env_seed(cfg):
+    np.testing.assert_array_equal(_episode(cfg, 5, 1), _episode(cfg, [5], 1))
+
+
+def test_seed_list_of_the_wrong_length_is_refused(cfg):
+    with pytest.raises(ValueError, match=r"one per environment \(3\), got 2"):
+        IsacCore(cfg, batch=3, seed=[1, 2])
+
+
+def test_reset_without_seed_plays_the_next_episode_deterministically(cfg):
+    def two_episodes():
+        core = IsacCore(cfg, batch=2, seed=[4, 9])
+        policy = make_policy("hover-zf", cfg)
+        traces = []
+        for _ in range(2):
+            obs = core.observation()
+            for _ in range(5):
+                traces.append(core.step(obs.uav_positions, policy.act(obs).beams).pcrb_trace)
+                obs = core.observation()
+            core.reset()
+        return np.array(traces)
+
+    first, second = two_episodes(), two_episodes()
+    np.testing.assert_array_equal(first, second)
+    assert not np.allclose(first[:5], first[5:])  # the next episode has fresh fading

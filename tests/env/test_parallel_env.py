@@ -40,3 +40,27 @@ def test_vector_env_reward_is_core_reward_and_seeded():
         runs.append([env.step([a[t] for a in acts])[2] for t in range(5)])
     np.testing.assert_array_equal(runs[0], runs[1])
     assert np.all(np.isfinite(runs[0]))
+
+
+def test_vector_env_autoresets_into_each_envs_next_episode():
+    cfg = SystemConfig(slots=4)
+    env = IsacVectorEnv(cfg, 2, beam_decoder(cfg, True, True, 2))
+    rng = np.random.default_rng(0)
+    acts = [rng.standard_normal((8, 2, d)) for d in env.act_dims]
+    first_obs, _ = env.reset([3, 8])
+    rewards, dones = [], []
+    for t in range(8):
+        obs, state, reward, done, _ = env.step([a[t] for a in acts])
+        rewards.append(reward)
+        dones.append(done)
+        if t == 3:
+            assert env.final_obs is not None and env.final_state is not None
+            assert env.final_obs[0][0, -1] != obs[0][0, -1]  # slot feature: T+1 vs 1
+            np.testing.assert_array_equal(obs[0], first_obs[0])  # a fresh episode's start
+    assert dones == [False, False, False, True] * 2
+    # the auto-reset episode is each env's own next episode: env 1 alone plays the same
+    alone = IsacVectorEnv(cfg, 1, beam_decoder(cfg, True, True, 2))
+    alone.reset([8])
+    alone_rewards = [alone.step([a[t][1:] for a in acts])[2][0] for t in range(8)]
+    np.testing.assert_allclose(np.array(rewards)[:, 1], alone_rewards, rtol=1e-10)
+    assert not np.allclose(np.array(rewards)[:4], np.array(rewards)[4:])
