@@ -16,7 +16,7 @@ import numpy as np
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env.safety import SafetyLimits
 from swarm_isac.env.seeding import BatchSeeds, Seeds
-from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power
+from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
 from swarm_isac.tracking import (
     ekf_update,
     ground_truth,
@@ -176,13 +176,16 @@ class IsacCore:
         w = normalise_power(np.asarray(beams, dtype=complex), cfg.power_w)
         fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs)
 
-        at_truth = evaluate_links(cfg, self.uav_positions, truth[:, :3], w, fading)
+        shared = uav_links(cfg, self.uav_positions, fading)  # the same at both targets
+        at_truth = evaluate_links(cfg, self.uav_positions, truth[:, :3], w, fading, shared)
         psi_true = _diag(at_truth.crb_fused)
         noise = self.measurement_rng.standard_normal((self.batch, 4)) * np.sqrt(at_truth.crb_fused)
         y = measure(truth, self.bs) + noise
 
         if cfg.pcrb_evaluate_at == "predicted":
-            at_pred = evaluate_links(cfg, self.uav_positions, self.state_pred[:, :3], w, fading)
+            at_pred = evaluate_links(
+                cfg, self.uav_positions, self.state_pred[:, :3], w, fading, shared
+            )
             psi_hat = _diag(at_pred.crb_fused)
         else:
             psi_hat = psi_true

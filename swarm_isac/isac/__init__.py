@@ -2,13 +2,22 @@
 
 from swarm_isac.isac.array import array_gains, normalise_power, steering_vector
 from swarm_isac.isac.crb import fused_crb, sensing_crb
-from swarm_isac.isac.links import Fading, LinkGains, LinkReport, evaluate_links, link_gains
+from swarm_isac.isac.links import (
+    Fading,
+    LinkGains,
+    LinkReport,
+    UavLinks,
+    evaluate_links,
+    link_gains,
+    uav_links,
+)
 from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, uav_sensing_sinr
 
 __all__ = [
     "Fading",
     "LinkGains",
     "LinkReport",
+    "UavLinks",
     "array_gains",
     "bs_sensing_sinr",
     "comm_sinr",
@@ -18,5 +27,6 @@ __all__ = [
     "normalise_power",
     "sensing_crb",
     "steering_vector",
+    "uav_links",
     "uav_sensing_sinr",
 ]

@@ -110,3 +110,18 @@ def test_ci_fusion_all_weight_on_one_receiver(which, rng):
 def test_ci_fusion_equal_weights_is_harmonic_mean(rng):
     crbs = rng.uniform(1e-9, 1e-6, (4, 3, 4))
     np.testing.assert_allclose(fused_crb(crbs, np.full(3, 1 / 3)), 3 / (1 / crbs).sum(axis=1))
+
+
+def test_shared_uav_links_give_the_same_report_at_every_target(cfg, rng):
+    from swarm_isac.isac import uav_links
+
+    b = 4
+    uav = rng.uniform([-50, -50, 20], [50, 50, 80], (b, 2, 3))
+    beams = rng.standard_normal((b, 64, 3)) + 1j * rng.standard_normal((b, 64, 3))
+    fading = Fading.draw(rng, b, 2)
+    shared = uav_links(cfg, uav, fading)
+    for target in rng.uniform([-80, -80, 40], [80, 80, 120], (3, b, 3)):
+        alone = evaluate_links(cfg, uav, target, beams, fading)
+        reused = evaluate_links(cfg, uav, target, beams, fading, shared)
+        for name in ("sinr_bs_sensing", "sinr_uav_sensing", "sinr_comm", "crb_fused"):
+            np.testing.assert_array_equal(getattr(reused, name), getattr(alone, name))
