@@ -4,8 +4,9 @@ Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--json]``.
 For B = 1, 64, 1024 it steps one batched core B environments at a time, and a plain loop
 over B single-environment cores with the same inputs, and reports slots/s (B x slots / wall
 time), the speed-up and the peak memory that numpy allocated (tracemalloc) during a
-separate batched run, plus the process's peak RSS. Beams are fixed random (power-normalised
-by the core), UAVs hover.
+separate batched run, plus the process's peak RSS. The batched core runs twice: with one
+seed for the batch (one numpy draw per random array) and with one seed per environment
+(a draw per environment). Beams are fixed random (power-normalised by the core), UAVs hover.
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ from swarm_isac.config import SystemConfig
 from swarm_isac.env import IsacCore
 
 
-def batched(cfg: SystemConfig, b: int, beams: np.ndarray) -> float:
-    core = IsacCore(cfg, batch=b, seed=0)
-    obs = core.reset(0)
+def batched(cfg: SystemConfig, b: int, beams: np.ndarray, per_env_seeds: bool = False) -> float:
+    seed = list(range(b)) if per_env_seeds else 0
+    core = IsacCore(cfg, batch=b, seed=seed)
+    obs = core.reset(seed)
     start = time.perf_counter()
     for _ in range(cfg.slots):
         core.step(obs.uav_positions, beams)
@@ -60,11 +62,13 @@ def main() -> None:
         batched(cfg, b, beams)
         peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
         tracemalloc.stop()
+        seeded = batched(cfg, b, beams, per_env_seeds=True)
         slow = per_env(cfg, b, beams)
         rows.append(
             {
                 "batch": b,
                 "batched_slots_per_s": fast,
+                "per_env_seeds_slots_per_s": seeded,
                 "per_env_slots_per_s": slow,
                 "speedup": fast / slow,
                 "peak_mb": peak_mb,
@@ -75,11 +79,13 @@ def main() -> None:
         print(json.dumps({"rows": rows, "peak_rss_mb": rss_mb}))
         return
     print(
-        f"{'B':>6} {'batched slots/s':>16} {'per-env slots/s':>16} {'speed-up':>9} {'peak MB':>8}"
+        f"{'B':>6} {'batched slots/s':>16} {'(seed per env)':>15} {'per-env loop':>13}"
+        f" {'speed-up':>9} {'peak MB':>8}"
     )
     for r in rows:
         print(
-            f"{r['batch']:>6} {r['batched_slots_per_s']:>16,.0f} {r['per_env_slots_per_s']:>16,.0f}"
+            f"{r['batch']:>6} {r['batched_slots_per_s']:>16,.0f}"
+            f" {r['per_env_seeds_slots_per_s']:>15,.0f} {r['per_env_slots_per_s']:>13,.0f}"
             f" {r['speedup']:>8.1f}x {r['peak_mb']:>8.1f}"
         )
     print(f"peak RSS of the whole process (Python, numpy, scipy included): {rss_mb:.0f} MB")
