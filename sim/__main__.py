@@ -1,8 +1,8 @@
 """One stub vehicle process: ``python -m sim --system-id 1 --port 0 ...``.
 
-Prints ``READY <port>`` once its socket is bound, then serves until SIGTERM/SIGINT. The
-signing key, if any, comes in the environment variable SWARM_ISAC_SIGNING_KEY (hex), so that
-it never shows in a process list.
+Prints ``READY <port>`` (or ``READY <device>`` for a serial line) once its radio is up,
+then serves until SIGTERM/SIGINT. The signing key, if any, comes in the environment variable
+SWARM_ISAC_SIGNING_KEY (hex), so that it never shows in a process list.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ def main() -> int:
     parser.add_argument("--system-id", type=int, required=True)
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0)
-    parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
+    parser.add_argument("--transport", choices=("udp", "tcp", "serial"), default="udp")
     parser.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
     parser.add_argument("--speedup", type=float, default=1.0)
     parser.add_argument("--origin", required=True, help="lat_deg,lon_deg,alt_m")
@@ -43,7 +43,7 @@ def main() -> int:
         gcs_failsafe_s=args.gcs_failsafe,
     )
     signal.signal(signal.SIGTERM, lambda *_: vehicle.stop())
-    print(f"READY {io.port}", flush=True)
+    print(f"READY {io.address}", flush=True)
     try:
         vehicle.run()
     except KeyboardInterrupt:

@@ -23,6 +23,7 @@ from swarm_isac.mission.frames import home_layout_enu_m, origin_offset_geodetic
 from swarm_isac.mission.spec import signing_secret
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+SERIAL_BAUD = 57600  # a SiK telemetry radio's; a pseudo-terminal ignores it
 
 
 class StubSwarm:
@@ -45,8 +46,8 @@ class StubSwarm:
             raise ValueError(f"vehicles: allowed range is 1..250, got {n}")
         if flavour not in ("ardupilot", "px4"):
             raise ValueError(f"flavour: must be ardupilot or px4, got {flavour!r}")
-        if transport not in ("udp", "tcp"):
-            raise ValueError(f"transport: must be udp or tcp, got {transport!r}")
+        if transport not in ("udp", "tcp", "serial"):
+            raise ValueError(f"transport: must be udp, tcp or serial, got {transport!r}")
         if not speedup > 0:
             raise ValueError(f"speedup: must be > 0, got {speedup}")
         if base_port is not None and not 1 <= base_port <= 65535 - n:
@@ -64,7 +65,7 @@ class StubSwarm:
         if key is not None:
             env["SWARM_ISAC_SIGNING_KEY"] = key.hex()
         self.procs: list[subprocess.Popen] = []
-        self.ports: list[int] = []
+        self.addresses: list[str] = []  # port numbers, or serial devices
         try:
             for i in range(n):
                 cmd = [
@@ -84,13 +85,13 @@ class StubSwarm:
                 proc.log = log
                 self.procs.append(proc)
             for i, proc in enumerate(self.procs):
-                self.ports.append(self._ready_port(i, proc))
+                self.addresses.append(self._ready_address(i, proc))
         except BaseException:
             self.close()
             raise
 
     @staticmethod
-    def _ready_port(i: int, proc: subprocess.Popen) -> int:
+    def _ready_address(i: int, proc: subprocess.Popen) -> str:
         line = proc.stdout.readline()
         if not line.startswith("READY "):
             proc.wait(timeout=5.0) if proc.poll() is None else None
@@ -98,13 +99,15 @@ class StubSwarm:
             err = proc.log.read()
             last = err.strip().splitlines()[-1:] or ["no READY line"]
             raise RuntimeError(f"stub vehicle {i} did not start: {last[0]}")
-        return int(line.split()[1])
+        return line.split()[1]
 
     @property
     def connection_strings(self) -> list[str]:
         """What ``--vehicle`` / ``MissionSpec.vehicles`` take, one per vehicle."""
+        if self.transport == "serial":
+            return [f"{device},{SERIAL_BAUD}" for device in self.addresses]
         scheme = "udpout" if self.transport == "udp" else "tcp"
-        return [f"{scheme}:{self.host}:{port}" for port in self.ports]
+        return [f"{scheme}:{self.host}:{port}" for port in self.addresses]
 
     def alive(self, i: int) -> bool:
         return self.procs[i].poll() is None

@@ -1,18 +1,24 @@
-"""The stub vehicle's radio: a UDP or TCP server socket on loopback, with fault injection.
+"""The stub vehicle's radio: a UDP or TCP server socket on loopback, or a serial line (a
+pseudo-terminal), with fault injection.
 
 UDP: the vehicle binds HOST:PORT and answers every address that has sent it something (the
 ground station connects with ``udpout:HOST:PORT``). TCP: it listens and serves the latest
-client (``tcp:HOST:PORT``). Port 0 picks a free port; ``port`` tells which.
+client (``tcp:HOST:PORT``). Port 0 picks a free port; ``port`` tells which. Serial: the
+vehicle holds the master side of a raw pseudo-terminal and the ground station opens its
+``device`` (``/dev/pts/N,57600``) as it would a telemetry radio's serial port; a byte
+stream with no packet boundaries, as on a real UART.
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
+import os
 import random
 import select
 import socket
 import time
+import tty
 from dataclasses import dataclass
 
 
@@ -46,28 +52,55 @@ class StubTransport:
         self._peers: list[tuple[str, int]] = []
         self._client: socket.socket | None = None
         self.new_peer = False  # set when a ground station first appears; the vehicle clears it
+        self.port, self.device = 0, ""
+        if kind == "serial":
+            self._master, self._slave = os.openpty()
+            tty.setraw(self._slave)  # no echo, no line discipline: bytes as a UART moves them
+            os.set_blocking(self._master, False)
+            self.device = os.ttyname(self._slave)
+            self._heard = False
+            return
         if kind == "udp":
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         elif kind == "tcp":
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         else:
-            raise ValueError(f"transport: {kind!r} is not one of udp, tcp")
+            raise ValueError(f"transport: {kind!r} is not one of udp, tcp, serial")
         self.sock.bind((host, port))
         if kind == "tcp":
             self.sock.listen(4)
         self.sock.setblocking(False)
         self.port = self.sock.getsockname()[1]
 
+    @property
+    def address(self) -> str:
+        """What the ground station opens: the port (UDP, TCP) or the serial device."""
+        return self.device or str(self.port)
+
     def wait(self, timeout_s: float) -> None:
         """Block until input arrives or ``timeout_s`` passes."""
+        if self.kind == "serial":
+            select.select([self._master], [], [], max(timeout_s, 0.0))
+            return
         socks = [self.sock] + ([self._client] if self._client else [])
         select.select(socks, [], [], max(timeout_s, 0.0))
 
     def receive(self) -> list[bytes]:
         """Everything that has arrived (after loss injection)."""
         chunks: list[bytes] = []
-        if self.kind == "udp":
+        if self.kind == "serial":
+            while True:
+                try:
+                    data = os.read(self._master, 65535)
+                except (BlockingIOError, OSError):
+                    break
+                if not data:
+                    break
+                chunks.append(data)
+            if chunks and not self._heard:
+                self._heard = self.new_peer = True
+        elif self.kind == "udp":
             while True:
                 try:
                     data, addr = self.sock.recvfrom(65535)
@@ -131,7 +164,9 @@ class StubTransport:
 
     def _raw_send(self, packet: bytes) -> None:
         try:
-            if self.kind == "udp":
+            if self.kind == "serial":
+                os.write(self._master, packet)  # a full line buffer drops it, as a UART does
+            elif self.kind == "udp":
                 for addr in self._peers:
                     self.sock.sendto(packet, addr)
             elif self._client is not None:
@@ -140,6 +175,10 @@ class StubTransport:
             pass  # a peer that went away; the radio does not care
 
     def close(self) -> None:
+        if self.kind == "serial":
+            os.close(self._master)
+            os.close(self._slave)
+            return
         if self._client is not None:
             self._client.close()
         self.sock.close()

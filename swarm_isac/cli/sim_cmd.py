@@ -23,7 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--base-port", type=positive_int, help="vehicle i listens on BASE+i (default: free ports)"
     )
     parser.add_argument("--speedup", type=positive_float, default=1.0, help="sim/wall time (1)")
-    parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
+    parser.add_argument(
+        "--transport",
+        choices=("udp", "tcp", "serial"),
+        default="udp",
+        help="udp (default), tcp, or serial: a pseudo-terminal per vehicle, as a radio's port",
+    )
     parser.add_argument(
         "--signing-key", help="MAVLink 2 signing key: only commands signed with it are obeyed"
     )

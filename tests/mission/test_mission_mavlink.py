@@ -46,3 +46,14 @@ def test_mavlink_link_flies_px4_offboard(stub_swarm):
     summary = fly(stub_spec(swarm.connection_strings, slots=20), rec)
     assert summary["state"] == "completed", summary["reason"]
     assert {v["mode"] for v in rec.records[-1]["vehicles"]} == {"OFFBOARD"}
+
+
+@pytest.mark.parametrize(("flavour", "link"), [("ardupilot", "mavlink"), ("px4", "mavsdk")])
+def test_mission_over_serial_lines(stub_swarm, flavour, link):
+    """A telemetry radio's serial port: each stub on a pseudo-terminal, ``/dev/pts/N,BAUD``."""
+    swarm = stub_swarm(2, flavour=flavour, speedup=SCALE, transport="serial")
+    assert all(c.startswith("/dev/") and c.endswith(",57600") for c in swarm.connection_strings)
+    summary = fly(stub_spec(swarm.connection_strings, link=link))
+    assert summary["state"] == "completed", summary["reason"]
+    assert summary["slots_flown"] == 40 and summary["lost_vehicles"] == []
+    assert summary["mean_pcrb_trace"] == pytest.approx(kinematic_mean(2), rel=0.02)

@@ -16,3 +16,20 @@ def test_mavsdk_mission_against_px4_stubs(stub_swarm):
     assert {v["mode"] for v in rec.records[-1]["vehicles"]} == {"OFFBOARD"}
     ref = fly(stub_spec(["kinematic"] * 2, link="kinematic", slots=30, time_scale=1e5))
     assert summary["mean_pcrb_trace"] == pytest.approx(ref["mean_pcrb_trace"], rel=0.02)
+
+
+@pytest.mark.parametrize(
+    ("given", "url"),
+    [
+        ("udpout:127.0.0.1:14550", "udpout://127.0.0.1:14550"),
+        ("udpin:0.0.0.0:14540", "udpin://0.0.0.0:14540"),
+        ("tcp:10.0.0.2:5760", "tcpout://10.0.0.2:5760"),
+        ("/dev/ttyUSB0,57600", "serial:///dev/ttyUSB0:57600"),
+        ("/dev/ttyACM0", "serial:///dev/ttyACM0:57600"),
+        ("serial:///dev/ttyS1:921600", "serial:///dev/ttyS1:921600"),
+    ],
+)
+def test_connection_strings_translate_to_mavsdk_urls(given, url):
+    from swarm_isac.mission.links.mavsdk_link import mavsdk_url
+
+    assert mavsdk_url(given) == url

@@ -2,8 +2,9 @@
 (PX4 OFFBOARD; MAVSDK streams the position setpoint at 20 Hz itself).
 
 Connection strings are taken in pymavlink form and translated (``udpout:H:P`` ->
-``udpout://H:P``, ``udpin:H:P`` -> ``udpin://H:P``, ``tcp:H:P`` -> ``tcpout://H:P``); MAVSDK's
-own ``scheme://`` form passes through. MAVSDK reports no heartbeat times, so the link
+``udpout://H:P``, ``udpin:H:P`` -> ``udpin://H:P``, ``tcp:H:P`` -> ``tcpout://H:P``, a serial
+device ``/dev/X,BAUD`` -> ``serial:///dev/X:BAUD``); MAVSDK's own ``scheme://`` form passes
+through. MAVSDK reports no heartbeat times, so the link
 counts the vehicle as heard whenever a position report arrives (streamed at the mission's
 telemetry rate) -- a vehicle that stops talking goes silent the same way.
 """
@@ -47,6 +48,9 @@ def mavsdk_url(connection: str) -> str:
     """pymavlink-style connection string -> MAVSDK URL (MAVSDK URLs pass through)."""
     if "://" in connection:
         return connection
+    if connection.startswith("/dev/"):
+        device, _, baud = connection.partition(",")
+        return f"serial://{device}:{baud or 57600}"
     scheme, sep, rest = connection.partition(":")
     if not sep or scheme not in SCHEMES:
         raise LinkError(
