@@ -4,18 +4,33 @@ is generated once (0600) and printed once."""
 from __future__ import annotations
 
 import stat
+from collections.abc import Iterator
+
+import pytest
 
 from api.missions import INTERRUPTED_REASON
 from api.service import Service
 from api.settings import ServiceSettings
 from api.store import Store
 from tests.api.live_service import ServiceProcess, wait_for_mission, watch
+from tests.api.postgres_server import PostgresServer
 
 SHORT = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 20, "time_scale": 20}
 
 
-def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_path):
-    first = ServiceProcess(tmp_path / "data").start()
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database(request) -> Iterator[PostgresServer | None]:
+    """The default SQLite file, or a real PostgreSQL server (SWARM_ISAC_DATABASE_URL)."""
+    if request.param == "sqlite":
+        yield None
+        return
+    with PostgresServer() as pg:
+        yield pg
+
+
+def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_path, database):
+    env = {} if database is None else {"SWARM_ISAC_DATABASE_URL": database.url}
+    first = ServiceProcess(tmp_path / "data", **env).start()
     try:
         with first.client() as client:
             done = client.post("/missions", json=SHORT).json()
@@ -26,9 +41,14 @@ def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_pat
     finally:
         output = first.stop()
     assert "mission service stopped" in output
-    assert first.data_dir.joinpath("missions.sqlite3").stat().st_size > 0
+    sqlite_file = first.data_dir / "missions.sqlite3"
+    if database is None:
+        assert sqlite_file.stat().st_size > 0
+    else:  # the history is in PostgreSQL, not in a SQLite file beside it
+        assert not sqlite_file.exists()
+        assert database.rows("missions") == 2 and database.rows("telemetry") >= 20
 
-    second = ServiceProcess(tmp_path / "data").start()
+    second = ServiceProcess(tmp_path / "data", **env).start()
     try:
         with second.client() as client:
             listing = client.get("/missions").json()
