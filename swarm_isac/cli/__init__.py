@@ -7,6 +7,7 @@ Errors a user can fix (bad configuration, bad input files, unknown policies) pri
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -52,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # SIGTERM (docker stop, systemd, kill) stops a command the way Ctrl-C does: missions
+    # abort and bring the vehicles home, swarms stop their vehicles, training checkpoints.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         return int(args.run(args) or 0)
     except (ConfigError, UserError, ValueError) as err:

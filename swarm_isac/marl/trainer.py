@@ -79,9 +79,11 @@ class _Timed:
 
 @contextmanager
 def _deferred_interrupt() -> Iterator[list[bool]]:
-    """Turn SIGINT into a flag checked between episodes (a second Ctrl-C interrupts now)."""
+    """Turn SIGINT and SIGTERM into a flag checked between episodes (a second one interrupts
+    now), so Ctrl-C or a scheduler's stop leaves a checkpoint at an episode boundary."""
     flag = [False]
-    previous = signal.getsignal(signal.SIGINT)
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = [signal.getsignal(s) for s in signals]
 
     def handler(signum, frame):
         if flag[0]:
@@ -89,14 +91,16 @@ def _deferred_interrupt() -> Iterator[list[bool]]:
         flag[0] = True
 
     try:
-        signal.signal(signal.SIGINT, handler)
-    except ValueError:  # not the main thread: leave Ctrl-C alone
+        for s in signals:
+            signal.signal(s, handler)
+    except ValueError:  # not the main thread: leave the signals alone
         yield flag
         return
     try:
         yield flag
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, old in zip(signals, previous, strict=True):
+            signal.signal(s, old)
 
 
 class RunLog:

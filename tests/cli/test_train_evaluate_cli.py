@@ -1,8 +1,18 @@
 """`swarm-isac train` and `evaluate` end to end, and their one-line errors."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
 
 from swarm_isac.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
 
 FAST = ["--set", "slots=4", "--hp", "hidden_sizes=[16]", "--hp", "n_envs=2", "--no-progress"]
 
@@ -37,3 +47,29 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("swarm-isac: error: ") for line in err)
     assert "lr" in err[1] and "greater than 0" in err[1]
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_leaves_a_resumable_checkpoint(tmp_path, stop):
+    """Ctrl-C, or a scheduler's SIGTERM, mid-run: the episode finishes, a checkpoint is
+    written, exit 130; --resume then carries on from it."""
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cli = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())"]
+    train = [*cli, "train", "--method", "c-happo", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen([*train, *FAST, "--episodes", "100000"], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    metrics = out / "metrics.csv"
+    deadline = time.monotonic() + 120
+    while not (metrics.exists() and metrics.read_text().count("\n") >= 3):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(stop)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    done = metrics.read_text().count("\n") - 1
+    assert f"interrupted after episode {done}; checkpoint written" in err
+    resumed = subprocess.run([*train, "--episodes", str(done + 2), "--resume"], env=env,
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    assert metrics.read_text().count("\n") - 1 == done + 2

@@ -10,15 +10,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.sim.gcs import Gcs
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 @contextlib.contextmanager
-def sim_command(*args: str, vehicles: int):
-    """Run ``swarm-isac sim --vehicles N ARGS``; yields its connection strings; Ctrl-C at the
-    end must stop it with exit 0."""
+def sim_command(*args: str, vehicles: int, stop: int = signal.SIGINT):
+    """Run ``swarm-isac sim --vehicles N ARGS``; yields its connection strings; ``stop``
+    (Ctrl-C, or SIGTERM as docker stop sends) at the end must stop it with exit 0."""
     env = {
         **os.environ,
         "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
@@ -32,13 +34,14 @@ def sim_command(*args: str, vehicles: int):
         lines = [proc.stdout.readline() for _ in range(vehicles)]
         yield [line.rsplit(" ", 1)[-1].strip() for line in lines]
     finally:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(stop)
         assert proc.wait(timeout=15) == 0
         proc.stdout.close()
 
 
-def test_sim_command_prints_connection_strings_and_stops_cleanly():
-    with sim_command("--flavour", "px4", "--speedup", "5", vehicles=2) as conns:
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_sim_command_prints_connection_strings_and_stops_cleanly(stop):
+    with sim_command("--flavour", "px4", "--speedup", "5", vehicles=2, stop=stop) as conns:
         assert all(c.startswith("udpout:127.0.0.1:") for c in conns), conns
         g = Gcs(conns[1])
         assert g.sysid == 2 and g.hb.autopilot == 12  # MAV_AUTOPILOT_PX4
