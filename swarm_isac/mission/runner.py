@@ -136,14 +136,35 @@ class MissionRunner:
         spec = self.spec
         self._transition(MissionState.preflight, f"connecting to {len(spec.vehicles)} vehicles")
         self.links = make_links(spec, self.cfg)
-        for link in self.links:
-            self._check_abort()
-            link.connect(spec.connect_timeout_s)
+        self._connect_all()
         for link in self.links:
             origin = link.origin(spec.command_timeout_s)
             self.frames.append(VehicleFrame(origin, self.cfg.bs_geodetic, self.cfg.bs_position_m))
             link.preflight(spec.telemetry_rate_hz, spec.command_timeout_s)
         self._read_positions(before_tracking=True)
+
+    def _connect_all(self) -> None:
+        """Connect every link at once (each within connect_timeout_s), waking at once on
+        abort; the failure of the first vehicle that failed, in vehicle order, fails it."""
+        errors: dict[int, Exception] = {}
+
+        def connect(i: int, link: VehicleLink) -> None:
+            try:
+                link.connect(self.spec.connect_timeout_s)
+            except Exception as err:  # noqa: BLE001 -- re-raised below, in the mission thread
+                errors[i] = err
+
+        threads = [
+            threading.Thread(target=connect, args=(i, link), name=f"connect {i}", daemon=True)
+            for i, link in enumerate(self.links)
+        ]
+        for thread in threads:
+            thread.start()
+        while any(thread.is_alive() for thread in threads):
+            self._check_abort()
+            self._sleep(0.05)
+        if errors:
+            raise errors[min(errors)]
 
     def _take_off(self) -> None:
         spec, starts = self.spec, self.cfg.uav_positions0

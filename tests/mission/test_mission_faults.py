@@ -93,3 +93,40 @@ def test_signed_swarm_flies_only_with_the_key(stub_swarm):
                             command_timeout_s=1.0, connect_timeout_s=2.0))  # fmt: skip
         assert bad["state"] == "failed" and bad["slots_flown"] == 0
         assert bad["reason"].startswith(swarm.connection_strings[0])
+
+
+def _silent_vehicle() -> str:
+    """A connection string to a loopback UDP port that nobody answers on."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"udpout:127.0.0.1:{s.getsockname()[1]}"
+
+
+def test_abort_while_waiting_for_silent_vehicles_is_prompt():
+    import time
+
+    from swarm_isac.mission.runner import MissionRunner
+
+    spec = stub_spec([_silent_vehicle(), _silent_vehicle()], connect_timeout_s=60.0)
+    runner = MissionRunner(spec, None)
+    threading.Timer(0.5, runner.abort, args=("operator abort during connect",)).start()
+    start = time.monotonic()
+    summary = runner.run()
+    assert summary["state"] == "aborted", summary["reason"]
+    assert "operator abort during connect" in summary["reason"]
+    assert time.monotonic() - start < 10.0  # not the 60 s connect timeout
+
+
+def test_vehicles_are_connected_at_once_and_the_first_silent_one_is_named(stub_swarm):
+    import time
+
+    swarm = stub_swarm(1, speedup=SCALE)
+    silent = [_silent_vehicle(), _silent_vehicle()]
+    spec = stub_spec([*swarm.connection_strings, *silent], connect_timeout_s=5.0)
+    start = time.monotonic()
+    summary = fly(spec)
+    assert summary["state"] == "failed"
+    assert summary["reason"].startswith(f"{silent[0]}: no heartbeat"), summary["reason"]
+    assert time.monotonic() - start < 9.5  # both silent ones waited for together, not 2 x 5 s
