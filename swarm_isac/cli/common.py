@@ -5,6 +5,12 @@ from __future__ import annotations
 import argparse
 
 from swarm_isac.config import SystemConfig, load_config
+from swarm_isac.policies import BASELINES
+
+POLICY_HELP = (
+    "checkpoint file, shipped policy name (a folder under policies/ with manifest.json) "
+    f"or baseline ({', '.join(sorted(BASELINES))})"
+)
 
 
 class UserError(Exception):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import config_from_args
+from swarm_isac.cli.common import POLICY_HELP, config_from_args
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
 from swarm_isac.config import build_config, parse_override
 from swarm_isac.policies import BASELINES, load, resolve_learned
@@ -24,8 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--policy",
         required=True,
-        help="checkpoint file, shipped policy name (a folder under policies/ with "
-        f"manifest.json) or baseline ({', '.join(sorted(BASELINES))})",
+        help=POLICY_HELP,
     )
     add_rollout_options(parser, "evaluate-NAME")
     parser.set_defaults(run=run)

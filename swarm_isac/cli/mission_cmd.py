@@ -8,11 +8,15 @@ import sys
 import threading
 from pathlib import Path
 
-from swarm_isac.cli.common import add_config_options, positive_float, positive_int
+from swarm_isac.cli.common import (
+    POLICY_HELP,
+    add_config_options,
+    positive_float,
+    positive_int,
+)
 from swarm_isac.config import load_config
 from swarm_isac.mission.spec import MissionSpec, MissionState
 from swarm_isac.mission.telemetry import write_mission_csv
-from swarm_isac.policies import BASELINES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="connection string, repeat per vehicle: udpout:HOST:PORT, udpin:HOST:PORT, "
         "tcp:HOST:PORT, /dev/ttyUSB0,57600; with --link kinematic any label",
     )
-    parser.add_argument("--policy", required=True, help=f"policy ({', '.join(sorted(BASELINES))})")
+    parser.add_argument("--policy", required=True, help=POLICY_HELP)
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
     parser.add_argument(
         "--slots", type=positive_int, help="slots T (default: the configuration's, 100)"
