@@ -26,7 +26,7 @@ from swarm_isac.env import IsacCore
 def batched(cfg: SystemConfig, b: int, beams: np.ndarray, per_env_seeds: bool = False) -> float:
     seed = list(range(b)) if per_env_seeds else 0
     core = IsacCore(cfg, batch=b, seed=seed)
-    obs = core.reset(seed)
+    obs = core.observation()
     start = time.perf_counter()
     for _ in range(cfg.slots):
         core.step(obs.uav_positions, beams)
@@ -35,7 +35,7 @@ def batched(cfg: SystemConfig, b: int, beams: np.ndarray, per_env_seeds: bool = 
 
 def per_env(cfg: SystemConfig, b: int, beams: np.ndarray) -> float:
     cores = [IsacCore(cfg, batch=1, seed=i) for i in range(b)]
-    positions = [c.reset(i).uav_positions for i, c in enumerate(cores)]
+    positions = [c.observation().uav_positions for c in cores]
     start = time.perf_counter()
     for _ in range(cfg.slots):
         for i, core in enumerate(cores):

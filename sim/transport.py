@@ -93,7 +93,7 @@ class StubTransport:
             while True:
                 try:
                     data = os.read(self._master, 65535)
-                except (BlockingIOError, OSError):
+                except OSError:  # nothing to read (BlockingIOError) or the line is gone
                     break
                 if not data:
                     break

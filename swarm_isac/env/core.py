@@ -101,14 +101,21 @@ class IsacCore:
     None when fading is off (LoS only).
     """
 
-    def __init__(self, cfg: SystemConfig, batch: int = 1, seed: Seeds = 0) -> None:
+    def __init__(
+        self,
+        cfg: SystemConfig,
+        batch: int = 1,
+        seed: Seeds = 0,
+        uav_positions: np.ndarray | None = None,
+    ) -> None:
+        """Ready to play slot 1: ``reset(seed, uav_positions)`` is done here."""
         self.cfg = cfg
         self.batch = batch
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
         self._seeds: BatchSeeds | None = None
-        self.reset(seed)
+        self.reset(seed, uav_positions)
 
     def reset(self, seed: Seeds = None, uav_positions: np.ndarray | None = None) -> Observation:
         """Start B new episodes; returns the observation for slot 1.

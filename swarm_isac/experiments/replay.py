@@ -97,7 +97,6 @@ def replay(data: Any) -> dict[str, Any]:
     spec, positions, beams = parse_replay(data)
     cfg = _config(spec, positions.shape[1])
     core = IsacCore(cfg, batch=1, seed=0)
-    core.reset(0)
     core.fading_rng = (
         None if spec.fading == "los" else np.random.default_rng(spec.fading.seed)  # type: ignore[union-attr]
     )

@@ -12,6 +12,7 @@ from scipy import stats
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env import IsacCore, safe_waypoints, safety_limits
+from swarm_isac.env.safety import count_interventions
 from swarm_isac.policies import Policy
 
 
@@ -46,7 +47,7 @@ def rollout(
     """K episodes in one batch of the environment core, seed ``seed``; the policy's waypoints
     pass the safety filter (speed, separation, altitude floor) before they are flown."""
     core = IsacCore(cfg, batch=episodes, seed=seed)
-    obs = core.reset(seed)
+    obs = core.observation()
     policy.reset(seed)
     limits = safety_limits(cfg)
     positions = [obs.uav_positions]
@@ -57,7 +58,7 @@ def rollout(
     while not done:
         action = policy.act(obs)
         flown = safe_waypoints(obs.uav_positions, action.waypoints, limits)
-        interventions += int((np.linalg.norm(flown - action.waypoints, axis=-1) > 1e-6).sum())
+        interventions += count_interventions(action.waypoints, flown)
         res = core.step(flown, action.beams)
         obs = core.observation()
         for key, value in zip(

@@ -79,37 +79,20 @@ class UavLinks:
     """The part of one slot's channels that does not depend on the target, computed once
     when the same slot is evaluated at several target positions (true and predicted).
 
-    uav_positions: (B, N, 3) m; comm: (B, N) BS-UAV gains; echo: (B, N, N) BS-UAV i-UAV n
-    gains; steering: (B, N, M) the UAVs' steering vectors.
+    comm: (B, N) BS-UAV gains; echo: (B, N, N) BS-UAV i-UAV n gains; steering: (B, N, M)
+    the UAVs' steering vectors.
     """
 
-    uav_positions: np.ndarray
     comm: np.ndarray
     echo: np.ndarray
     steering: np.ndarray
 
 
-def _uav_gains(
-    cfg: SystemConfig, bs: np.ndarray, uav_positions: np.ndarray, fading: Fading
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(comm (B, N), echo (B, N, N), steering (B, N, M)) of the UAVs at (B, N, 3) m."""
-    d_bu = np.linalg.norm(uav_positions - bs, axis=-1)
-    d_uu = np.linalg.norm(uav_positions[:, :, None, :] - uav_positions[:, None, :, :], axis=-1)
-    return (
-        comm_gain(d_bu, cfg.beta0_comm, cfg.rician_k, fading.comm),
-        uav_echo_gain(d_bu, d_uu, cfg.beta0_sense, cfg.rician_k, fading.echo),
-        steering_vector(uav_positions, bs, cfg.mx, cfg.my),
-    )
-
-
 def _target_gains(
-    cfg: SystemConfig,
-    bs: np.ndarray,
-    uav_positions: np.ndarray,
-    target_position: np.ndarray,
-    fading: Fading,
+    cfg: SystemConfig, uav_positions: np.ndarray, target_position: np.ndarray, fading: Fading
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bs (B,), uav (B, N), steering (B, 1, M)) of the target at (B, 3) m."""
+    """(bs (B,), uav (B, N), steering (B, 1, M)) of the target at (B, 3) m, UAVs (B, N, 3) m."""
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
     d_bt = np.linalg.norm(target_position - bs, axis=-1)
     d_ut = np.linalg.norm(uav_positions - target_position[:, None, :], axis=-1)
     return (
@@ -119,20 +102,25 @@ def _target_gains(
     )
 
 
+def uav_links(cfg: SystemConfig, uav_positions: np.ndarray, fading: Fading) -> UavLinks:
+    """The target-independent channels of UAVs at (B, N, 3) m."""
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    d_bu = np.linalg.norm(uav_positions - bs, axis=-1)
+    d_uu = np.linalg.norm(uav_positions[:, :, None, :] - uav_positions[:, None, :, :], axis=-1)
+    return UavLinks(
+        comm_gain(d_bu, cfg.beta0_comm, cfg.rician_k, fading.comm),
+        uav_echo_gain(d_bu, d_uu, cfg.beta0_sense, cfg.rician_k, fading.echo),
+        steering_vector(uav_positions, bs, cfg.mx, cfg.my),
+    )
+
+
 def link_gains(
     cfg: SystemConfig, uav_positions: np.ndarray, target_position: np.ndarray, fading: Fading
 ) -> LinkGains:
     """Channel amplitudes and steering vectors for UAVs (B, N, 3) m and target (B, 3) m."""
-    bs = np.asarray(cfg.bs_position_m, dtype=float)
-    comm, echo, a_u = _uav_gains(cfg, bs, uav_positions, fading)
-    g_bs, g_uav, a_t = _target_gains(cfg, bs, uav_positions, target_position, fading)
-    return LinkGains(g_bs, g_uav, comm, echo, np.concatenate([a_u, a_t], axis=1))
-
-
-def uav_links(cfg: SystemConfig, uav_positions: np.ndarray, fading: Fading) -> UavLinks:
-    """The target-independent channels of UAVs at (B, N, 3) m."""
-    bs = np.asarray(cfg.bs_position_m, dtype=float)
-    return UavLinks(uav_positions, *_uav_gains(cfg, bs, uav_positions, fading))
+    uav = uav_links(cfg, uav_positions, fading)
+    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_position, fading)
+    return LinkGains(g_bs, g_uav, uav.comm, uav.echo, np.concatenate([uav.steering, a_t], 1))
 
 
 def evaluate_links(
@@ -150,8 +138,7 @@ def evaluate_links(
     positions and fading, when the caller evaluates several targets in one slot.
     """
     uav = shared if shared is not None else uav_links(cfg, uav_positions, fading)
-    bs = np.asarray(cfg.bs_position_m, dtype=float)
-    g_bs, g_uav, a_t = _target_gains(cfg, bs, uav.uav_positions, target_position, fading)
+    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_position, fading)
     gains = array_gains(np.concatenate([uav.steering, a_t], axis=1), beams)
     gu, gt = gains[:, :-1, :], gains[:, -1, :]
     s_bs = bs_sensing_sinr(g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w)

@@ -36,8 +36,11 @@ TIMING_KEYS = ("steps_per_s", "env_share", "wall_s")
 def isac_env(cfg: SystemConfig, tcfg: TrainingConfig) -> IsacVectorEnv:
     """The training env of the paper's system, decoding the BS action as the method says."""
     flags = tcfg.flags
-    return IsacVectorEnv(
-        cfg, tcfg.n_envs, beam_decoder(cfg, flags.kronecker, flags.qr, tcfg.kronecker_rank)
+    return IsacVectorEnv(  # each episode is reset with its own seed: no auto-reset
+        cfg,
+        tcfg.n_envs,
+        beam_decoder(cfg, flags.kronecker, flags.qr, tcfg.kronecker_rank),
+        autoreset=False,
     )
 
 

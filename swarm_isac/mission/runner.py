@@ -161,7 +161,6 @@ class MissionRunner:
         for thread in threads:
             thread.start()
         while any(thread.is_alive() for thread in threads):
-            self._check_abort()
             self._sleep(0.05)
         if errors:
             raise errors[min(errors)]
@@ -210,8 +209,7 @@ class MissionRunner:
 
     def _track(self) -> None:
         spec, cfg = self.spec, self.cfg
-        core = IsacCore(cfg, batch=1, seed=spec.seed)
-        core.reset(spec.seed, uav_positions=self._read_positions()[None])
+        core = IsacCore(cfg, batch=1, seed=spec.seed, uav_positions=self._read_positions()[None])
         self.policy.reset(spec.seed)
         start = read_at = time.monotonic()
         pending: tuple | None = None  # slot t's result, recorded once t+1's setpoints are out

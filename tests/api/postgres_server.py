@@ -15,6 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import psycopg
+
 from tests.api.live_service import free_port
 
 
@@ -58,8 +60,6 @@ class PostgresServer:
 
     def rows(self, table: str) -> int:
         """How many rows ``table`` holds, read straight from the server."""
-        import psycopg
-
         with psycopg.connect(f"host=127.0.0.1 port={self.port} user=postgres") as conn:
             return conn.execute(f"SELECT count(*) FROM {table}").fetchone()[0]
 
@@ -70,8 +70,6 @@ class PostgresServer:
         self._run(str(self.bin / "initdb"), "-D", data, "-U", "postgres", "--auth=trust")
         self._run(str(self.bin / "pg_ctl"), "-D", data, "-l", str(self.folder / "log"), "-w",
                   "-o", f"-h 127.0.0.1 -p {self.port} -k {self.folder}", "start")  # fmt: skip
-        import psycopg
-
         deadline = time.monotonic() + 30.0
         while True:
             try:

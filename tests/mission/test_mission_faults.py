@@ -3,11 +3,16 @@ someone without the key tries to fly a signed swarm."""
 
 from __future__ import annotations
 
+import os
+import socket
 import threading
+import time
 
 import pytest
 
 from sim.transport import Faults
+from swarm_isac.mission.links.mavlink import MavlinkLink
+from swarm_isac.mission.runner import MissionRunner
 from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
 
 
@@ -51,11 +56,6 @@ def test_garbage_and_truncated_frames_do_not_stop_the_ground_station(stub_swarm)
 
 def test_random_datagrams_at_the_ground_station_socket(stub_swarm):
     """Bytes from a stranger straight at the GCS's own UDP port (it listens with udpin)."""
-    import os
-    import socket
-
-    from swarm_isac.mission.links.mavlink import MavlinkLink
-
     swarm = stub_swarm(1, speedup=SCALE)
     link = MavlinkLink(swarm.connection_strings[0])
     try:
@@ -97,18 +97,12 @@ def test_signed_swarm_flies_only_with_the_key(stub_swarm):
 
 def _silent_vehicle() -> str:
     """A connection string to a loopback UDP port that nobody answers on."""
-    import socket
-
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return f"udpout:127.0.0.1:{s.getsockname()[1]}"
 
 
 def test_abort_while_waiting_for_silent_vehicles_is_prompt():
-    import time
-
-    from swarm_isac.mission.runner import MissionRunner
-
     spec = stub_spec([_silent_vehicle(), _silent_vehicle()], connect_timeout_s=60.0)
     runner = MissionRunner(spec, None)
     threading.Timer(0.5, runner.abort, args=("operator abort during connect",)).start()
@@ -120,8 +114,6 @@ def test_abort_while_waiting_for_silent_vehicles_is_prompt():
 
 
 def test_vehicles_are_connected_at_once_and_the_first_silent_one_is_named(stub_swarm):
-    import time
-
     swarm = stub_swarm(1, speedup=SCALE)
     silent = [_silent_vehicle(), _silent_vehicle()]
     spec = stub_spec([*swarm.connection_strings, *silent], connect_timeout_s=5.0)
