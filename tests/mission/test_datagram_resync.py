@@ -1,4 +1,5 @@
-"""A frame cut short by the end of its UDP datagram must not swallow the next datagram."""
+"""A frame cut short by the end of its UDP datagram must not swallow the next datagram; any
+message from the vehicle counts as hearing it."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import time
 
 from pymavlink import mavutil
 
-from swarm_isac.mission.links.mavlink import mavlink, resync_at_datagrams
+from swarm_isac.mission.links.mavlink import MavlinkLink, mavlink, resync_at_datagrams
 
 
 def _frames() -> tuple[bytes, bytes]:
@@ -45,3 +46,26 @@ def test_resync_keeps_every_whole_frame_whatever_the_cut():
     status, _ = _frames()
     for cut in range(1, len(status)):
         assert _received_types(resync=True, cut=cut) == ["SYS_STATUS", "COMMAND_ACK", "SYS_STATUS"]
+
+
+def test_any_message_from_the_vehicle_shows_it_is_alive():
+    """On a lossy radio the 1 Hz HEARTBEATs may all be lost for seconds while telemetry
+    still arrives: the link counts the vehicle as heard by any message of its system."""
+    vehicle, stranger = mavlink.MAVLink(None, srcSystem=1), mavlink.MAVLink(None, srcSystem=7)
+    parser = mavlink.MAVLink(None)
+
+    def received(msg, sender):
+        return parser.parse_char(bytes(msg.pack(sender)))
+
+    heartbeat = mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4, 0, 3
+    )
+    attitude = mavlink.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0)
+    link = MavlinkLink("udpout:127.0.0.1:9")
+    link._handle(received(heartbeat, vehicle))
+    first = link.state().last_heartbeat
+    time.sleep(0.01)
+    link._handle(received(attitude, stranger))
+    assert link.state().last_heartbeat == first  # another system says nothing about ours
+    link._handle(received(attitude, vehicle))
+    assert link.state().last_heartbeat > first

@@ -26,8 +26,9 @@ class VehicleState:
     """The latest telemetry of one vehicle.
 
     position_ned_m: (3,) LOCAL_NED m, None before the first position report;
-    last_heartbeat: time.monotonic() of the last heartbeat (None: never); status_texts: the
-    most recent STATUSTEXT lines, oldest first.
+    last_heartbeat: time.monotonic() when the vehicle was last heard (None: never): its
+    HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines,
+    oldest first.
     """
 
     armed: bool = False

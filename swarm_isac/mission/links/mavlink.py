@@ -171,6 +171,11 @@ class MavlinkLink:
             return
         if self._system and msg.get_srcSystem() != self._system:
             return
+        if self._system and not kind.startswith(("BAD_DATA", "UNKNOWN_")):
+            # any message from the vehicle shows it is alive, as in the mavsdk link: on a lossy
+            # radio three 1 Hz heartbeats lost in a row would otherwise count as a lost vehicle
+            with self._lock:
+                self._state.last_heartbeat = time.monotonic()
         if kind == "LOCAL_POSITION_NED":
             with self._lock:
                 self._state.position_ned_m = np.array([msg.x, msg.y, msg.z], dtype=float)
