@@ -8,11 +8,12 @@ from pathlib import Path
 from swarm_isac.config import SystemConfig
 from swarm_isac.policies.base import Policy
 from swarm_isac.policies.ga import GeneticPolicy
-from swarm_isac.policies.model_based import HoverPolicy, RandomPolicy
+from swarm_isac.policies.model_based import ApproachPolicy, HoverPolicy, RandomPolicy
 
 BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-mrt": lambda cfg, seed: HoverPolicy(cfg, "mrt"),
     "hover-zf": lambda cfg, seed: HoverPolicy(cfg, "zf"),
+    "approach-zf": lambda cfg, seed: ApproachPolicy(cfg),
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
     "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }
@@ -76,6 +77,7 @@ def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) ->
 
 __all__ = [
     "BASELINES",
+    "ApproachPolicy",
     "GeneticPolicy",
     "HoverPolicy",
     "Policy",

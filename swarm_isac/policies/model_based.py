@@ -9,6 +9,8 @@ target beam. Where that is infeasible the power is split evenly over all N+1 bea
 The default margin, 10 dB, covers the Rician (K = 10) fades of the paper's channel: on the
 paper scenario it leaves ~0.1 % of UAV-slots under gamma_min for ~0.4 % more trace(PCRB)
 than a 0 dB margin (which leaves ~50 %), because the communication beams need little power.
+``approach-zf``: the UAVs fly toward a standoff point near the predicted target instead of
+hovering, with hover-zf's beams and power control at the waypoints flown.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ from typing import Literal
 import numpy as np
 
 from swarm_isac.config import SystemConfig, db_to_linear
-from swarm_isac.env.core import Action, Observation
-from swarm_isac.isac import Fading, LinkGains, array_gains, link_gains
+from swarm_isac.env.core import Action, Observation, safety_limits
+from swarm_isac.env.safety import safe_waypoints
+from swarm_isac.isac import Fading, LinkGains, array_gains, evaluate_links, link_gains
 from swarm_isac.isac.channels import draw_fading
 
 
@@ -41,9 +44,10 @@ def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"]) -> np.ndar
 
 def min_power_allocation(
     cfg: SystemConfig, ch: LinkGains, directions: np.ndarray, sinr_target: float
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-beam powers p (B, N+1) in W, sum P: each UAV's SINR (eq. UAVCommSINR on the given
-    channel) exactly ``sinr_target``, the remainder on the target beam.
+    channel) exactly ``sinr_target``, the remainder on the target beam; and ``feasible`` (B,)
+    bool. Where that is infeasible the power is split evenly over all N+1 beams.
 
     Solves A p_uav = rhs with A_nk = c_nn delta_nk - G (c~_nk + e_nk - e_n0),
     rhs_n = G (sigma_0^2 + P e_n0), where c are the direct-path powers per unit beam power,
@@ -69,30 +73,136 @@ def min_power_allocation(
     feasible = np.all(p_uav >= 0, axis=-1) & (p_uav.sum(axis=-1) < cfg.power_w)
     even = np.full_like(p_uav, cfg.power_w / (n + 1))
     p_uav = np.where(feasible[:, None], p_uav, even)
-    return np.concatenate([p_uav, cfg.power_w - p_uav.sum(axis=-1, keepdims=True)], axis=-1)
+    powers = np.concatenate([p_uav, cfg.power_w - p_uav.sum(axis=-1, keepdims=True)], axis=-1)
+    return powers, feasible
 
 
-class HoverPolicy:
-    """UAVs hold position; beams and powers from the line-of-sight model (see module doc)."""
+def model_beams(
+    cfg: SystemConfig,
+    uav_positions: np.ndarray,
+    target_position: np.ndarray,
+    kind: Literal["mrt", "zf"],
+    sinr_target: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The baselines' beams for UAVs at (B, N, 3) m and the target believed at (B, 3) m, on
+    the line-of-sight channel: directions of ``kind`` scaled by ``min_power_allocation``.
+
+    Returns (beams (B, M, N+1) complex with ||W||_F^2 = P, feasible (B,) bool).
+    """
+    b, n, _ = uav_positions.shape
+    ch = link_gains(cfg, uav_positions, target_position, Fading.draw(None, b, n))
+    directions = beam_directions(ch.steering, kind)
+    powers, feasible = min_power_allocation(cfg, ch, directions, sinr_target)
+    return directions * np.sqrt(powers)[:, None, :], feasible
+
+
+class ModelBasedPolicy:
+    """Waypoints from ``waypoints`` (the subclass's), beams from ``beams``: the line-of-sight
+    model's beams and power control at the waypoints flown (see module doc).
+
+    Both halves are public so that a learned residual (``env.decoders.ResidualDecoder``) can
+    move the waypoints and still get the model's beams at the waypoints it flies.
+    """
+
+    name: str
 
     def __init__(
-        self, cfg: SystemConfig, kind: Literal["mrt", "zf"] = "mrt", margin_db: float = 10.0
+        self, cfg: SystemConfig, kind: Literal["mrt", "zf"], margin_db: float = 10.0
     ) -> None:
         self.cfg = cfg
         self.kind = kind
-        self.name = f"hover-{kind}"
         self.sinr_target = db_to_linear(cfg.gamma_min_db + margin_db)
+        self.limits = safety_limits(cfg)
 
     def reset(self, seed: int | None = None) -> None:
         """Deterministic: nothing to reset."""
 
+    def waypoints(self, obs: Observation) -> np.ndarray:
+        """Next UAV positions (B, N, 3) m, safe (speed, separation, altitude floor)."""
+        raise NotImplementedError
+
+    def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
+        """The model's beams (B, M, N+1) for UAVs at ``waypoints`` (B, N, 3) m and the
+        predicted target, ||W||_F^2 = P."""
+        beams, _ = model_beams(
+            self.cfg, waypoints, obs.target_estimate[:, :3], self.kind, self.sinr_target
+        )
+        return beams
+
     def act(self, obs: Observation) -> Action:
+        waypoints = self.waypoints(obs)
+        return Action(waypoints, self.beams(obs, waypoints))
+
+
+class HoverPolicy(ModelBasedPolicy):
+    """``hover-mrt`` / ``hover-zf``: the UAVs hold position."""
+
+    def __init__(
+        self, cfg: SystemConfig, kind: Literal["mrt", "zf"] = "mrt", margin_db: float = 10.0
+    ) -> None:
+        super().__init__(cfg, kind, margin_db)
+        self.name = f"hover-{kind}"
+
+    def waypoints(self, obs: Observation) -> np.ndarray:
+        return obs.uav_positions.copy()
+
+
+class ApproachPolicy(ModelBasedPolicy):
+    """``approach-zf``: each UAV flies at up to Delta u_max toward a standoff point
+    ``standoff_m`` from the EKF-predicted target (on the line from the target to the UAV),
+    through the safety filter (speed, separation, altitude floor), with hover-zf's beams and
+    power control (and margin) at the waypoints flown.
+
+    An environment's UAVs take the approach step only where the communication constraint
+    (gamma_min plus the margin, line of sight, at the predicted target) can be met there and
+    the modelled fused CRB is no worse than when hovering (close to the target, in the
+    target beam's main lobe, the echoes and the cost of nulling the target outweigh the
+    shorter sensing path); otherwise they hover, and where the constraint cannot be met
+    when hovering either, they back off toward their start positions.
+    """
+
+    def __init__(
+        self,
+        cfg: SystemConfig,
+        standoff_m: float = 20.0,
+        kind: Literal["mrt", "zf"] = "zf",
+        margin_db: float = 10.0,
+    ) -> None:
+        if standoff_m < 0:
+            raise ValueError(f"standoff_m: must be >= 0 m, got {standoff_m}")
+        super().__init__(cfg, kind, margin_db)
+        self.name = f"approach-{kind}"
+        self.standoff_m = standoff_m
+
+    def standoff_points(self, uav_positions: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Where each UAV heads: (B, N, 3) m, ``standoff_m`` from the target (B, 3) m toward
+        the UAV (B, N, 3) m (straight above the target for a UAV exactly on it)."""
+        rel = uav_positions - target[:, None, :]
+        dist = np.linalg.norm(rel, axis=-1, keepdims=True)
+        up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), rel.shape)
+        unit = np.where(dist > 1e-9, rel / np.maximum(dist, 1e-9), up)
+        return target[:, None, :] + self.standoff_m * unit
+
+    def _modelled_crb(self, waypoints: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Fused range CRB (B,) m^2 on line of sight at the waypoints, inf where the
+        communication constraint cannot be met (the other entries scale with it)."""
+        beams, feasible = model_beams(self.cfg, waypoints, target, self.kind, self.sinr_target)
+        los = Fading.draw(None, *waypoints.shape[:2])
+        crb = evaluate_links(self.cfg, waypoints, target, beams, los).crb_fused[:, 0]
+        return np.where(feasible, crb, np.inf)
+
+    def waypoints(self, obs: Observation) -> np.ndarray:
         uav = obs.uav_positions
         target = obs.target_estimate[:, :3]
-        ch = link_gains(self.cfg, uav, target, Fading.draw(None, uav.shape[0], uav.shape[1]))
-        directions = beam_directions(ch.steering, self.kind)
-        powers = min_power_allocation(self.cfg, ch, directions, self.sinr_target)
-        return Action(uav.copy(), directions * np.sqrt(powers)[:, None, :])
+        approach = safe_waypoints(uav, self.standoff_points(uav, target), self.limits)
+        crb_approach = self._modelled_crb(approach, target)
+        crb_hover = self._modelled_crb(uav, target)
+        back = safe_waypoints(
+            uav, np.broadcast_to(self.cfg.uav_positions0, uav.shape), self.limits
+        )
+        fallback = np.where(np.isfinite(crb_hover)[:, None, None], uav, back)
+        take = np.isfinite(crb_approach) & (crb_approach <= crb_hover)
+        return np.where(take[:, None, None], approach, fallback)
 
 
 class RandomPolicy:

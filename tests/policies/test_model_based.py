@@ -3,8 +3,9 @@ import pytest
 
 from swarm_isac.config import SystemConfig, db_to_linear
 from swarm_isac.env import IsacCore
+from swarm_isac.env.core import Observation
 from swarm_isac.isac import Fading, evaluate_links, link_gains
-from swarm_isac.policies import HoverPolicy, Policy, UnknownPolicyError, make_policy
+from swarm_isac.policies import ApproachPolicy, HoverPolicy, Policy, UnknownPolicyError, make_policy
 from swarm_isac.policies.model_based import beam_directions
 
 
@@ -59,9 +60,11 @@ def test_random_waypoints_stay_in_the_speed_ball(cfg):
 
 
 def test_registry(cfg):
-    for name in ("hover-mrt", "hover-zf", "random"):
+    for name in ("hover-mrt", "hover-zf", "approach-zf", "random"):
         assert isinstance(make_policy(name, cfg, 0), Policy)
-    with pytest.raises(UnknownPolicyError, match="known: ga, hover-mrt, hover-zf, random"):
+    with pytest.raises(
+        UnknownPolicyError, match="known: approach-zf, ga, hover-mrt, hover-zf, random"
+    ):
         make_policy("nope", cfg)
 
 
@@ -72,3 +75,52 @@ def test_zero_forcing_with_a_large_swarm_does_not_raise():
     obs = IsacCore(cfg, batch=1, seed=0).reset(0)
     act = make_policy("hover-zf", cfg).act(obs)
     assert np.all(np.isfinite(act.beams))
+
+
+@pytest.mark.parametrize("n_uavs", [2, 4])
+def test_approach_keeps_separation_floor_and_speed_and_closes_in(n_uavs):
+    """Over whole far-target episodes: every step within Delta u_max, every pair at least
+    Delta d_min apart, every UAV above the floor, and the UAVs end nearer the target."""
+    cfg = SystemConfig(n_uavs=n_uavs, target_start_position_m=(200.0, 0.0, 80.0), slots=60)
+    core = IsacCore(cfg, batch=3, seed=1)
+    obs = core.observation()
+    policy = ApproachPolicy(cfg)
+    start_gap = np.linalg.norm(obs.uav_positions - core.truth[:, None, :3], axis=-1)
+    for _ in range(cfg.slots):
+        act = policy.act(obs)
+        step = np.linalg.norm(act.waypoints - obs.uav_positions, axis=-1)
+        assert step.max() <= cfg.max_step_m + 1e-9
+        gaps = np.linalg.norm(act.waypoints[:, :, None] - act.waypoints[:, None], axis=-1)
+        assert gaps[:, ~np.eye(n_uavs, dtype=bool)].min() >= cfg.min_separation_m - 1e-9
+        assert act.waypoints[..., 2].min() >= cfg.altitude_floor_m - 1e-9
+        res = core.step(act.waypoints, act.beams)
+        obs = core.observation()
+    end_gap = np.linalg.norm(res.uav_positions - res.truth[:, None, :3], axis=-1)
+    assert end_gap.mean() < 0.75 * start_gap.mean()  # hovering: about 1
+
+
+def test_approach_hovers_or_backs_off_where_the_constraint_cannot_be_met():
+    """At a gamma_min that no beam can meet, approach-zf never closes in: it backs off toward
+    the start layout (here: stays on it) instead of approaching."""
+    cfg = SystemConfig(target_start_position_m=(200.0, 0.0, 80.0), gamma_min_db=60.0)
+    obs = IsacCore(cfg, batch=2, seed=0).observation()
+    moved = obs.uav_positions + np.array([10.0, 0.0, 0.0])  # 10 m off the start layout
+    obs = Observation(obs.comm_sinr, moved, obs.rho, obs.target_estimate, obs.slot)
+    act = ApproachPolicy(cfg).act(obs)
+    np.testing.assert_allclose(
+        act.waypoints, moved - np.array([cfg.max_step_m, 0.0, 0.0]), atol=1e-9
+    )
+
+
+def test_approach_beats_hovering_on_the_far_target():
+    cfg = SystemConfig(target_start_position_m=(200.0, 0.0, 80.0), slots=40)
+    traces = {}
+    for name in ("hover-zf", "approach-zf"):
+        core = IsacCore(cfg, batch=2, seed=0)
+        obs, policy, total = core.observation(), make_policy(name, cfg), 0.0
+        for _ in range(cfg.slots):
+            act = policy.act(obs)
+            total += core.step(act.waypoints, act.beams).pcrb_trace.mean()
+            obs = core.observation()
+        traces[name] = total / cfg.slots
+    assert traces["approach-zf"] < 0.8 * traces["hover-zf"]
