@@ -295,16 +295,26 @@ def load_config(path: str | Path | None = None, sets: list[str] | None = None) -
 # 192 beam factors are pure noise and nothing is learnt in 240 episodes); tanh activations;
 # Adam (eps 1e-5); one torch thread (deterministic, and fastest at this size).
 
-Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr"]
+#
+# Beyond the paper: ``res-happo`` learns corrections to a model-based reference policy
+# (``reference``, approach-zf by default): per-beam pointing offsets and a power split on the
+# reference's beams, waypoint offsets on its trajectory (``env.decoders.ResidualDecoder``),
+# observing the array geometry as well (``observation``: geometry). No curriculum: its zero
+# action already meets gamma_min. Its ablations are ``--hp`` overrides: observation=paper,
+# reference=hover-zf.
+
+Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
 
 
 @dataclass(frozen=True)
 class MethodFlags:
-    """The three C-HAPPO mechanisms: curriculum learning, Kronecker factors, QR."""
+    """The three C-HAPPO mechanisms: curriculum learning, Kronecker factors, QR; and, beyond
+    the paper, actions as residuals on a model-based reference."""
 
     curriculum: bool
     kronecker: bool
     qr: bool
+    residual: bool = False
 
 
 METHODS: dict[str, MethodFlags] = {
@@ -313,6 +323,7 @@ METHODS: dict[str, MethodFlags] = {
     "ncl": MethodFlags(curriculum=False, kronecker=True, qr=True),
     "nkr": MethodFlags(curriculum=True, kronecker=False, qr=True),
     "nqr": MethodFlags(curriculum=True, kronecker=True, qr=False),
+    "res-happo": MethodFlags(curriculum=False, kronecker=False, qr=False, residual=True),
 }
 
 
@@ -349,12 +360,33 @@ class TrainingConfig(BaseModel):
     reduced_kappa_angle_v: float = Field(
         2e-7, gt=0, description="R_1: kappa_theta = kappa_varphi = kappa_v"
     )
+    observation: Literal["paper", "geometry"] | None = Field(
+        None,
+        description="actor/critic inputs: paper (eq. Observation) or geometry (plus direction "
+        "cosines and UAV-target offsets); null = geometry for res-happo, paper otherwise",
+    )
+    reference: Literal["approach-zf", "hover-zf"] = Field(
+        "approach-zf", description="res-happo: the model-based policy the actions correct"
+    )
+    beam_offset_scale: float = Field(
+        0.02, gt=0, le=1, description="res-happo: beam pointing offset per unit action (dir. cos.)"
+    )
+    log_power_scale: float = Field(
+        1.0, gt=0, le=10, description="res-happo: log power weight per unit action"
+    )
     checkpoint_every: int = Field(10, ge=1, description="episodes between checkpoints")
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
 
     @property
     def flags(self) -> MethodFlags:
         return METHODS[self.method]
+
+    @property
+    def observation_kind(self) -> Literal["paper", "geometry"]:
+        """The observation actually used (``observation`` or the method's default)."""
+        if self.observation is not None:
+            return self.observation
+        return "geometry" if self.flags.residual else "paper"
 
     def reduced_grading(self) -> dict[str, float]:
         """The reduced grading set R_1 (eq. GradingParameters) as system-config keys."""

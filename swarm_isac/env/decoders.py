@@ -7,14 +7,23 @@ collision-avoidance projection, altitude floor).
 BS agent: either Kronecker factors (eq. Kronecker, rank r) or the raw beam matrix W (NKR,
 HAPPO); then optionally QR (eq. QR: W = Q diag(|diag R|)); the environment core applies the
 power normalisation sqrt(P) W / ||W||_F (eq. OptimizationProblemd).
+
+Residual (beyond the paper, ``ResidualDecoder``): the actions are corrections to a
+model-based reference policy. Each UAV's raw action, speed-mapped, is added to the
+reference's waypoint; the BS's raw action holds, per beam, a pointing offset in
+direction-cosine space (a linear phase ramp across the array) and a log-power weight (the
+power split, renormalised to P), applied to the reference's beams at the waypoints flown.
+A zero action is the reference policy itself.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
+from swarm_isac.env.core import Observation
 from swarm_isac.env.safety import SafetyLimits, safe_waypoints
 from swarm_isac.isac import normalise_power
 
@@ -97,6 +106,13 @@ class BeamDecoder:
             return 2 * (self.mx + self.my) * self.n_beams * self.rank
         return 2 * self.mx * self.my * self.n_beams
 
+    def decode(
+        self, obs: Observation, raw_uav: np.ndarray, raw_bs: np.ndarray, limits: SafetyLimits
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Raw UAV (B, N, 3) and BS (B, action_dim) actions -> (safe waypoints (B, N, 3) m,
+        power-normalised beams (B, M, N+1))."""
+        return decode_waypoints(obs.uav_positions, raw_uav, limits), self(raw_bs)
+
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         """Raw BS actions (B, action_dim) -> power-normalised beams (B, M, N+1) complex."""
         if raw.shape[-1] != self.action_dim:
@@ -109,3 +125,84 @@ class BeamDecoder:
         if self.qr:
             w = qr_beams(w)
         return normalise_power(w, self.power_w)
+
+
+class Reference(Protocol):
+    """A model-based policy split in two, as ``policies.model_based.ModelBasedPolicy`` is."""
+
+    def waypoints(self, obs: Observation) -> np.ndarray:
+        """Next UAV positions (B, N, 3) m."""
+        ...
+
+    def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
+        """Beams (B, M, N+1) complex for UAVs at ``waypoints`` (B, N, 3) m."""
+        ...
+
+
+def steer_beams(beams: np.ndarray, offsets: np.ndarray, mx: int, my: int) -> np.ndarray:
+    """Shift each beam's pattern by (d psi, d phi) in direction-cosine space.
+
+    beams: (B, Mx My, K) complex, rows ordered as ``steering_vector`` (kron(a_x, a_y));
+    offsets: (B, K, 2). Multiplying w_j by the ramp exp(+j pi (m d psi_j + l d phi_j)) moves
+    every lobe and null of w_j by the offset, keeping its norm. Returns (B, Mx My, K).
+    """
+    ramp_x = np.exp(1j * np.pi * np.arange(mx) * offsets[..., 0:1])  # (B, K, Mx)
+    ramp_y = np.exp(1j * np.pi * np.arange(my) * offsets[..., 1:2])  # (B, K, My)
+    ramp = (ramp_x[..., :, None] * ramp_y[..., None, :]).reshape(*offsets.shape[:2], mx * my)
+    return beams * np.swapaxes(ramp, -1, -2)
+
+
+def reweight_powers(beams: np.ndarray, log_weights: np.ndarray, power_w: float) -> np.ndarray:
+    """Beam powers p_j = ||w_j||^2 (B, K) re-split as P p_j e^{l_j} / sum_k p_k e^{l_k}.
+
+    beams: (B, M, K) complex; log_weights: (B, K). Zero weights keep the split (up to the
+    renormalisation to P). Returns (B, M, K) with ||W||_F^2 = P.
+    """
+    powers = (beams.real**2 + beams.imag**2).sum(axis=-2)  # (B, K)
+    shifted = log_weights - log_weights.max(axis=-1, keepdims=True)  # no overflow
+    weighted = powers * np.exp(shifted)
+    scale = np.sqrt(power_w * np.exp(shifted) / np.maximum(weighted.sum(-1, keepdims=True), 1e-300))
+    return beams * scale[:, None, :]
+
+
+@dataclass(frozen=True)
+class ResidualDecoder:
+    """Actions as corrections to a model-based ``reference`` (see module doc).
+
+    BS action per beam j in [w_1..w_N, w_0]: (d psi_j, d phi_j) in units of
+    ``offset_scale`` (direction cosines) and a log-power weight in units of
+    ``log_power_scale``; action_dim = 3 (N+1). UAV action: a raw (3,) speed-mapped into the
+    Delta u_max ball and added to the reference's waypoint, then the safety filter.
+    """
+
+    reference: Reference
+    mx: int
+    my: int
+    n_beams: int
+    power_w: float
+    offset_scale: float = 0.02
+    log_power_scale: float = 1.0
+
+    @property
+    def action_dim(self) -> int:
+        return 3 * self.n_beams
+
+    def decode(
+        self, obs: Observation, raw_uav: np.ndarray, raw_bs: np.ndarray, limits: SafetyLimits
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Raw UAV (B, N, 3) and BS (B, 3 (N+1)) actions -> (safe waypoints (B, N, 3) m,
+        beams (B, M, N+1) with ||W||_F^2 = P): the reference's beams at the waypoints
+        flown, steered and re-split."""
+        if raw_bs.shape[-1] != self.action_dim:
+            raise ValueError(
+                f"BS action: expected {self.action_dim} values, got {raw_bs.shape[-1]}"
+            )
+        nominal = self.reference.waypoints(obs)
+        waypoints = safe_waypoints(
+            obs.uav_positions, nominal + speed_mapping(raw_uav, limits.max_step_m), limits
+        )
+        raw = np.asarray(raw_bs, dtype=float).reshape(-1, self.n_beams, 3)
+        beams = steer_beams(
+            self.reference.beams(obs, waypoints), self.offset_scale * raw[..., :2], self.mx, self.my
+        )
+        return waypoints, reweight_powers(beams, self.log_power_scale * raw[..., 2], self.power_w)

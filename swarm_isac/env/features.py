@@ -4,14 +4,24 @@ Each entry is scaled to order one: SINRs in dB / 10 (floored at -50 dB, the valu
 first slot is 0 linear), positions relative to the BS in units of 100 m, velocities in units
 of 5 m/s, rho as log10. Every agent observes the same vector (the paper: the communication
 state is observed by every agent, the sensing state comes from the EKF).
+
+``observation="geometry"`` (beyond the paper, for the residual methods) appends what the
+beams and the trajectories need in the array's own terms: the direction cosines (psi, phi)
+of each UAV and of the target as the BS array sees them, and each UAV's offset to the target
+in units of 100 m.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 
 from swarm_isac.config import linear_to_db
 from swarm_isac.env.core import Observation
+from swarm_isac.isac.array import direction_cosines
+
+ObservationKind = Literal["paper", "geometry"]
 
 SINR_FLOOR_DB = -50.0
 SINR_SCALE_DB = 10.0
@@ -20,14 +30,29 @@ VELOCITY_SCALE_MPS = 5.0
 FEATURE_BOUND = 10.0
 
 
-def observation_dim(n_uavs: int) -> int:
-    """Length of the observation vector: N SINRs, 3N positions, rho, 6 target entries."""
-    return 4 * n_uavs + 7
+def observation_dim(n_uavs: int, kind: ObservationKind = "paper") -> int:
+    """Length of the observation vector: N SINRs, 3N positions, rho, 6 target entries; with
+    ``geometry`` also 2 (N+1) direction cosines and 3N UAV-to-target offsets."""
+    return 4 * n_uavs + 7 + (5 * n_uavs + 2 if kind == "geometry" else 0)
 
 
-def state_dim(n_uavs: int) -> int:
+def state_dim(n_uavs: int, kind: ObservationKind = "paper") -> int:
     """Length of the global state vector: the observation's entries plus slot / T."""
-    return observation_dim(n_uavs) + 1
+    return observation_dim(n_uavs, kind) + 1
+
+
+def geometry_features(
+    uav_positions: np.ndarray, target: np.ndarray, bs_position: np.ndarray
+) -> np.ndarray:
+    """[psi, phi of u_1..u_N and the target (2 (N+1)), (xi - u_n) / 100 m (3N)].
+
+    uav_positions: (B, N, 3) m; target: (B, 6) or (B, 3). Returns (B, 5N + 2).
+    """
+    b = uav_positions.shape[0]
+    points = np.concatenate([uav_positions, target[:, None, :3]], axis=1)
+    psi, phi = direction_cosines(points, bs_position)
+    offsets = (target[:, None, :3] - uav_positions) / POSITION_SCALE_M
+    return np.concatenate([psi, phi, offsets.reshape(b, -1)], axis=1)
 
 
 def _features(
@@ -36,11 +61,13 @@ def _features(
     rho: np.ndarray,
     target: np.ndarray,
     bs_position: np.ndarray,
+    kind: ObservationKind,
 ) -> np.ndarray:
-    """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, (xi - bs) / 100 m, v / 5 m/s].
+    """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, (xi - bs) / 100 m, v / 5 m/s],
+    then ``geometry_features`` for ``geometry``.
 
     comm_sinr: (B, N) linear; uav_positions: (B, N, 3) m; rho: (B,); target: (B, 6).
-    Returns (B, 4N + 7) float32, clipped to +-10.
+    Returns (B, observation_dim(N, kind)) float32, clipped to +-10.
     """
     b = comm_sinr.shape[0]
     sinr_db = np.maximum(linear_to_db(np.maximum(comm_sinr, 1e-30)), SINR_FLOOR_DB)
@@ -51,23 +78,33 @@ def _features(
         (target[:, :3] - bs_position) / POSITION_SCALE_M,
         target[:, 3:] / VELOCITY_SCALE_MPS,
     ]
+    if kind == "geometry":
+        parts.append(geometry_features(uav_positions, target, bs_position))
     out = np.concatenate(parts, axis=1)
     return np.clip(out, -FEATURE_BOUND, FEATURE_BOUND).astype(np.float32)
 
 
-def observation_vector(obs: Observation, bs_position: np.ndarray) -> np.ndarray:
+def observation_vector(
+    obs: Observation, bs_position: np.ndarray, kind: ObservationKind = "paper"
+) -> np.ndarray:
     """Eq. Observation o_t = {SINR^c, u_t, rho_t, zeta_hat_t} with the EKF's predicted state.
 
-    Returns (B, 4N + 7) float32.
+    Returns (B, observation_dim(N, kind)) float32.
     """
     return _features(
-        obs.comm_sinr, obs.uav_positions, obs.rho, obs.target_estimate, bs_position
+        obs.comm_sinr, obs.uav_positions, obs.rho, obs.target_estimate, bs_position, kind
     )
 
 
-def state_vector(obs: Observation, truth: np.ndarray, bs_position: np.ndarray, slots: int):
+def state_vector(
+    obs: Observation,
+    truth: np.ndarray,
+    bs_position: np.ndarray,
+    slots: int,
+    kind: ObservationKind = "paper",
+) -> np.ndarray:
     """Eq. State s_t = {SINR^c, u_t, rho_t, zeta_t} with the true target state (B, 6), plus
-    the time left as (slot - 1) / T (the horizon is finite). Returns (B, 4N + 8) float32."""
-    feats = _features(obs.comm_sinr, obs.uav_positions, obs.rho, truth, bs_position)
+    the time left as (slot - 1) / T (the horizon is finite). Returns (B, state_dim) float32."""
+    feats = _features(obs.comm_sinr, obs.uav_positions, obs.rho, truth, bs_position, kind)
     progress = np.full((feats.shape[0], 1), (obs.slot - 1) / slots, dtype=np.float32)
     return np.concatenate([feats, progress], axis=1)

@@ -16,10 +16,18 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig
 from swarm_isac.env.core import IsacCore, Observation, safety_limits
-from swarm_isac.env.decoders import BeamDecoder, decode_waypoints
-from swarm_isac.env.features import observation_dim, observation_vector, state_dim, state_vector
+from swarm_isac.env.decoders import BeamDecoder, ResidualDecoder
+from swarm_isac.env.features import (
+    ObservationKind,
+    observation_dim,
+    observation_vector,
+    state_dim,
+    state_vector,
+)
 from swarm_isac.env.safety import SafetyLimits
 from swarm_isac.env.seeding import Seeds
+
+ActionDecoder = BeamDecoder | ResidualDecoder
 
 
 def agent_names(n_uavs: int) -> list[str]:
@@ -28,12 +36,12 @@ def agent_names(n_uavs: int) -> list[str]:
 
 
 def decode_actions(
-    obs: Observation, actions: list[np.ndarray], limits: SafetyLimits, decoder: BeamDecoder
+    obs: Observation, actions: list[np.ndarray], limits: SafetyLimits, decoder: ActionDecoder
 ) -> tuple[np.ndarray, np.ndarray]:
     """Raw per-agent actions [uav_0 (B, 3), .., bs (B, D)] -> (safe waypoints (B, N, 3) m,
     power-normalised beams (B, M, N+1)). Training and the learned policy both decode here."""
     raw_uav = np.stack(actions[:-1], axis=1).astype(float)
-    return decode_waypoints(obs.uav_positions, raw_uav, limits), decoder(actions[-1])
+    return decoder.decode(obs, raw_uav, np.asarray(actions[-1], dtype=float), limits)
 
 
 def beam_decoder(cfg: SystemConfig, kronecker: bool, qr: bool, rank: int) -> BeamDecoder:
@@ -44,23 +52,30 @@ def beam_decoder(cfg: SystemConfig, kronecker: bool, qr: bool, rank: int) -> Bea
 class IsacVectorEnv:
     """B environments of the paper's system, one observation/action array per agent.
 
-    obs: list over agents of (B, 4N + 7) float32; state: (B, 4N + 8) float32; actions: list
+    obs: list over agents of (B, observation_dim) float32 (eq. Observation, or with the
+    geometry features); state: (B, state_dim) float32; actions: list
     over agents of (B, 3) for each UAV and (B, decoder.action_dim) for the BS; reward (B,).
     """
 
     def __init__(
-        self, cfg: SystemConfig, n_envs: int, decoder: BeamDecoder, autoreset: bool = True
+        self,
+        cfg: SystemConfig,
+        n_envs: int,
+        decoder: ActionDecoder,
+        autoreset: bool = True,
+        observation: ObservationKind = "paper",
     ) -> None:
         self.n_envs = n_envs
+        self.observation = observation
         self.decoder = decoder
         self.autoreset = autoreset
         self.final_obs: list[np.ndarray] | None = None
         self.final_state: np.ndarray | None = None
         self.agents = agent_names(cfg.n_uavs)
         n = cfg.n_uavs
-        self.obs_dims = [observation_dim(n)] * (n + 1)
+        self.obs_dims = [observation_dim(n, observation)] * (n + 1)
         self.act_dims = [3] * n + [decoder.action_dim]
-        self.state_dim = state_dim(n)
+        self.state_dim = state_dim(n, observation)
         self.set_config(cfg)
 
     def set_config(self, cfg: SystemConfig) -> None:
@@ -79,8 +94,8 @@ class IsacVectorEnv:
         self.core = IsacCore(cfg, batch=self.n_envs, seed=None)
 
     def _vectors(self, obs: Observation) -> tuple[list[np.ndarray], np.ndarray]:
-        o = observation_vector(obs, self.bs)
-        s = state_vector(obs, self.core.truth, self.bs, self.cfg.slots)
+        o = observation_vector(obs, self.bs, self.observation)
+        s = state_vector(obs, self.core.truth, self.bs, self.cfg.slots, self.observation)
         return [o] * len(self.agents), s
 
     def reset(self, seed: Seeds) -> tuple[list[np.ndarray], np.ndarray]:

@@ -24,23 +24,24 @@ import torch
 from tqdm import tqdm
 
 from swarm_isac.config import SystemConfig, TrainingConfig
-from swarm_isac.env.vector import IsacVectorEnv, beam_decoder
+from swarm_isac.env.vector import IsacVectorEnv
 from swarm_isac.marl.curriculum import Curriculum
 from swarm_isac.marl.happo import happo_update
 from swarm_isac.marl.learner import Learner, VecMultiAgentEnv
 from swarm_isac.policies.checkpoint import load_checkpoint, save_checkpoint
+from swarm_isac.policies.learned import action_decoder
 
 TIMING_KEYS = ("steps_per_s", "env_share", "wall_s")
 
 
 def isac_env(cfg: SystemConfig, tcfg: TrainingConfig) -> IsacVectorEnv:
-    """The training env of the paper's system, decoding the BS action as the method says."""
-    flags = tcfg.flags
+    """The training env of the paper's system, decoding the actions as the method says."""
     return IsacVectorEnv(  # each episode is reset with its own seed: no auto-reset
         cfg,
         tcfg.n_envs,
-        beam_decoder(cfg, flags.kronecker, flags.qr, tcfg.kronecker_rank),
+        action_decoder(cfg, tcfg),
         autoreset=False,
+        observation=tcfg.observation_kind,
     )
 
 

@@ -17,12 +17,32 @@ import torch
 
 from swarm_isac.config import SystemConfig, TrainingConfig, build_config
 from swarm_isac.env.core import Action, Observation, safety_limits
+from swarm_isac.env.decoders import ResidualDecoder
 from swarm_isac.env.features import observation_vector
-from swarm_isac.env.vector import beam_decoder, decode_actions
+from swarm_isac.env.vector import ActionDecoder, beam_decoder, decode_actions
 from swarm_isac.policies.actor import Actor
 from swarm_isac.policies.checkpoint import load_checkpoint, save_checkpoint
 
 POLICY_FILE = "policy.pt"
+
+
+def action_decoder(cfg: SystemConfig, tcfg: TrainingConfig) -> ActionDecoder:
+    """How the method's raw actions become waypoints and beams: the paper's BS decoders
+    (Kronecker / raw W, QR), or residuals on the model-based ``tcfg.reference``."""
+    flags = tcfg.flags
+    if not flags.residual:
+        return beam_decoder(cfg, flags.kronecker, flags.qr, tcfg.kronecker_rank)
+    from swarm_isac.policies import make_policy
+
+    return ResidualDecoder(
+        make_policy(tcfg.reference, cfg),
+        cfg.mx,
+        cfg.my,
+        cfg.n_uavs + 1,
+        cfg.power_w,
+        tcfg.beam_offset_scale,
+        tcfg.log_power_scale,
+    )
 
 
 class LearnedPolicy:
@@ -52,10 +72,7 @@ class LearnedPolicy:
         for actor, sd in zip(self.actors, data["learner"]["actors"], strict=True):
             actor.load_state_dict(sd)
             actor.eval()
-        flags = self.training.flags
-        self.decoder = beam_decoder(
-            self.cfg, flags.kronecker, flags.qr, self.training.kronecker_rank
-        )
+        self.decoder = action_decoder(self.cfg, self.training)
         self.limits = safety_limits(self.cfg)
         self.bs = np.asarray(self.cfg.bs_position_m, dtype=float)
 
@@ -64,7 +81,7 @@ class LearnedPolicy:
 
     @torch.no_grad()
     def act(self, obs: Observation) -> Action:
-        o = torch.as_tensor(observation_vector(obs, self.bs))
+        o = torch.as_tensor(observation_vector(obs, self.bs, self.training.observation_kind))
         means = [actor.mean(o).numpy() for actor in self.actors]
         waypoints, beams = decode_actions(obs, means, self.limits, self.decoder)
         return Action(waypoints, beams)
