@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from api.catalogue import find_policy
+from api.catalogue import best_shipped_policy, find_policy
 from api.metrics import ServiceMetrics
 from api.schemas import MissionCreate, StubVehicles
 from api.settings import ServiceSettings
@@ -145,9 +145,20 @@ class MissionManager:
         self._stopping = False
 
     # checks
+    def with_defaults(self, request: MissionCreate) -> MissionCreate:
+        """The request with its policy filled in: a request that names none flies the best
+        shipped policy for its N and scenario, else hover-zf."""
+        if request.policy is not None:
+            return request
+        policy = best_shipped_policy(
+            self.settings.policies_dir, request.vehicle_count, request.scenario
+        )
+        return request.model_copy(update={"policy": policy})
+
     def check(self, request: MissionCreate) -> SystemConfig:
         """The SystemConfig the mission would fly; MissionRejected if it cannot. Launches
         nothing."""
+        request = self.with_defaults(request)
         n = request.vehicle_count
         policy = find_policy(self.settings.policies_dir, request.policy)
         if policy is None:
@@ -161,7 +172,8 @@ class MissionManager:
             raise MissionRejected([_field_error("vehicles", "vehicles: link 'kinematic' flies "
                                                 "in-process vehicles; give {'stub': N}")])
         try:  # the overrides alone first, so that their errors point into ``config``
-            build_config(request.config, {"n_uavs": n, "slots": request.slots})
+            build_config({"scenario": request.scenario, **request.config},
+                         {"n_uavs": n, "slots": request.slots})
         except ConfigError as err:
             raise MissionRejected(config_errors(err, "config")) from None
         try:
@@ -172,6 +184,7 @@ class MissionManager:
     # launch
     def start(self, request: MissionCreate) -> MissionRow:
         """Check, record and launch a mission; MissionRejected (422) or MissionConflict (409)."""
+        request = self.with_defaults(request)
         system_config = self.check(request).model_dump(mode="json")
         given = [] if isinstance(request.vehicles, StubVehicles) else list(request.vehicles)
         with self._lock:

@@ -69,8 +69,8 @@ def metrics(request: Request) -> Response:
 def policies(request: Request) -> list[PolicyOut]:
     """Model-based baselines and trained policies (with their manifests)."""
     entries = list_policies(service(request).settings.policies_dir)
-    return [PolicyOut(name=p.name, kind=p.kind, n_uavs=p.n_uavs, manifest=p.manifest)
-            for p in entries]
+    return [PolicyOut(name=p.name, kind=p.kind, n_uavs=p.n_uavs, scenario=p.scenario,
+                      manifest=p.manifest) for p in entries]
 
 
 def stored_detail(svc: Service, mission_id: int) -> dict:

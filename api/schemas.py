@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model, field_validator
 
 from swarm_isac.mission.spec import MissionSpec
+from swarm_isac.policies import FALLBACK_POLICY
 
 MAX_VEHICLES = 16
 
@@ -84,10 +85,21 @@ class _MissionCreateBase(BaseModel):
 
 
 def _mission_create_fields() -> dict[str, Any]:
-    """MissionSpec's fields, with ``vehicles`` as the API takes them."""
+    """MissionSpec's fields, with ``vehicles`` as the API takes them and ``policy`` optional."""
     fields: dict[str, Any] = {}
     for name, info in MissionSpec.model_fields.items():
         fields[name] = (info.annotation, info)
+    fields["policy"] = (
+        str | None,
+        Field(
+            None,
+            min_length=1,
+            description="a baseline or trained policy (GET /api/v1/policies); left out or null: "
+            "the best shipped policy for N and the scenario (the lowest evaluated mean "
+            "trace(PCRB) with <= 1 % SINR violations that no baseline of its evaluation beats), "
+            f"else {FALLBACK_POLICY}",
+        ),
+    )
     fields["vehicles"] = (
         StubVehicles | list[ConnectionString],
         Field(description=f"1..{MAX_VEHICLES} distinct connection strings, or {{'stub': N}}"),
@@ -150,6 +162,7 @@ class MissionOut(BaseModel):
     slot: int = Field(description="last slot flown (0 before the first)")
     slots: int
     policy: str
+    scenario: str = Field(description="the named preset the system configuration starts from")
     link: str
     vehicles: list[str] = Field(description="connection strings (stubs: once launched)")
     created_at: datetime
@@ -185,6 +198,7 @@ class PolicyOut(BaseModel):
     name: str
     kind: Literal["baseline", "trained"]
     n_uavs: int | None = Field(description="the N the policy flies; null = any N")
+    scenario: str | None = Field(None, description="the scenario it was made for; null = any")
     manifest: dict[str, Any] | None = None
 
 

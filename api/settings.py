@@ -6,9 +6,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarm_isac.policies.shipped import SHIPPED_DIR
+
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8000
-REPO_POLICIES_DIR = Path(__file__).resolve().parents[1] / "policies"
 
 
 def default_data_dir() -> Path:
@@ -32,7 +33,7 @@ class ServiceSettings:
     data_dir: Path
     database_url: str
     api_token: str | None = None
-    policies_dir: Path = REPO_POLICIES_DIR
+    policies_dir: Path = SHIPPED_DIR
     max_running_missions: int = 8
     stream_queue_messages: int = 1024
     shutdown_timeout_s: float = 30.0
@@ -52,7 +53,7 @@ class ServiceSettings:
             "data_dir": data_dir,
             "database_url": url,
             "api_token": os.environ.get("SWARM_ISAC_API_TOKEN") or None,
-            "policies_dir": Path(policies) if policies else REPO_POLICIES_DIR,
+            "policies_dir": Path(policies) if policies else SHIPPED_DIR,
         }
         if limit := os.environ.get("SWARM_ISAC_MAX_RUNNING_MISSIONS"):
             values["max_running_missions"] = int(limit)

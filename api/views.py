@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from api.store import MissionRow
+from swarm_isac.config import DEFAULT_SCENARIO
 
 
 def mission_fields(row: MissionRow) -> dict[str, Any]:
@@ -13,7 +14,8 @@ def mission_fields(row: MissionRow) -> dict[str, Any]:
     request = row.request
     return {
         "id": row.id, "state": row.state, "reason": row.reason, "slot": row.slot,
-        "slots": request["slots"], "policy": request["policy"], "link": request["link"],
+        "slots": request["slots"], "policy": request["policy"],
+        "scenario": request.get("scenario", DEFAULT_SCENARIO), "link": request["link"],
         "vehicles": list(row.connection_strings or []), "created_at": row.created_at,
         "updated_at": row.updated_at, "request": request,
     }

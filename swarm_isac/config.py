@@ -3,17 +3,22 @@
 Values in dB or dBm live only here, at the edge, in fields whose names end in ``_db`` or
 ``_dbm``; the code reads SI values through the properties (W, linear gains, m, s).
 Every *(option)* of ``SPEC.md`` is a field with the default that SPEC.md gives.
+Named scenarios are presets shipped as ``swarm_isac/data/scenarios/NAME.yaml`` (``paper``:
+the table, i.e. the defaults); ``build_config`` lays the preset under the given keys.
 """
 
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 Vec3 = tuple[float, float, float]
 
@@ -47,10 +52,51 @@ def default_uav_positions(n_uavs: int) -> list[Vec3]:
     return [(30.0, 20.0 * ((n_uavs - 1) / 2.0 - n), 70.0) for n in range(n_uavs)]
 
 
+# --- named scenarios: one YAML file of SystemConfig keys each, on top of the defaults ---
+
+DEFAULT_SCENARIO = "paper"
+SCENARIOS_DIR = resources.files("swarm_isac") / "data" / "scenarios"
+
+
+@functools.cache
+def _scenario_files() -> dict[str, str]:
+    files = (f for f in SCENARIOS_DIR.iterdir() if f.name.endswith(".yaml"))
+    return {f.name.removesuffix(".yaml"): f.read_text() for f in files}
+
+
+def scenario_names() -> list[str]:
+    """The shipped scenarios (``swarm_isac/data/scenarios/NAME.yaml``), sorted."""
+    return sorted(_scenario_files())
+
+
+def _known_scenario(name: str) -> str:
+    if name not in _scenario_files():
+        raise ValueError(f"unknown name {name!r} (known: {', '.join(scenario_names())})")
+    return name
+
+
+ScenarioName = Annotated[
+    str, AfterValidator(_known_scenario), Field(json_schema_extra={"enum": scenario_names()})
+]
+
+
+def load_scenario(name: str) -> dict[str, Any]:
+    """The SystemConfig keys that scenario ``name`` sets; ConfigError if there is none."""
+    try:
+        _known_scenario(name)
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"scenario: {err}") from None
+    return copy.deepcopy(yaml.safe_load(_scenario_files()[name]) or {})
+
+
 class SystemConfig(BaseModel):
     """The system of the paper's Sections II-III (defaults: table SystemParameters)."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+    scenario: ScenarioName = Field(
+        DEFAULT_SCENARIO, description="the named preset this configuration was built from"
+    )
 
     # geometry and motion
     bs_position_m: Vec3 = (0.0, 0.0, 0.0)
@@ -253,17 +299,32 @@ def parse_override(item: str) -> tuple[str, Any]:
 def build_config(
     data: dict[str, Any] | None = None, overrides: dict[str, Any] | None = None
 ) -> SystemConfig:
-    """Validate a mapping plus overrides into a SystemConfig, or raise ConfigError."""
-    merged = dict(data or {})
-    merged.update(overrides or {})
+    """Validate the preset named by the ``scenario`` key (default paper), then a mapping, then
+    overrides, into a SystemConfig, or raise ConfigError."""
+    merged = {**(data or {}), **(overrides or {})}
+    merged = {**load_scenario(merged.get("scenario", DEFAULT_SCENARIO)), **merged}
     try:
         return SystemConfig.model_validate(merged)
     except ValidationError as err:
         raise ConfigError(format_validation_error(err)) from None
 
 
-def load_config(path: str | Path | None = None, sets: list[str] | None = None) -> SystemConfig:
-    """YAML file (or the defaults) plus ``key=value`` overrides -> SystemConfig."""
+def parse_sets(sets: list[str] | None) -> dict[str, Any]:
+    """``--set key=value`` items -> overrides; the scenario is chosen with --scenario."""
+    overrides = dict(parse_override(s) for s in sets or [])
+    if "scenario" in overrides:
+        raise ConfigError("scenario: choose it with --scenario, not --set")
+    return overrides
+
+
+def load_config(
+    path: str | Path | None = None, sets: list[str] | None = None, scenario: str | None = None
+) -> SystemConfig:
+    """Scenario preset, then the YAML file, then ``key=value`` overrides -> SystemConfig.
+
+    scenario None: the file's ``scenario`` key, else paper. A file that names another scenario
+    is refused (its values would silently replace the preset's).
+    """
     data: dict[str, Any] = {}
     if path is not None:
         try:
@@ -275,8 +336,14 @@ def load_config(path: str | Path | None = None, sets: list[str] | None = None) -
         if loaded is not None and not isinstance(loaded, dict):
             raise ConfigError(f"config: {path} must hold a mapping of keys to values")
         data = loaded or {}
-    overrides = dict(parse_override(s) for s in sets or [])
-    return build_config(data, overrides)
+    if scenario is not None:
+        if data.get("scenario", scenario) != scenario:
+            raise ConfigError(
+                f"scenario: {scenario!r} was asked for but {path} says {data['scenario']!r} "
+                "(drop one of the two)"
+            )
+        data = {**data, "scenario": scenario}
+    return build_config(data, parse_sets(sets))
 
 
 # --- training: the paper's Table CHAPPOParameters and the method presets ---

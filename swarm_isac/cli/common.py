@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from swarm_isac.config import SystemConfig, load_config
+from swarm_isac.config import DEFAULT_SCENARIO, SystemConfig, load_config, scenario_names
 from swarm_isac.policies import BASELINES
 
 POLICY_HELP = (
@@ -18,6 +18,13 @@ class UserError(Exception):
 
 
 def add_config_options(parser: argparse.ArgumentParser) -> None:
+    """--scenario (the preset), --config (a YAML file on top), --set (on top of both)."""
+    parser.add_argument(
+        "--scenario",
+        metavar="NAME",
+        help=f"named preset the configuration starts from: {', '.join(scenario_names())} "
+        f"(default: the --config file's scenario key, else {DEFAULT_SCENARIO})",
+    )
     parser.add_argument("--config", metavar="FILE", help="YAML system configuration")
     parser.add_argument(
         "--set",
@@ -29,8 +36,9 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def config_from_args(args: argparse.Namespace) -> SystemConfig:
-    return load_config(args.config, args.sets)
+def config_from_args(args: argparse.Namespace, sets: list[str] | None = None) -> SystemConfig:
+    """The scenario, then --config, then --set (then ``sets``, the command's own keys)."""
+    return load_config(args.config, [*args.sets, *(sets or [])], args.scenario)
 
 
 def positive_int(text: str) -> int:

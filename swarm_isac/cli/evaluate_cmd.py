@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarm_isac.cli.common import POLICY_HELP, config_from_args
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
-from swarm_isac.config import build_config, parse_override
+from swarm_isac.config import build_config, parse_sets
 from swarm_isac.policies import BASELINES, load, resolve_learned
 
 
@@ -18,8 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run K episodes with deterministic actions (the Gaussian mean of each "
         "learned actor) and write what simulate writes: OUT/slots.csv, OUT/summary.json "
         "(mean trace(PCRB) with a 95% CI, violation rate, mean return) and the plots. "
-        "A learned policy acts in the system it was trained for unless --config is given; "
-        "--set overrides either.",
+        "A learned policy acts in the system it was trained for unless --scenario or "
+        "--config is given; --set overrides either.",
     )
     parser.add_argument(
         "--policy",
@@ -32,11 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     learned = None if args.policy in BASELINES else resolve_learned(args.policy)
-    if learned is not None and args.config is None:
+    if learned is not None and args.config is None and args.scenario is None:
         from swarm_isac.policies.learned import trained_config
 
-        overrides = dict(parse_override(s) for s in args.sets)
-        cfg = build_config(trained_config(learned).model_dump(), overrides)
+        cfg = build_config(trained_config(learned).model_dump(), parse_sets(args.sets))
     else:
         cfg = config_from_args(args)
     policy = load(args.policy, cfg, args.seed)

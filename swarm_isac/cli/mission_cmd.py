@@ -11,12 +11,13 @@ from pathlib import Path
 from swarm_isac.cli.common import (
     POLICY_HELP,
     add_config_options,
+    config_from_args,
     positive_float,
     positive_int,
 )
-from swarm_isac.config import load_config
 from swarm_isac.mission.spec import MissionSpec, MissionState
 from swarm_isac.mission.telemetry import write_mission_csv
+from swarm_isac.policies import FALLBACK_POLICY, default_policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,7 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="connection string, repeat per vehicle: udpout:HOST:PORT, udpin:HOST:PORT, "
         "tcp:HOST:PORT, /dev/ttyUSB0,57600; with --link kinematic any label",
     )
-    parser.add_argument("--policy", required=True, help=POLICY_HELP)
+    parser.add_argument(
+        "--policy",
+        help=f"{POLICY_HELP}; default: the best shipped policy for N and the scenario (the "
+        "lowest evaluated trace(PCRB) with <= 1%% SINR violations that no baseline of its "
+        f"evaluation beats), else {FALLBACK_POLICY}",
+    )
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
     parser.add_argument(
         "--slots", type=positive_int, help="slots T (default: the configuration's, 100)"
@@ -94,11 +100,12 @@ def run(args: argparse.Namespace) -> int:
     from swarm_isac.mission.runner import MissionRunner
 
     n = len(args.vehicles)
-    sets = [*args.sets, f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else [])
-    cfg = load_config(args.config, sets)
+    cfg = config_from_args(args, [f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else []))
+    policy = args.policy or default_policy(n, cfg.scenario)
     spec = MissionSpec.parse(
         {
-            "policy": args.policy,
+            "policy": policy,
+            "scenario": cfg.scenario,
             "vehicles": args.vehicles,
             "link": args.link,
             "slots": cfg.slots,
@@ -112,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         }
     )
     runner = MissionRunner(spec, ProgressLine(spec.slots))
-    out = args.out or Path("runs") / f"mission-{args.policy}"
+    out = args.out or Path("runs") / f"mission-{policy}"
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {}
     worker = threading.Thread(target=lambda: result.update(runner.run()), name="mission")

@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--demo",
         action="store_true",
         help=f"also start a {DEMO_SLOTS}-slot mission on {DEMO_VEHICLES} built-in stub vehicles "
-        "with the best shipped policy, and print the token",
+        "with the default policy (the best shipped one for N = 2 on the paper scenario, else "
+        "hover-zf), and print the token",
     )
     parser.set_defaults(run=run)
 
@@ -77,7 +78,6 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from api.app import create_app
-    from api.catalogue import best_shipped_policy
     from api.schemas import MissionCreate
 
     check_port_free(args.host, args.port)
@@ -93,11 +93,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"API token (generated now, stored in {service.settings.data_dir / 'api-token'}, "
               f"not shown again): {service.token}")
     if args.demo:
-        policy = best_shipped_policy(service.settings.policies_dir, DEMO_VEHICLES)
-        row = service.manager.start(MissionCreate.model_validate(
-            {"policy": policy, "vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
+        row = service.manager.start(MissionCreate.model_validate(  # no policy: the default
+            {"vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
         ))
-        print(f"demo: mission {row.id} flying {policy!r} on {DEMO_VEHICLES} stub vehicles")
+        print(f"demo: mission {row.id} flying {row.request['policy']!r} on {DEMO_VEHICLES} "
+              "stub vehicles")
         if not service.token_created:
             print(f"API token: {service.token}")
         print(f"open (token included): {url}#token={service.token}")

@@ -1,4 +1,4 @@
-"""``swarm-isac simulate``: run a policy on the paper scenario, write CSV, summary and plots."""
+"""``swarm-isac simulate``: run a policy on a scenario, write CSV, summary and plots."""
 
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "simulate",
         help="run a policy for K episodes and write per-slot CSV, summary.json and plots",
-        description="Run K episodes of the paper's system (Table SystemParameters unless "
-        "overridden) with one policy, in one batch. Writes OUT/slots.csv (one row per "
+        description="Run K episodes of a scenario (--scenario; default paper: Table "
+        "SystemParameters) with one policy, in one batch. Writes OUT/slots.csv (one row per "
         "episode and slot), OUT/summary.json (mean trace(PCRB) with a 95% CI over "
         "episodes, violation rate, mean return) and three PNG plots.",
     )

@@ -47,8 +47,10 @@ def run(args: argparse.Namespace) -> int:
 
     out = args.out or Path("runs") / f"train-{args.method}-s{args.seed}"
     if args.resume:
-        if args.config or args.sets or args.hp:
-            raise UserError("--resume uses the run's stored settings: drop --config/--set/--hp")
+        if args.scenario or args.config or args.sets or args.hp:
+            raise UserError(
+                "--resume uses the run's stored settings: drop --scenario/--config/--set/--hp"
+            )
         path = out / "checkpoint.pt"
         if not path.is_file():
             raise UserError(f"--resume: no checkpoint at {path}")

@@ -123,6 +123,7 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
     mean, lo, hi = mean_ci95(per_episode)
     return {
         "policy": policy,
+        "scenario": cfg.scenario,
         "episodes": int(per_episode.size),
         "seed": seed,
         "n_uavs": cfg.n_uavs,

@@ -16,7 +16,14 @@ from typing import Any, Literal, Protocol
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from swarm_isac.config import ConfigError, SystemConfig, build_config, format_validation_error
+from swarm_isac.config import (
+    DEFAULT_SCENARIO,
+    ConfigError,
+    ScenarioName,
+    SystemConfig,
+    build_config,
+    format_validation_error,
+)
 
 Vec3 = tuple[float, float, float]
 
@@ -53,14 +60,18 @@ class MissionSpec(BaseModel):
     pymavlink form for ``mavlink`` and ``mavsdk`` (``udpout:127.0.0.1:14550``,
     ``udpin:0.0.0.0:14550``, ``tcp:127.0.0.1:5760``, a serial device ``/dev/ttyUSB0,57600``
     (mavlink only)); for ``kinematic`` any label per UAV, e.g. ``["kinematic"] * N``.
-    config: SystemConfig overrides (its ``n_uavs`` is len(vehicles), its ``slots`` is
-    ``slots``). signing_key: MAVLink 2 signing secret (64 hex digits = the 32-byte key, any
-    other text is hashed with SHA-256); mavlink link only.
+    scenario: the named preset of the system (``swarm_isac.config.scenario_names``).
+    config: SystemConfig overrides on the scenario (its ``n_uavs`` is len(vehicles), its
+    ``slots`` is ``slots``). signing_key: MAVLink 2 signing secret (64 hex digits = the
+    32-byte key, any other text is hashed with SHA-256); mavlink link only.
     """
 
     model_config = ConfigDict(extra="forbid")
 
     policy: str = Field(min_length=1)
+    scenario: ScenarioName = Field(
+        DEFAULT_SCENARIO, description="the named preset the system configuration starts from"
+    )
     vehicles: list[str] = Field(min_length=1, max_length=64)
     link: Literal["kinematic", "mavlink", "mavsdk"] = "mavlink"
     slots: int = Field(100, ge=1, le=100000)
@@ -97,7 +108,13 @@ class MissionSpec(BaseModel):
         given = self.config.get("n_uavs")
         if given is not None and given != n:
             raise ConfigError(f"vehicles: {n} given but config.n_uavs = {given}; they must agree")
-        return build_config(self.config, {"n_uavs": n, "slots": self.slots})
+        named = self.config.get("scenario", self.scenario)
+        if named != self.scenario:
+            raise ConfigError(
+                f"config.scenario: {named!r} differs from scenario {self.scenario!r} (give it "
+                "once, as scenario)"
+            )
+        return build_config(self.config, {"n_uavs": n, "slots": self.slots, "scenario": named})
 
     def check(self) -> SystemConfig:
         """Everything checkable before launch; returns the SystemConfig or raises ConfigError."""

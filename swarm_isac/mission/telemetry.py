@@ -89,6 +89,7 @@ def summarise_mission(runner: MissionRunner) -> dict:
         "state": runner.state.value,
         "reason": runner.reason,
         "policy": runner.spec.policy,
+        "scenario": cfg.scenario,
         "link": runner.spec.link,
         "n_vehicles": len(runner.spec.vehicles),
         "seed": runner.spec.seed,

@@ -9,6 +9,13 @@ from swarm_isac.config import SystemConfig
 from swarm_isac.policies.base import Policy
 from swarm_isac.policies.ga import GeneticPolicy
 from swarm_isac.policies.model_based import ApproachPolicy, HoverPolicy, RandomPolicy
+from swarm_isac.policies.shipped import (
+    FALLBACK_POLICY,
+    SHIPPED_DIR,
+    best_shipped,
+    default_policy,
+    shipped_manifests,
+)
 
 BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-mrt": lambda cfg, seed: HoverPolicy(cfg, "mrt"),
@@ -33,14 +40,12 @@ def make_policy(name: str, cfg: SystemConfig, seed: int | None = None) -> Policy
     return factory(cfg, seed)
 
 
-SHIPPED_DIR = Path(__file__).resolve().parents[2] / "policies"
-
-
 def resolve_learned(name: str) -> Path | None:
     """The checkpoint file or shipped folder that ``name`` refers to, or None.
 
     A path to a file or folder is taken as is; otherwise ``policies/<name>/`` (relative to
-    the working directory, then to the source tree) if it holds ``manifest.json``.
+    the working directory, then among the shipped policies, ``shipped.SHIPPED_DIR``) if it
+    holds ``manifest.json``.
     """
     path = Path(name)
     if path.is_file() or (path.is_dir() and (path / "manifest.json").is_file()):
@@ -53,7 +58,7 @@ def resolve_learned(name: str) -> Path | None:
 
 def shipped_names() -> list[str]:
     """Names of the shipped policies (folders under ``policies/`` with a manifest)."""
-    return sorted(p.parent.name for p in SHIPPED_DIR.glob("*/manifest.json"))
+    return sorted(shipped_manifests())
 
 
 def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) -> Policy:
@@ -77,12 +82,15 @@ def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) ->
 
 __all__ = [
     "BASELINES",
+    "FALLBACK_POLICY",
     "ApproachPolicy",
     "GeneticPolicy",
     "HoverPolicy",
     "Policy",
     "RandomPolicy",
     "UnknownPolicyError",
+    "best_shipped",
+    "default_policy",
     "load",
     "make_policy",
     "resolve_learned",

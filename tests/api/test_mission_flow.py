@@ -56,6 +56,25 @@ def test_start_watch_and_finish(service, client):
     assert 'swarm_isac_missions_stored{state="completed"} 1.0' in metrics
 
 
+def test_a_far_target_mission_without_a_policy_flies_hover_zf_and_says_so(service, client):
+    body = {"vehicles": {"stub": 2}, "link": "kinematic", "scenario": "far-target", "slots": 5,
+            "time_scale": 50, "config": {"power_w": 4.0}}
+    response = client.post("/missions", json=body)
+    assert response.status_code == 201, response.text
+    mission = response.json()
+    assert (mission["scenario"], mission["policy"]) == ("far-target", "hover-zf")
+    assert mission["request"]["scenario"] == "far-target"
+    assert mission["request"]["policy"] == "hover-zf"
+    config = mission["system_config"]
+    assert config["scenario"] == "far-target" and config["power_w"] == 4.0
+    assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
+    assert watch(service, mission["id"])[-1]["state"] == "completed"
+    done = client.get(f"/missions/{mission['id']}").json()
+    assert done["scenario"] == "far-target" and done["summary"]["scenario"] == "far-target"
+    assert done["latest"]["target_truth"][0] < 200.0  # it flew the far target (vx = -1 m/s)
+    assert client.get("/missions").json()["items"][0]["scenario"] == "far-target"
+
+
 def test_two_missions_at_once_on_separate_vehicles(service, client, stub_swarm):
     own = stub_swarm(2, speedup=20)
     first = client.post("/missions", json=MINIMAL).json()

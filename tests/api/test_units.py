@@ -74,19 +74,27 @@ def test_jsonable_turns_numpy_and_non_finite_values_into_json():
     assert jsonable(value) == {"a": [0, 1, 2], "b": None, "c": [2, None]}
 
 
-def test_the_demo_flies_the_best_trained_policy_only_if_it_beats_hover_zf(tmp_path):
+def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp_path):
+    """The rules themselves: tests/policies/test_shipped.py; here the service's view."""
     assert best_shipped_policy(tmp_path, 2) == "hover-zf"
-    for name, n, score, zf in [("good-n2", 2, 0.05, 0.07), ("better-n4", 4, 0.01, 0.07),
-                               ("best-n2", 2, 0.04, 0.07), ("loses-n2", 2, 0.02, 0.01)]:
+    for name, n, scenario, score, violations, zf in [
+        ("good-n2", 2, "paper", 0.05, 0.0, 0.07), ("better-n4", 4, "paper", 0.01, 0.0, 0.07),
+        ("best-n2", 2, "paper", 0.04, 0.0, 0.07), ("loses-n2", 2, "paper", 0.02, 0.0, 0.01),
+        ("violent-n2", 2, "paper", 0.01, 0.02, 0.07), ("far-n2", 2, "far-target", 0.03, 0.0, 0.07),
+    ]:
         (tmp_path / name).mkdir()
         (tmp_path / name / "manifest.json").write_text(json.dumps(
-            {"system_config": {"n_uavs": n},
-             "evaluation": {"policy": {"mean_pcrb_trace": score},
-                            "baselines_same_protocol": {"hover-zf": {"mean_pcrb_trace": zf}}}}))
+            {"system_config": {"n_uavs": n, "scenario": scenario},
+             "evaluation": {"policy": {"mean_pcrb_trace": score, "violation_rate": violations},
+                            "baselines": {"hover-zf": {"mean_pcrb_trace": zf,
+                                                       "violation_rate": 0.0}}}}))
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "manifest.json").write_text("{not json")
     assert best_shipped_policy(tmp_path, 2) == "best-n2"  # loses-n2 is lower but loses to zf
+    assert best_shipped_policy(tmp_path, 2, "far-target") == "far-n2"
     assert best_shipped_policy(tmp_path, 4) == "better-n4"
     assert best_shipped_policy(tmp_path, 3) == "hover-zf"
     assert "broken" not in {p.name for p in list_policies(tmp_path)}
-    assert {p.name: p.n_uavs for p in list_policies(tmp_path)}["good-n2"] == 2
+    entries = {p.name: p for p in list_policies(tmp_path)}
+    assert (entries["good-n2"].n_uavs, entries["good-n2"].scenario) == (2, "paper")
+    assert entries["far-n2"].scenario == "far-target" and entries["hover-zf"].scenario is None

@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 
 from swarm_isac.config import SystemConfig
 from swarm_isac.isac import steering_vector
@@ -75,6 +76,37 @@ def test_simulate_writes_csv_summary_and_plots(tmp_path):
 def test_simulate_unknown_policy_exits_2(tmp_path):
     out = cli("simulate", "--policy", "nope", "--out", str(tmp_path))
     assert out.returncode == 2 and "unknown name 'nope'" in out.stderr
+
+
+def test_simulate_records_the_scenario(tmp_path):
+    out = cli("simulate", "--scenario", "far-target", "--episodes", "1", "--out", str(tmp_path),
+              "--no-plots", "--json", "--set", "slots=3", "--set", "power_w=4")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scenario"] == "far-target"
+    config = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert config["scenario"] == "far-target" and config["power_w"] == 4
+    assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
+
+
+@pytest.mark.parametrize("command", ["simulate", "evaluate", "train", "mission", "config show"])
+def test_unknown_scenario_exits_2_with_one_line_naming_the_known_ones(tmp_path, command):
+    extra = {"evaluate": ["--policy", "hover-zf"], "mission": ["--vehicle", "k"],
+             "train": ["--out", str(tmp_path / "run")]}.get(command, [])  # fmt: skip
+    out = cli(*command.split(), *extra, "--scenario", "nowhere", cwd=tmp_path)
+    assert out.returncode == 2
+    assert out.stderr.splitlines() == [
+        "swarm-isac: error: scenario: unknown name 'nowhere' (known: far-target, paper)"
+    ]
+    assert list(tmp_path.iterdir()) == []  # nothing was run or written
+
+
+@pytest.mark.parametrize("command", ["simulate", "evaluate", "train", "mission", "config show"])
+def test_help_names_the_scenarios(command):
+    out = cli(*command.split(), "--help")
+    assert out.returncode == 0
+    text = " ".join(out.stdout.split()).replace("- ", "-")  # argparse wraps at hyphens
+    assert "--scenario NAME" in text and "far-target, paper" in text
 
 
 def replay_input(slots=5, n=2, fading="los", evaluate_at="true", seed=0):

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from swarm_isac.cli import main
 
@@ -73,3 +74,26 @@ def test_a_stop_signal_leaves_a_resumable_checkpoint(tmp_path, stop):
                              capture_output=True, text=True, timeout=120)  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
     assert metrics.read_text().count("\n") - 1 == done + 2
+
+
+def test_evaluate_keeps_a_learned_policys_system_unless_a_scenario_is_given(tmp_path, capsys):
+    base = ["evaluate", "--policy", "nqr-n2", "--episodes", "1", "--set", "slots=2", "--no-plots"]
+    assert main([*base, "--out", str(tmp_path / "trained")]) == 0
+    assert main([*base, "--scenario", "far-target", "--out", str(tmp_path / "far")]) == 0
+    for run, scenario, target in [("trained", "paper", [60.0, 0.0, 60.0]),
+                                  ("far", "far-target", [200.0, 0.0, 80.0])]:
+        summary = json.loads((tmp_path / run / "summary.json").read_text())
+        config = yaml.safe_load((tmp_path / run / "config.yaml").read_text())
+        assert summary["scenario"] == config["scenario"] == scenario
+        assert config["target_start_position_m"] == target and config["slots"] == 2
+
+
+def test_resume_refuses_a_scenario(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--episodes", "1", "--out", str(out), *FAST]) == 0
+    capsys.readouterr()
+    args = ["train", "--episodes", "2", "--out", str(out), "--resume", "--no-progress"]
+    assert main([*args, "--scenario", "paper"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "drop --scenario/--config/--set/--hp" in err[0]
+    assert (out / "metrics.csv").read_text().count("\n") == 2  # header and episode 1 only

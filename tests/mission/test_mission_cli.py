@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
+import yaml
 
+from swarm_isac import policies
 from swarm_isac.cli import main
+from swarm_isac.policies import shipped as shipped_module
+from swarm_isac.policies.shipped import SHIPPED_DIR
 
 
 def test_kinematic_mission_cli(tmp_path, capsys):
@@ -41,3 +46,35 @@ def test_mission_cli_bad_input_is_one_line(argv, needle, capsys, tmp_path):
     assert main([*BASE, "--out", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0] and err[0].startswith("swarm-isac: error:")
+
+
+KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k",
+             "--slots", "3", "--time-scale", "10000", "--json"]  # fmt: skip
+
+
+def test_without_a_policy_the_mission_flies_hover_zf_on_its_scenario(tmp_path, capsys):
+    assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (summary["policy"], summary["scenario"]) == ("hover-zf", "far-target")
+    config = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert config["scenario"] == "far-target"
+    assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
+
+
+def test_without_a_policy_the_mission_flies_the_best_shipped_one(tmp_path, capsys, monkeypatch):
+    """A shipped policy whose evaluation beats its baselines becomes the default."""
+    shipped = tmp_path / "shipped"
+    winner = shipped / "winner-n2"
+    shutil.copytree(SHIPPED_DIR / "nqr-n2", winner)
+    manifest = json.loads((winner / "manifest.json").read_text())
+    manifest["evaluation"] = {"policy": {"mean_pcrb_trace": 0.05, "violation_rate": 0.0},
+                              "baselines": {"hover-zf": {"mean_pcrb_trace": 0.07,
+                                                         "violation_rate": 0.00125}}}
+    (winner / "manifest.json").write_text(json.dumps(manifest))
+    monkeypatch.setattr(shipped_module, "SHIPPED_DIR", shipped)
+    monkeypatch.setattr(policies, "SHIPPED_DIR", shipped)
+    monkeypatch.chdir(tmp_path)  # no policies/ folder in the working directory
+    assert main([*KINEMATIC, "--out", str(tmp_path / "paper")]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == "winner-n2"
+    assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path / "far")]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == "hover-zf"

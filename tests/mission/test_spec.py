@@ -55,3 +55,25 @@ def test_inconsistent_specs_fail_before_launch(change, field):
 def test_unknown_policy():
     with pytest.raises(ValueError, match="policy"):
         MissionRunner(MissionSpec.parse({**GOOD, "policy": "nope"}))
+
+
+def test_the_scenario_is_the_base_of_the_config():
+    spec = MissionSpec.parse({**GOOD, "scenario": "far-target", "config": {"power_w": 4.0}})
+    cfg = spec.check()
+    assert (cfg.scenario, cfg.target_start_position_m, cfg.power_w) == (
+        "far-target", (200.0, 0.0, 80.0), 4.0)  # fmt: skip
+    assert MissionSpec.parse(GOOD).check().target_start_position_m == (60.0, 0.0, 60.0)
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"scenario": "nowhere"}, "scenario: unknown name 'nowhere' (known: far-target, paper)"),
+        ({"config": {"scenario": "far-target"}}, "config.scenario: 'far-target' differs"),
+        ({"config": {"scenario": "nowhere"}}, "config.scenario: 'nowhere' differs"),
+    ],
+)
+def test_unknown_or_contradicting_scenarios_are_refused(change, needle):
+    with pytest.raises(ConfigError) as err:
+        MissionSpec.parse({**GOOD, **change}).check()
+    assert needle in str(err.value)

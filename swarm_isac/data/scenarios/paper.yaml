@@ -1,0 +1,55 @@
+# The paper's scenario: Table SystemParameters (and SPEC.md's readings of the paper), i.e.
+# exactly the SystemConfig defaults (tests/test_config.py keeps the two equal). Every other
+# scenario is this one plus the keys its own file sets. Units: SI, dB/dBm where named.
+
+# geometry and motion
+bs_position_m: [0.0, 0.0, 0.0]
+bs_geodetic: [-35.363261, 149.16523, 584.0]  # lat deg, lon deg, alt m (ArduPilot SITL's CMAC)
+n_uavs: 2
+uav_start_positions_m: null  # default_uav_positions(N): [30, +-10, 70] for N = 2
+max_speed_mps: 5.0
+min_separation_m: 5.0
+altitude_floor_m: 10.0
+target_start_position_m: [60.0, 0.0, 60.0]
+target_start_velocity_mps: [-1.0, 1.0, -1.0]
+target_acceleration_mps2: [0.02, -0.02, 0.02]
+process_noise_intensity: 0.1
+
+# array and radio
+mx: 8
+my: 8
+bandwidth_hz: 100.0e+6
+power_w: 5.0
+gamma_min_db: 5.0
+beta0_comm_db: -50.0
+beta0_sense_db: -50.0
+rician_k: 10.0
+kappa_d: 1.0
+kappa_theta: 1.0e-6
+kappa_varphi: 1.0e-6
+kappa_v: 1.0e-6
+fusion_weights: null  # 1/(N+1) each
+noise_dbm: -80.0
+bs_interference_dbm: -70.0
+uav_interference_dbm: -70.0
+rcs_target: 0.9
+rcs_uav: 0.9
+
+# time
+slots: 100
+slot_duration_s: 1.0
+
+# reward (eq. Reward)
+lambda_s: 1.0
+lambda_c: 5.0
+
+# SPEC.md options
+fading: true
+comm_count_target_leakage: false
+crb_sinr_power: 2.0
+pcrb_evaluate_at: predicted
+truth_process_noise: false
+m0_scale: 1.0
+initial_estimate_error: false
+ekf_iterations: 1
+reward_comm_db: true
