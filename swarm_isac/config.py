@@ -441,6 +441,16 @@ class TrainingConfig(BaseModel):
     log_power_scale: float = Field(
         1.0, gt=0, le=10, description="res-happo: log power weight per unit action"
     )
+    anneal_lr: bool = Field(False, description="lr linearly to 0 over the run's episodes")
+    eval_every: int = Field(
+        0, ge=0, description="episodes between validation runs kept as best.pt; 0 = none"
+    )
+    eval_episodes: int = Field(8, ge=1, le=1024, description="validation episodes (seeds)")
+    eval_select: Literal["pcrb", "return"] = Field(
+        "pcrb",
+        description="best.pt: lowest validation trace(PCRB) at <= 1 % violations, or the "
+        "highest validation return",
+    )
     checkpoint_every: int = Field(10, ge=1, description="episodes between checkpoints")
     torch_threads: int = Field(1, ge=1, le=256, description="torch intra-op threads")
 

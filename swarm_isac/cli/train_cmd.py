@@ -12,12 +12,17 @@ from swarm_isac.config import METHODS, TrainingConfig, build_config, build_train
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "train",
-        help="train c-happo, happo or an ablation (ncl, nkr, nqr); checkpoints and metrics",
-        description="Train the UAV and BS actors with HAPPO. Methods: c-happo (curriculum + "
-        "Kronecker + QR), happo (none), ncl / nkr / nqr (c-happo without curriculum / "
-        "Kronecker / QR). Each episode plays T slots in each of n_envs parallel envs, then "
-        "one update. Writes OUT/metrics.csv (one row per episode), OUT/tensorboard/ and "
-        "OUT/checkpoint.pt (every checkpoint_every episodes, at the end and on Ctrl-C).",
+        help="train c-happo, happo, an ablation (ncl, nkr, nqr) or res-happo; checkpoints "
+        "and metrics",
+        description="Train the UAV and BS actors with HAPPO. The paper's methods: c-happo "
+        "(curriculum + Kronecker + QR), happo (none), ncl / nkr / nqr (c-happo without "
+        "curriculum / Kronecker / QR). Beyond the paper: res-happo (actions are residuals on "
+        "the model-based approach-zf: beam pointing offsets and power split, waypoint "
+        "offsets; geometry observations; see --hp reference, observation). Each episode "
+        "plays T slots in each of n_envs parallel envs, then one update. Writes "
+        "OUT/metrics.csv (one row per episode), OUT/tensorboard/ and OUT/checkpoint.pt "
+        "(every checkpoint_every episodes, at the end and on Ctrl-C); with --hp eval_every=K "
+        "also OUT/best.pt, the best actors on validation episodes so far.",
     )
     parser.add_argument("--method", choices=list(METHODS), default="c-happo", help="(c-happo)")
     parser.add_argument("--episodes", type=positive_int, default=240, help="episodes (240)")
@@ -42,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarm_isac.experiments.heldout import validator
     from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
     from swarm_isac.policies.checkpoint import load_checkpoint
 
@@ -80,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         curriculum=isac_curriculum(cfg, tcfg),
         system_cfg=cfg,
         progress=not args.no_progress,
+        validate=validator(cfg, tcfg.eval_episodes) if tcfg.eval_every else None,
     )
     last = rows[-1]
     print(
@@ -88,5 +95,6 @@ def run(args: argparse.Namespace) -> int:
         f"{last['violation_rate']:.1%}, level {int(last['level'])}, "
         f"{last['wall_s']:.0f} s this session"
     )
-    print(f"wrote {out / 'metrics.csv'}, {out / 'checkpoint.pt'}, {out / 'tensorboard'}")
+    best = ", " + str(out / "best.pt") if (out / "best.pt").is_file() else ""
+    print(f"wrote {out / 'metrics.csv'}, {out / 'checkpoint.pt'}{best}, {out / 'tensorboard'}")
     return 0

@@ -11,10 +11,11 @@ progress bar); every ``checkpoint_every`` episodes, at the end and after Ctrl-C,
 from __future__ import annotations
 
 import csv
+import math
 import signal
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,22 @@ from swarm_isac.policies.checkpoint import load_checkpoint, save_checkpoint
 from swarm_isac.policies.learned import action_decoder
 
 TIMING_KEYS = ("steps_per_s", "env_share", "wall_s")
+VALIDATION_SCORES = ("pcrb_trace", "violation_rate", "return")
+VALIDATION_KEYS = tuple(f"val_{k}" for k in VALIDATION_SCORES)
+MAX_VALIDATION_VIOLATIONS = 0.01
+
+Validator = Callable[[dict[str, Any]], dict[str, float]]
+"""Scores a checkpoint-format snapshot: {"pcrb_trace", "violation_rate", "return"}."""
+
+
+def selection_score(scores: dict[str, float], tcfg: TrainingConfig) -> float:
+    """Higher is better. ``pcrb``: -trace(PCRB) where the violation rate is at most 1 %
+    (else -inf); ``return``: the validation return (the paper's objective)."""
+    if tcfg.eval_select == "return":
+        return scores["return"]
+    if scores["violation_rate"] > MAX_VALIDATION_VIOLATIONS:
+        return -math.inf
+    return -scores["pcrb_trace"]
 
 
 def isac_env(cfg: SystemConfig, tcfg: TrainingConfig) -> IsacVectorEnv:
@@ -146,12 +163,17 @@ def train(
     curriculum: Curriculum | None = None,
     system_cfg: SystemConfig | None = None,
     progress: bool = True,
+    validate: Validator | None = None,
 ) -> list[dict[str, float]]:
     """Train HAPPO on ``env`` until ``episodes`` episodes are done; returns the metrics rows.
 
     out: run folder (metrics.csv, tensorboard/, checkpoint.pt), None = keep nothing on disk;
     resume: continue from ``out/checkpoint.pt``; curriculum: graded configs to feed the env
     through ``env.set_config``; system_cfg: stored in the checkpoint for ``policies.load``.
+    validate: scores a checkpoint-format snapshot of the current actors (deterministic
+    episodes on validation seeds); with ``tcfg.eval_every`` > 0 it runs every that many
+    episodes, its scores join the metrics row (``val_*``) and the best snapshot so far
+    (``tcfg.eval_select``) is kept as ``out/best.pt``.
     """
     torch.set_num_threads(tcfg.torch_threads)
     torch.use_deterministic_algorithms(True)
@@ -159,12 +181,15 @@ def train(
     learner = Learner.build(env.obs_dims, env.act_dims, env.state_dim, tcfg)
     rows: list[dict[str, float]] = []
     ckpt_path = None if out is None else out / "checkpoint.pt"
+    evaluating = validate is not None and tcfg.eval_every > 0
+    best = {"score": -math.inf}
     if resume:
         if ckpt_path is None or not ckpt_path.exists():
             raise ValueError(f"--resume: no checkpoint at {ckpt_path}")
         data = load_checkpoint(ckpt_path)
         learner.load_state_dict(data["learner"])
         rows = data["metrics"]
+        best["score"] = data.get("best_score", -math.inf)
         if curriculum is not None:
             curriculum.level = data["level"]
     if curriculum is not None:
@@ -174,25 +199,40 @@ def train(
     log = None if out is None else RunLog(out, rows)
     timed = _Timed(env)
 
+    def snapshot() -> dict[str, Any]:
+        return {
+            "kind": "isac" if system_cfg is not None else "external",
+            "system_config": None if system_cfg is None else system_cfg.model_dump(),
+            "training_config": tcfg.model_dump(),
+            "seed": seed,
+            "episode": len(rows),
+            "level": 0 if curriculum is None else curriculum.level,
+            "agents": list(env.agents),
+            "obs_dims": list(env.obs_dims),
+            "act_dims": list(env.act_dims),
+            "state_dim": env.state_dim,
+            "learner": learner.state_dict(),
+            "metrics": rows,
+            "best_score": best["score"],
+        }
+
     def checkpoint() -> None:
         if ckpt_path is not None:
-            save_checkpoint(
-                ckpt_path,
-                {
-                    "kind": "isac" if system_cfg is not None else "external",
-                    "system_config": None if system_cfg is None else system_cfg.model_dump(),
-                    "training_config": tcfg.model_dump(),
-                    "seed": seed,
-                    "episode": len(rows),
-                    "level": 0 if curriculum is None else curriculum.level,
-                    "agents": list(env.agents),
-                    "obs_dims": list(env.obs_dims),
-                    "act_dims": list(env.act_dims),
-                    "state_dim": env.state_dim,
-                    "learner": learner.state_dict(),
-                    "metrics": rows,
-                },
-            )
+            save_checkpoint(ckpt_path, snapshot())
+
+    def validation(episode: int) -> dict[str, float]:
+        """The ``val_*`` entries of this episode's row (NaN between evaluations); keeps
+        best.pt."""
+        if (episode + 1) % tcfg.eval_every:
+            return dict.fromkeys(VALIDATION_KEYS, math.nan)
+        data = snapshot()
+        scores = validate(data)
+        score = selection_score(scores, tcfg)
+        if score > best["score"]:
+            best["score"] = score
+            if out is not None:
+                save_checkpoint(out / "best.pt", {**data, "episode": episode + 1})
+        return {f"val_{k}": float(scores[k]) for k in VALIDATION_SCORES}
 
     bar = tqdm(
         total=episodes,
@@ -207,6 +247,10 @@ def train(
         with _deferred_interrupt() as stop:
             for episode in range(len(rows), episodes):
                 t0, env_s0 = time.perf_counter(), timed.seconds
+                if tcfg.anneal_lr:  # CleanRL's flag: linearly to 0 over the run's episodes
+                    for opt in [*learner.actor_opts, learner.critic_opt]:
+                        for group in opt.param_groups:
+                            group["lr"] = tcfg.lr * (1.0 - episode / episodes)
                 gen = torch.Generator().manual_seed(episode_seed(seed, episode))
                 rollout, info = learner.collect(timed, episode_seed(seed, episode), gen)
                 episode_return = float(rollout.rewards.sum(0).mean())
@@ -233,8 +277,10 @@ def train(
                     **stats,
                     "steps_per_s": steps / wall,
                     "env_share": (timed.seconds - env_s0) / wall,
-                    "wall_s": time.perf_counter() - t_start,
                 }
+                if evaluating:
+                    row.update(validation(episode))
+                row["wall_s"] = time.perf_counter() - t_start
                 rows.append(row)
                 if log is not None:
                     log.add(row)

@@ -108,9 +108,15 @@ def trained_config(path: Path) -> SystemConfig:
     return build_config(data["system_config"])
 
 
-def export_policy(checkpoint: Path, folder: Path, evaluation: dict[str, Any]) -> Path:
+def export_policy(
+    checkpoint: Path,
+    folder: Path,
+    evaluation: dict[str, Any],
+    extra: dict[str, Any] | None = None,
+) -> Path:
     """Ship a checkpoint: ``folder/policy.pt`` (actors and dimensions only, no critic or
-    optimiser) and ``folder/manifest.json`` (method, seed, episodes, configs, evaluation)."""
+    optimiser) and ``folder/manifest.json`` (method, scenario, N, seed, episodes, configs,
+    evaluation, plus ``extra`` entries such as the training command and wall time)."""
     data = load_checkpoint(checkpoint)
     folder.mkdir(parents=True, exist_ok=True)
     keep = ("kind", "system_config", "training_config", "seed", "episode", "level")
@@ -120,6 +126,8 @@ def export_policy(checkpoint: Path, folder: Path, evaluation: dict[str, Any]) ->
     last = data["metrics"][-1] if data["metrics"] else {}
     manifest = {
         "method": data["training_config"]["method"],
+        "scenario": data["system_config"].get("scenario", "paper"),
+        "n_uavs": data["system_config"]["n_uavs"],
         "seed": data["seed"],
         "episodes": data["episode"],
         "final_level": data["level"],
@@ -128,6 +136,7 @@ def export_policy(checkpoint: Path, folder: Path, evaluation: dict[str, Any]) ->
         "system_config": data["system_config"],
         "training_config": data["training_config"],
         "file": POLICY_FILE,
+        **(extra or {}),
     }
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return folder

@@ -1,7 +1,7 @@
 """C-HAPPO learns: a short run on the paper's system beats the random baseline 5x in the
 evaluated mean trace(PCRB) (20 episodes, seed 0, deterministic actions)."""
 
-from swarm_isac.config import SystemConfig, build_training_config
+from swarm_isac.config import SystemConfig, build_training_config, load_config
 from swarm_isac.experiments.rollout import rollout
 from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
 from swarm_isac.policies import load
@@ -34,3 +34,20 @@ def test_c_happo_beats_random_by_5x(tmp_path):
     rnd = rollout(load("random", cfg, seed=0), cfg, 20, seed=0)
     learned_trace, random_trace = learned.pcrb_trace.mean(), rnd.pcrb_trace.mean()
     assert learned_trace * 5 <= random_trace, (learned_trace, random_trace)
+
+
+def test_res_happo_improves_on_its_own_starting_point(tmp_path):
+    """res-happo on the far-target scenario, seed 0: the deterministic policy after a short
+    run has a mean trace(PCRB) below 0.8x that of the same learner before any update (which
+    is approach-zf up to the actors' small initial means), on 4 held-out episodes."""
+    cfg = load_config(scenario="far-target")
+    tcfg = build_training_config("res-happo", ["hidden_sizes=[64, 64]", "lr=3e-4", "n_envs=8"])
+    traces = []
+    for episodes in (1, 25):  # one update barely moves the means: the starting point
+        out = tmp_path / str(episodes)
+        train(isac_env(cfg, tcfg), tcfg, episodes, seed=0, out=out, system_cfg=cfg,
+              progress=False)
+        policy = load(str(out / "checkpoint.pt"))
+        traces.append(rollout(policy, cfg, 4, seed=list(range(10_000, 10_004))).pcrb_trace.mean())
+    start, trained = traces
+    assert trained < 0.8 * start, (start, trained)

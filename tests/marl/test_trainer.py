@@ -1,10 +1,14 @@
 """Training runs: determinism, resume = uninterrupted, curriculum schedule."""
 
+import copy
+
 import pytest
+import torch
 
 from swarm_isac.config import SystemConfig, build_training_config
 from swarm_isac.marl.curriculum import Curriculum, grading_parameters
 from swarm_isac.marl.trainer import TIMING_KEYS, isac_curriculum, isac_env, train
+from swarm_isac.policies.checkpoint import load_checkpoint
 
 SMALL = ["hidden_sizes=[32, 32]", "n_envs=2", "checkpoint_every=2"]
 
@@ -70,3 +74,53 @@ def test_curriculum_advances_above_r_min_and_stops_at_last():
     assert not cur.observe(0.0)
     assert cur.config().model_dump() == SystemConfig().model_dump()
     assert isac_curriculum(SystemConfig(), build_training_config("ncl")) is None
+
+
+def _validated(tmp_path, episodes, scores, extra=(), resume=False):
+    """A res-happo run whose validator returns ``scores[k]`` at its k-th call and records the
+    snapshots it was given."""
+    cfg = SystemConfig(slots=6)
+    tcfg = build_training_config("res-happo", [*SMALL, "eval_every=2", *extra])
+    seen = []
+
+    def validate(snapshot):
+        seen.append(copy.deepcopy(snapshot))  # the live tensors train on
+        trace, violations = scores[len(seen) - 1]
+        return {"pcrb_trace": trace, "violation_rate": violations, "return": -100 * trace}
+
+    rows = train(isac_env(cfg, tcfg), tcfg, episodes, seed=3, out=tmp_path, resume=resume,
+                 system_cfg=cfg, progress=False, validate=validate)
+    return rows, seen
+
+
+def test_best_checkpoint_is_the_lowest_validated_trace_within_the_violation_limit(tmp_path):
+    # validations after episodes 2, 4, 6, 8: the lowest trace (episode 6) breaks 1 %
+    scores = [(0.09, 0.0), (0.07, 0.005), (0.05, 0.02), (0.08, 0.0)]
+    rows, seen = _validated(tmp_path, 8, scores)
+    assert len(seen) == 4
+    assert [r["val_pcrb_trace"] for r in rows[1::2]] == [s[0] for s in scores]
+    assert all(r["val_pcrb_trace"] != r["val_pcrb_trace"] for r in rows[::2])  # NaN
+    best = load_checkpoint(tmp_path / "best.pt")
+    assert best["episode"] == 4
+    for got, want in zip(best["learner"]["actors"], seen[1]["learner"]["actors"], strict=True):
+        for key in want:
+            assert torch.equal(got[key], want[key])
+    # by return instead: -100 trace is highest at episode 6, violations or not
+    _validated(tmp_path / "ret", 8, scores, ["eval_select=return"])
+    assert load_checkpoint(tmp_path / "ret" / "best.pt")["episode"] == 6
+
+
+def test_resumed_validation_keeps_the_best_so_far(tmp_path):
+    scores = [(0.05, 0.0), (0.07, 0.0), (0.06, 0.0)]
+    _validated(tmp_path, 4, scores[:2])
+    _validated(tmp_path, 6, scores[2:], resume=True)  # 0.06 does not beat 0.05
+    assert load_checkpoint(tmp_path / "best.pt")["episode"] == 2
+
+
+def test_annealed_lr_falls_linearly_to_zero(tmp_path):
+    cfg = SystemConfig(slots=6)
+    tcfg = build_training_config("res-happo", [*SMALL, "anneal_lr=true", "lr=1e-3"])
+    train(isac_env(cfg, tcfg), tcfg, 4, seed=3, out=tmp_path, system_cfg=cfg, progress=False)
+    data = load_checkpoint(tmp_path / "checkpoint.pt")
+    for opt in [*data["learner"]["actor_opts"], data["learner"]["critic_opt"]]:
+        assert opt["param_groups"][0]["lr"] == pytest.approx(1e-3 * (1 - 3 / 4))

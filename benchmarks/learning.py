@@ -1,0 +1,110 @@
+"""The learning benchmark: learned policies against every model-based baseline under the
+held-out protocol (``swarm_isac.experiments.heldout``: 20 episodes, one per seed 10000..10019),
+and shipping a checkpoint with that evaluation in its manifest.
+
+    python benchmarks/learning.py --scenario far-target --n-uavs 2 \\
+        --learned runs/learn/res-happo-far-target-n2-s0/checkpoint.pt \\
+        [--ship res-happo-far-target-n2 --command "swarm-isac train ..."] [--json out.json]
+
+Prints a table (mean trace(PCRB) with its 95 % CI, violation rate, mean return) and, for
+each learned policy, its ratio to the best baseline that keeps violations <= 1 %. Numbers
+depend only on the seeds, not on the machine; the GA is the slow one (about 1.5 s per
+episode at N = 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from swarm_isac.config import load_config
+from swarm_isac.experiments.heldout import (
+    BASELINE_NAMES,
+    HELDOUT_SEEDS,
+    evaluate_heldout,
+    training_overlap,
+)
+from swarm_isac.policies.checkpoint import load_checkpoint
+from swarm_isac.policies.learned import export_policy
+
+MAX_VIOLATIONS = 0.01
+REPO = Path(__file__).resolve().parents[1]
+
+
+def row(name: str, s: dict) -> str:
+    lo, hi = s["mean_pcrb_trace_ci95"]
+    return (
+        f"| {name} | {s['mean_pcrb_trace']:.4g} [{lo:.4g}, {hi:.4g}] | "
+        f"{s['violation_rate']:.2%} | {s['mean_return']:.4g} |"
+    )
+
+
+def best_baseline(baselines: dict[str, dict]) -> tuple[str, dict]:
+    """The baseline with the lowest mean trace among those with <= 1 % violations."""
+    ok = {k: v for k, v in baselines.items() if v["violation_rate"] <= MAX_VIOLATIONS}
+    name = min(ok, key=lambda k: ok[k]["mean_pcrb_trace"])
+    return name, ok[name]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default="paper", help="named scenario (paper)")
+    parser.add_argument("--n-uavs", type=int, default=2, help="N (2)")
+    parser.add_argument("--learned", nargs="*", default=[], help="checkpoints or shipped names")
+    parser.add_argument("--baselines", nargs="*", default=list(BASELINE_NAMES))
+    parser.add_argument("--ship", help="export the (single) --learned checkpoint as policies/NAME")
+    parser.add_argument("--command", help="the training command, recorded in the manifest")
+    parser.add_argument("--json", type=Path, help="write all summaries here")
+    args = parser.parse_args()
+    cfg = load_config(None, [f"n_uavs={args.n_uavs}"], scenario=args.scenario)
+
+    baselines = {}
+    for name in args.baselines:
+        baselines[name] = evaluate_heldout(name, cfg)
+        print(row(name, baselines[name]), file=sys.stderr, flush=True)
+    learned = {name: evaluate_heldout(name, cfg) for name in args.learned}
+
+    print(f"\n{args.scenario}, N = {args.n_uavs}, seeds {HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]}")
+    print("| policy | mean trace(PCRB) [95 % CI] | violations | mean return |")
+    print("|---|---|---|---|")
+    for name, s in {**baselines, **learned}.items():
+        print(row(name, s))
+    ref_name, ref = best_baseline(baselines)
+    for name, s in learned.items():
+        ratio = s["mean_pcrb_trace"] / ref["mean_pcrb_trace"]
+        print(f"{name}: {ratio:.3f}x the best baseline with <= 1 % violations ({ref_name})")
+
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"baselines": baselines, "learned": learned}, indent=2))
+    if args.ship:
+        if len(args.learned) != 1:
+            parser.error("--ship needs exactly one --learned checkpoint")
+        checkpoint = Path(args.learned[0])
+        data = load_checkpoint(checkpoint)
+        overlap = training_overlap(data["seed"], data["episode"])
+        if overlap:
+            parser.error(f"held-out seeds {sorted(overlap)} were trained on")
+        rows = data["metrics"]
+        extra = {
+            "command": args.command,
+            "training_wall_s": rows[-1]["wall_s"] if rows else None,
+            "training_seeds": f"episode k of seed {data['seed']}: episode_seed({data['seed']}, k)"
+            f", k < {data['episode']}, one batch of n_envs environments each",
+        }
+        evaluation = {
+            "protocol": f"swarm_isac.experiments.heldout: one episode per seed "
+            f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds), "
+            f"scenario {args.scenario}, N = {args.n_uavs}; python benchmarks/learning.py",
+            "policy": {**learned[args.learned[0]], "policy": args.ship},
+            "baselines": baselines,
+        }
+        folder = export_policy(checkpoint, REPO / "policies" / args.ship, evaluation, extra)
+        print(f"shipped {folder}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,61 @@
+"""The held-out evaluation protocol of shipped policies and of the learning benchmark, and
+the validation episodes that pick a run's best.pt.
+
+Every policy -- learned or model-based -- plays the same 20 episodes: one per environment
+seed in ``HELDOUT_SEEDS`` (each environment's stream comes from its own seed alone, so an
+episode does not depend on the others in the batch). Training episodes draw their seeds as
+``episode_seed(seed, k)`` (32-bit SeedSequence hashes); ``training_overlap`` checks that none
+of them is a held-out seed. Validation (``validator``) plays seeds 20000, 20001, ...: disjoint
+from both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.experiments.rollout import rollout, summarise
+from swarm_isac.marl.trainer import Validator, episode_seed
+from swarm_isac.policies import load
+from swarm_isac.policies.learned import LearnedPolicy
+
+HELDOUT_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_020))
+FIRST_VALIDATION_SEED = 20_000
+BASELINE_NAMES: tuple[str, ...] = ("hover-zf", "hover-mrt", "approach-zf", "ga", "random")
+
+
+def evaluate_heldout(
+    name: str, cfg: SystemConfig, seeds: Sequence[int] = HELDOUT_SEEDS
+) -> dict:
+    """``summarise`` of policy ``name`` (baseline, shipped name or checkpoint) acting in
+    ``cfg`` for one episode per seed; ``seed`` in the summary is the list of seeds and
+    ``per_episode_pcrb_trace`` each episode's mean trace(PCRB), in the seeds' order."""
+    policy = load(name, cfg, seeds[0])
+    records = rollout(policy, cfg, len(seeds), list(seeds))
+    summary = summarise(records, cfg, name, seeds[0])
+    summary["seed"] = list(seeds)
+    summary["per_episode_pcrb_trace"] = records.pcrb_trace.mean(axis=1).tolist()
+    return summary
+
+
+def training_overlap(seed: int, episodes: int, seeds: Sequence[int] = HELDOUT_SEEDS) -> set[int]:
+    """The held-out seeds that a run with ``seed`` trained on in its first ``episodes``."""
+    return {episode_seed(seed, k) for k in range(episodes)} & set(seeds)
+
+
+def validator(cfg: SystemConfig, episodes: int) -> Validator:
+    """Scores a training snapshot's deterministic actors in ``cfg`` on ``episodes``
+    validation episodes (seeds 20000, 20001, ...): mean trace(PCRB), violation rate, return."""
+    seeds = list(range(FIRST_VALIDATION_SEED, FIRST_VALIDATION_SEED + episodes))
+
+    def score(snapshot: dict) -> dict[str, float]:
+        records = rollout(LearnedPolicy(snapshot, "validation", cfg), cfg, len(seeds), seeds)
+        return {
+            "pcrb_trace": float(records.pcrb_trace.mean()),
+            "violation_rate": float(np.mean(records.sinr_comm < cfg.gamma_min)),
+            "return": float(records.reward.sum(axis=1).mean()),
+        }
+
+    return score
