@@ -5,6 +5,7 @@ and shipping a checkpoint with that evaluation in its manifest.
     python benchmarks/learning.py --scenario far-target --n-uavs 2 \\
         --learned runs/learn/res-happo-far-target-n2-s0/checkpoint.pt \\
         [--ship res-happo-far-target-n2 --command "swarm-isac train ..."] [--json out.json]
+    python benchmarks/learning.py --scenario paper --n-uavs 2 --learned nqr-n2 --reevaluate
 
 Prints a table (mean trace(PCRB) with its 95 % CI, violation rate, mean return) and, for
 each learned policy, its ratio to the best baseline that keeps violations <= 1 %. Numbers
@@ -56,8 +57,16 @@ def main() -> int:
     parser.add_argument("--baselines", nargs="*", default=list(BASELINE_NAMES))
     parser.add_argument("--ship", help="export the (single) --learned checkpoint as policies/NAME")
     parser.add_argument("--command", help="the training command, recorded in the manifest")
+    parser.add_argument(
+        "--reevaluate",
+        action="store_true",
+        help="rewrite the (single, shipped) --learned policy's manifest evaluation under this "
+        "protocol; the earlier one is kept as earlier_evaluation",
+    )
     parser.add_argument("--json", type=Path, help="write all summaries here")
     args = parser.parse_args()
+    if (args.ship or args.reevaluate) and len(args.learned) != 1:
+        parser.error("--ship and --reevaluate need exactly one --learned policy")
     cfg = load_config(None, [f"n_uavs={args.n_uavs}"], scenario=args.scenario)
 
     baselines = {}
@@ -79,27 +88,38 @@ def main() -> int:
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"baselines": baselines, "learned": learned}, indent=2))
+    evaluation = {
+        "protocol": f"swarm_isac.experiments.heldout: one episode per seed "
+        f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds), "
+        f"scenario {args.scenario}, N = {args.n_uavs}; python benchmarks/learning.py",
+        "policy": {**learned[args.learned[0]], "policy": args.ship or args.learned[0]}
+        if args.learned
+        else None,
+        "baselines": baselines,
+    }
+    if args.reevaluate:
+        path = REPO / "policies" / args.learned[0] / "manifest.json"
+        manifest = json.loads(path.read_text())
+        manifest.setdefault("earlier_evaluation", manifest["evaluation"])
+        manifest.update(scenario=args.scenario, n_uavs=args.n_uavs, evaluation=evaluation)
+        path.write_text(json.dumps(manifest, indent=2) + "\n")
+        print(f"re-evaluated {path}")
     if args.ship:
-        if len(args.learned) != 1:
-            parser.error("--ship needs exactly one --learned checkpoint")
         checkpoint = Path(args.learned[0])
         data = load_checkpoint(checkpoint)
-        overlap = training_overlap(data["seed"], data["episode"])
+        # best.pt: the run's own checkpoint.pt beside it knows the whole run
+        last = checkpoint.parent / "checkpoint.pt"
+        run = load_checkpoint(last) if last.is_file() else data
+        overlap = training_overlap(run["seed"], run["episode"])
         if overlap:
             parser.error(f"held-out seeds {sorted(overlap)} were trained on")
-        rows = data["metrics"]
         extra = {
             "command": args.command,
-            "training_wall_s": rows[-1]["wall_s"] if rows else None,
-            "training_seeds": f"episode k of seed {data['seed']}: episode_seed({data['seed']}, k)"
-            f", k < {data['episode']}, one batch of n_envs environments each",
-        }
-        evaluation = {
-            "protocol": f"swarm_isac.experiments.heldout: one episode per seed "
-            f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds), "
-            f"scenario {args.scenario}, N = {args.n_uavs}; python benchmarks/learning.py",
-            "policy": {**learned[args.learned[0]], "policy": args.ship},
-            "baselines": baselines,
+            "training_wall_s": run["metrics"][-1]["wall_s"],
+            "training_episodes": run["episode"],
+            "selected_episode": data["episode"],
+            "training_seeds": f"episode k of seed {run['seed']}: episode_seed({run['seed']}, k)"
+            f", k < {run['episode']}, one batch of n_envs environments each",
         }
         folder = export_policy(checkpoint, REPO / "policies" / args.ship, evaluation, extra)
         print(f"shipped {folder}")

@@ -1,5 +1,6 @@
 """The wheel carries everything: every module, the scenarios and the shipped policies, which
-load and act from an installed copy outside the repository."""
+load and act from an installed copy outside the repository, and reproduce their manifests'
+held-out evaluation on its first two seeds."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "swarm_isac", "sim", "api", "policies")  # Dockerfile's
 DATA = ("policies/", "swarm_isac/data/", "api/dashboard/")
@@ -20,14 +23,21 @@ CHECK = """
 import json
 import swarm_isac, swarm_isac.policies as p
 from swarm_isac.config import build_config, load_config, scenario_names
+from swarm_isac.experiments.heldout import evaluate_heldout
 from swarm_isac.experiments.rollout import rollout
-acted = {}
+acted, reproduced = {}, {}
 for name in p.shipped_names():
     trained = p.load(name).cfg
     policy = p.load(name, build_config(trained.model_dump(), {"slots": 2}))
     records = rollout(policy, policy.cfg, 1, 0)
     acted[name] = float(records.pcrb_trace.mean())
+    manifest = json.loads((p.SHIPPED_DIR / name / "manifest.json").read_text())
+    ev = manifest["evaluation"]["policy"]
+    cfg = load_config(None, [f"n_uavs={manifest['n_uavs']}"], scenario=manifest["scenario"])
+    got = evaluate_heldout(name, cfg, ev["seed"][:2])["per_episode_pcrb_trace"]
+    reproduced[name] = [got, ev["per_episode_pcrb_trace"][:2]]
 print(json.dumps({"module": swarm_isac.__file__, "shipped": str(p.SHIPPED_DIR), "acted": acted,
+                  "reproduced": reproduced,
                   "scenarios": scenario_names(),
                   "far": load_config(scenario="far-target").target_start_position_m}))
 """
@@ -96,4 +106,8 @@ def test_the_wheel_installs_the_shipped_policies_and_they_act(tmp_path):
     on_disk = sorted(p.parent.name for p in (ROOT / "policies").glob("*/manifest.json"))
     assert sorted(result["acted"]) == on_disk and on_disk
     assert all(0 < trace < float("inf") for trace in result["acted"].values())
+    assert sorted(result["reproduced"]) == on_disk
+    for got, want in result["reproduced"].values():
+        # the same two episodes as in the manifest's 20 (float32 actors, another batch size)
+        np.testing.assert_allclose(got, want, rtol=1e-4)
     assert result["scenarios"] == ["far-target", "paper"] and result["far"] == [200, 0, 80]

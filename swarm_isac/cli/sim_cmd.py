@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"vehicle {i} (system id {i + 1}, {args.flavour}): {conn}", flush=True)
             vehicles = " ".join(f"--vehicle {c}" for c in swarm.connection_strings)
             link = "mavsdk" if args.flavour == "px4" else "mavlink"
-            print(f"fly them: swarm-isac mission {vehicles} --link {link} --policy hover-zf",
+            print(f"fly them: swarm-isac mission {vehicles} --link {link}",
                   flush=True)
             print("Ctrl-C stops the swarm", file=sys.stderr, flush=True)
             swarm.wait()

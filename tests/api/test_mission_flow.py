@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from swarm_isac.policies import default_policy
 from tests.api.live_service import wait_for_mission, watch
 
 MINIMAL = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
@@ -56,15 +57,19 @@ def test_start_watch_and_finish(service, client):
     assert 'swarm_isac_missions_stored{state="completed"} 1.0' in metrics
 
 
-def test_a_far_target_mission_without_a_policy_flies_hover_zf_and_says_so(service, client):
+def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_so(
+    service, client
+):
     body = {"vehicles": {"stub": 2}, "link": "kinematic", "scenario": "far-target", "slots": 5,
             "time_scale": 50, "config": {"power_w": 4.0}}
     response = client.post("/missions", json=body)
     assert response.status_code == 201, response.text
     mission = response.json()
-    assert (mission["scenario"], mission["policy"]) == ("far-target", "hover-zf")
+    best = default_policy(2, "far-target")
+    assert best != "hover-zf"  # a shipped far-target policy beats every baseline
+    assert (mission["scenario"], mission["policy"]) == ("far-target", best)
     assert mission["request"]["scenario"] == "far-target"
-    assert mission["request"]["policy"] == "hover-zf"
+    assert mission["request"]["policy"] == best
     config = mission["system_config"]
     assert config["scenario"] == "far-target" and config["power_w"] == 4.0
     assert config["target_start_position_m"] == [200.0, 0.0, 80.0]

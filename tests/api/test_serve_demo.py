@@ -6,6 +6,7 @@ from __future__ import annotations
 import subprocess
 import time
 
+from swarm_isac.policies import default_policy
 from tests.api.live_service import ServiceProcess, wait_for_mission
 
 
@@ -18,7 +19,8 @@ def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
         demo.token = token
         with demo.client() as client:
             mission = wait_for_mission(client, 1, lambda m: m["state"] == "tracking")
-            assert mission["policy"] == "hover-zf" and len(mission["vehicles"]) == 2
+            assert mission["policy"] == default_policy(2, "paper")
+            assert len(mission["vehicles"]) == 2
         vehicles = demo.child_pids()
         assert len(vehicles) == 2  # the two stub vehicle processes
     finally:
