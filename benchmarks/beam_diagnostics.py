@@ -1,8 +1,8 @@
 """Per-slot beam diagnostics of learned and model-based policies on the same episodes.
 
 Run: ``.venv/bin/python benchmarks/beam_diagnostics.py [--episodes 8] [--policies ...]
-[--slots 100] [--json OUT]``.
-Each policy plays K episodes of the paper system (``SystemConfig()``) in one batched
+[--slots 100] [--scenario paper] [--json OUT]``.
+Each policy plays K episodes of the named scenario (``--scenario``, paper) in one batched
 ``IsacCore`` with one seed per episode (10000 + k, so every policy sees the same truth and
 fading), its waypoints through the safety filter as in ``experiments.rollout``. Per slot
 (``experiments.beams.slot_measures``) it measures the target beam w_0 -- pointing error of
@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from swarm_isac.config import SystemConfig
+from swarm_isac.config import SystemConfig, load_config
 from swarm_isac.env import IsacCore, safe_waypoints, safety_limits
 from swarm_isac.experiments.beams import slot_measures
 from swarm_isac.policies import load
@@ -132,9 +132,10 @@ def main() -> None:
         help="baseline names, shipped policy names or checkpoint paths",
     )
     parser.add_argument("--slots", type=int, default=100, help="T slots per episode")
+    parser.add_argument("--scenario", default="paper", help="named scenario (paper)")
     parser.add_argument("--json", type=Path, metavar="OUT", help="also write the summary here")
     args = parser.parse_args()
-    cfg = SystemConfig(slots=args.slots)
+    cfg = load_config(None, [f"slots={args.slots}"], scenario=args.scenario)
     summaries = {
         name: summarise(play(name, cfg, args.episodes), cfg.n_uavs) for name in args.policies
     }
