@@ -6,8 +6,10 @@ protocol, with learning curves.
 
 Reads RUNS/VARIANT-sSEED/ (metrics.csv, best.pt; made by ``swarm-isac train ... --hp
 eval_every=K``), evaluates each best.pt on the held-out seeds, and writes OUT/results.csv
-(one row per run), OUT/summary.md (the table), OUT/curves.png (validation trace(PCRB) per
-episode: mean over seeds, band = min..max) and OUT/runs/VARIANT-sSEED.csv (the metrics).
+(one row per run; a run with no validation at <= 1 % violations has no best.pt and is
+scored at its last checkpoint.pt), OUT/summary.md (the table), OUT/curves.png (validation
+trace(PCRB) per episode: mean over seeds, band = min..max; approach-zf and hover-zf as
+lines) and OUT/runs/VARIANT-sSEED.csv (the metrics).
 """
 
 from __future__ import annotations
@@ -59,8 +61,10 @@ def main() -> None:
         curves = []
         for seed in args.seeds:
             run = args.runs / f"{variant}-s{seed}"
-            s = evaluate_heldout(str(run / "best.pt"), cfg)
-            results.append({"variant": variant, "seed": seed,
+            best = run / "best.pt"  # absent when no validation kept violations <= 1 %
+            chosen = best if best.is_file() else run / "checkpoint.pt"
+            s = evaluate_heldout(str(chosen), cfg)
+            results.append({"variant": variant, "seed": seed, "checkpoint": chosen.name,
                             "mean_pcrb_trace": s["mean_pcrb_trace"],
                             "violation_rate": s["violation_rate"],
                             "mean_return": s["mean_return"]})  # fmt: skip
@@ -70,6 +74,9 @@ def main() -> None:
         values = np.stack([c[1][: len(episodes)] for c in curves])
         ax.plot(episodes, values.mean(0), label=variant)
         ax.fill_between(episodes, values.min(0), values.max(0), alpha=0.2)
+    for name, style in (("approach-zf", "k--"), ("hover-zf", "k:")):
+        trace = evaluate_heldout(name, cfg)["mean_pcrb_trace"]
+        ax.axhline(trace, color="k", ls=style[1:], lw=1, label=f"{name} (held-out)")
     ax.set_yscale("log")
     ax.set_xlabel("training episode")
     ax.set_ylabel("validation mean trace(PCRB)")
@@ -86,8 +93,9 @@ def main() -> None:
         f"Held-out evaluation (20 episodes, seeds 10000..10019) of each run's best.pt, "
         f"{args.scenario}, N = {args.n_uavs}; mean over seeds {args.seeds} (per seed).",
         "",
-        "| variant | what is off | mean trace(PCRB) | per seed | violations | mean return |",
-        "|---|---|---|---|---|---|",
+        "| variant | what is off | mean trace(PCRB) | per seed | violations | mean return |"
+        " checkpoints |",
+        "|---|---|---|---|---|---|---|",
     ]
     for variant in args.variants:
         rows = [r for r in results if r["variant"] == variant]
@@ -96,7 +104,8 @@ def main() -> None:
             f"| {variant} | {VARIANTS.get(variant, '')} | {np.mean(traces):.4g} | "
             f"{', '.join(f'{t:.4g}' for t in traces)} | "
             f"{np.mean([r['violation_rate'] for r in rows]):.2%} | "
-            f"{np.mean([r['mean_return'] for r in rows]):.4g} |"
+            f"{np.mean([r['mean_return'] for r in rows]):.4g} | "
+            f"{', '.join(r['checkpoint'] for r in rows)} |"
         )
     (args.out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
