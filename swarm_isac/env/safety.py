@@ -24,14 +24,11 @@ class SafetyLimits:
 
 
 def clip_step(previous: np.ndarray, candidate: np.ndarray, max_step_m: float) -> np.ndarray:
-    """Map waypoints into the ball ||Delta u|| <= max_step_m. Shapes (B, N, 3).
-
-    A waypoint already inside the ball (to a relative 1e-12, so that the filter is idempotent)
-    is returned bit for bit."""
+    """Map waypoints into the ball ||Delta u|| <= max_step_m. Shapes (B, N, 3)."""
     step = candidate - previous
     norm = np.linalg.norm(step, axis=-1, keepdims=True)
-    scale = max_step_m / np.maximum(norm, 1e-12)
-    return np.where(scale < 1.0 - 1e-12, previous + step * scale, candidate)
+    scale = np.minimum(1.0, max_step_m / np.maximum(norm, 1e-12))
+    return previous + step * scale
 
 
 def clamp_region(points: np.ndarray, limits: SafetyLimits) -> np.ndarray:
@@ -99,8 +96,8 @@ def safe_waypoints(previous: np.ndarray, candidate: np.ndarray, limits: SafetyLi
             clip_step(previous, push_apart(proposed, limits.min_separation_m), limits.max_step_m),
             limits,
         )
-        alpha = _safe_fraction(previous, proposed, limits.min_separation_m)[:, None, None]
-        proposed = np.where(alpha < 1.0, previous + alpha * (proposed - previous), proposed)
+        alpha = _safe_fraction(previous, proposed, limits.min_separation_m)
+        proposed = previous + alpha[:, None, None] * (proposed - previous)
     return proposed
 
 

@@ -23,7 +23,8 @@ FAR = (200.0, 0.0, 80.0)
 @pytest.mark.parametrize("n_uavs", [2, 4])
 def test_zero_action_is_the_reference_policy_exactly(reference, n_uavs):
     """Over a whole far-target episode (the approach moves, hovers and clips), decoding zero
-    actions gives the reference's waypoints bit for bit and its beams to rounding."""
+    actions gives the reference's waypoints and beams, to rounding (the safety filter that
+    the decoder applies again moves a waypoint it already passed by at most an ulp)."""
     cfg = SystemConfig(n_uavs=n_uavs, target_start_position_m=FAR, slots=40)
     decoder = action_decoder(cfg, build_training_config("res-happo", [f"reference={reference}"]))
     core = IsacCore(cfg, batch=3, seed=0)
@@ -33,7 +34,7 @@ def test_zero_action_is_the_reference_policy_exactly(reference, n_uavs):
     for _ in range(cfg.slots):
         ref = policy.act(obs)
         waypoints, beams = decode_actions(obs, zeros, limits, decoder)
-        assert np.array_equal(waypoints, ref.waypoints)
+        np.testing.assert_allclose(waypoints, ref.waypoints, rtol=0, atol=1e-9)
         np.testing.assert_allclose(beams, ref.beams, rtol=1e-12, atol=1e-15)
         moved += np.abs(ref.waypoints - obs.uav_positions).sum()
         core.step(ref.waypoints, ref.beams)
@@ -65,12 +66,14 @@ def test_power_split_follows_the_log_weights_and_keeps_the_total():
     p_in = (np.abs(beams) ** 2).sum(1)
     p_out = (np.abs(out) ** 2).sum(1)
     np.testing.assert_allclose(p_out.sum(-1), 5.0)
-    np.testing.assert_allclose(p_out / p_out[:, :1], p_in * np.exp(weights) / (
-        p_in[:, :1] * np.exp(weights[:, :1])
-    ))
+    np.testing.assert_allclose(
+        p_out / p_out[:, :1], p_in * np.exp(weights) / (p_in[:, :1] * np.exp(weights[:, :1]))
+    )
     # directions untouched
-    np.testing.assert_allclose(out / np.linalg.norm(out, axis=1, keepdims=True),
-                               beams / np.linalg.norm(beams, axis=1, keepdims=True))
+    np.testing.assert_allclose(
+        out / np.linalg.norm(out, axis=1, keepdims=True),
+        beams / np.linalg.norm(beams, axis=1, keepdims=True),
+    )
 
 
 def test_residual_actions_change_waypoints_and_beams_within_the_limits():
