@@ -12,7 +12,8 @@ from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
-from api import routes
+from api import openapi, routes
+from api.catalogue import list_policies
 from api.metrics import HttpMetricsMiddleware
 from api.service import Service
 
@@ -39,6 +40,7 @@ def create_app(service: Service) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.service = service
+    openapi.install(app, lambda: [p.name for p in list_policies(service.settings.policies_dir)])
     app.add_middleware(HttpMetricsMiddleware, metrics=service.metrics)
     app.include_router(routes.open_router)
     app.include_router(routes.router)
@@ -54,5 +56,9 @@ def create_app(service: Service) -> FastAPI:
         )
 
     app.mount("/docs-assets", StaticFiles(directory=swagger_ui_bundle.swagger_ui_path))
-    app.mount("/", StaticFiles(directory=DASHBOARD_DIR, html=True), name="dashboard")
+    app.router.routes.append(
+        openapi.DashboardMount(
+            "/", StaticFiles(directory=DASHBOARD_DIR, html=True), name="dashboard"
+        )
+    )
     return app

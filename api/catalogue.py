@@ -27,8 +27,11 @@ def list_policies(policies_dir: Path) -> list[PolicyEntry]:
     """Baselines first, then every readable trained manifest, by name."""
     entries = [PolicyEntry(name, "baseline", None) for name in sorted(BASELINES)]
     for name, manifest in shipped_manifests(policies_dir).items():
-        entries.append(PolicyEntry(name, "trained", manifest_n_uavs(manifest), manifest,
-                                   manifest_scenario(manifest)))
+        entries.append(
+            PolicyEntry(
+                name, "trained", manifest_n_uavs(manifest), manifest, manifest_scenario(manifest)
+            )
+        )
     return entries
 
 
@@ -36,9 +39,7 @@ def find_policy(policies_dir: Path, name: str) -> PolicyEntry | None:
     return next((p for p in list_policies(policies_dir) if p.name == name), None)
 
 
-def best_shipped_policy(
-    policies_dir: Path, n_uavs: int, scenario: str = DEFAULT_SCENARIO
-) -> str:
+def best_shipped_policy(policies_dir: Path, n_uavs: int, scenario: str = DEFAULT_SCENARIO) -> str:
     """What a mission that names no policy flies: the best trained policy in ``policies_dir``
     for ``n_uavs`` and ``scenario`` (``swarm_isac.policies.best_shipped``), else hover-zf."""
     return default_policy(n_uavs, scenario, policies_dir)

@@ -23,7 +23,9 @@ class ServiceMetrics:
             "swarm_isac_http_requests", "HTTP requests", ["method", "route", "status"], registry=r
         )
         self.http_seconds = Histogram(
-            "swarm_isac_http_request_duration_seconds", "HTTP request latency", ["route"],
+            "swarm_isac_http_request_duration_seconds",
+            "HTTP request latency",
+            ["route"],
             registry=r,
         )
         self.missions_started = Counter(
@@ -33,7 +35,9 @@ class ServiceMetrics:
             "swarm_isac_missions_finished", "missions ended, by final state", ["state"], registry=r
         )
         self.missions_stored = Gauge(
-            "swarm_isac_missions_stored", "missions in the history, by state", ["state"],
+            "swarm_isac_missions_stored",
+            "missions in the history, by state",
+            ["state"],
             registry=r,
         )
         self.missions_running = Gauge(

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from api.catalogue import best_shipped_policy, find_policy
+from api.flightlog import mission_folder, write_files
 from api.metrics import ServiceMetrics
 from api.schemas import MissionCreate, StubVehicles
 from api.settings import ServiceSettings
@@ -103,10 +104,10 @@ class _Recorder:
         state, at = jsonable(state), utc_now()
         self.live.last_state = state
         self.manager.store.record_state(self.live.id, state, reason, at)
-        transitions = [*self.live.view["transitions"], {"at": at, "state": state,
-                                                        "reason": reason}]
-        self.manager.update_view(self.live, state=state, reason=reason, updated_at=at,
-                                 transitions=transitions)
+        transitions = [*self.live.view["transitions"], {"at": at, "state": state, "reason": reason}]
+        self.manager.update_view(
+            self.live, state=state, reason=reason, updated_at=at, transitions=transitions
+        )
         self.manager.hub.publish(
             self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
         )
@@ -124,11 +125,21 @@ def slot_message(mission_id: int, record: dict[str, Any]) -> dict[str, Any]:
     return {"type": "slot", "mission_id": mission_id, "record": record}
 
 
+def slot_message_text(mission_id: int, record_text: str) -> str:
+    """``json.dumps(slot_message(...))`` of a record stored as JSON text, without decoding it."""
+    return f'{{"type": "slot", "mission_id": {mission_id}, "record": {record_text}}}'
+
+
 def state_message(
     mission_id: int, state: str, reason: str, final: bool, summary: dict | None = None
 ) -> dict[str, Any]:
-    message = {"type": "state", "mission_id": mission_id, "state": state, "reason": reason,
-               "final": final}
+    message = {
+        "type": "state",
+        "mission_id": mission_id,
+        "state": state,
+        "reason": reason,
+        "final": final,
+    }
     if final:
         message["summary"] = summary
     return message
@@ -162,18 +173,38 @@ class MissionManager:
         n = request.vehicle_count
         policy = find_policy(self.settings.policies_dir, request.policy)
         if policy is None:
-            raise MissionRejected([_field_error("policy", f"policy: unknown name "
-                                                f"{request.policy!r}; see GET /api/v1/policies")])
+            raise MissionRejected(
+                [
+                    _field_error(
+                        "policy",
+                        f"policy: unknown name {request.policy!r}; see GET /api/v1/policies",
+                    )
+                ]
+            )
         if policy.n_uavs is not None and policy.n_uavs != n:
-            raise MissionRejected([_field_error("vehicles", f"vehicles: policy {policy.name!r} "
-                                                f"flies N = {policy.n_uavs} UAVs, got {n}")])
+            raise MissionRejected(
+                [
+                    _field_error(
+                        "vehicles",
+                        f"vehicles: policy {policy.name!r} flies N = {policy.n_uavs} UAVs, got {n}",
+                    )
+                ]
+            )
         stubbed = isinstance(request.vehicles, StubVehicles)
         if request.link == "kinematic" and not stubbed:
-            raise MissionRejected([_field_error("vehicles", "vehicles: link 'kinematic' flies "
-                                                "in-process vehicles; give {'stub': N}")])
+            raise MissionRejected(
+                [
+                    _field_error(
+                        "vehicles",
+                        "vehicles: link 'kinematic' flies in-process vehicles; give {'stub': N}",
+                    )
+                ]
+            )
         try:  # the overrides alone first, so that their errors point into ``config``
-            build_config({"scenario": request.scenario, **request.config},
-                         {"n_uavs": n, "slots": request.slots})
+            build_config(
+                {"scenario": request.scenario, **request.config},
+                {"n_uavs": n, "slots": request.slots},
+            )
         except ConfigError as err:
             raise MissionRejected(config_errors(err, "config")) from None
         try:
@@ -219,13 +250,15 @@ class MissionManager:
         n = request.vehicles.stub
         if request.link == "kinematic":
             return [f"kinematic:{i + 1}" for i in range(n)]
-        live.swarm = stack.enter_context(StubSwarm(
-            n,
-            flavour="px4" if request.link == "mavsdk" else "ardupilot",
-            speedup=request.time_scale,
-            signing_key=request.signing_key,
-            bs_geodetic=tuple(live.system_config["bs_geodetic"]),
-        ))
+        live.swarm = stack.enter_context(
+            StubSwarm(
+                n,
+                flavour="px4" if request.link == "mavsdk" else "ardupilot",
+                speedup=request.time_scale,
+                signing_key=request.signing_key,
+                bs_geodetic=tuple(live.system_config["bs_geodetic"]),
+            )
+        )
         return list(live.swarm.connection_strings)
 
     def _fly(self, live: LiveMission) -> None:
@@ -236,13 +269,17 @@ class MissionManager:
                 connections = self._vehicles(live, stack)
                 self.store.set_connection_strings(live.id, connections)
                 self.update_view(live, vehicles=list(connections))
-                runner = MissionRunner(live.request.to_spec(connections), listener=recorder)
+                folder = mission_folder(self.settings.data_dir, live.id)  # its tlogs, its CSV
+                runner = MissionRunner(
+                    live.request.to_spec(connections), listener=recorder, log_dir=folder
+                )
                 with self._lock:
                     live.runner = runner
                     if live.abort_reason is not None:
                         runner.abort(live.abort_reason)
                 summary = jsonable(runner.run())
                 vehicles = jsonable(vehicle_reports(runner))
+                write_files(folder, runner.records)
         except Exception as err:  # a mission's failure must never take the service down
             log.exception("mission %s failed", live.id)
             if live.last_state not in TERMINAL_STATES:
@@ -293,6 +330,12 @@ class MissionManager:
         with self._lock:
             live.view = {**live.view, **fields}
 
+    def live_mission(self, mission_id: int) -> LiveMission | None:
+        """The flying mission ``mission_id``, else None (its ``view`` is replaced, never
+        changed in place)."""
+        with self._lock:
+            return self._live.get(mission_id)
+
     def live_view(self, mission_id: int) -> dict[str, Any] | None:
         """MissionDetail's fields of a flying mission, from memory, with its vehicles as they
         are now (also while taking off and returning); None if it is not flying."""
@@ -316,8 +359,11 @@ class MissionManager:
             self._stopping = True
             lives = list(self._live.values())
         if lives:
-            log.warning("stopping: %d mission(s) aborted, waiting up to %.0f s for their "
-                        "vehicles to land", len(lives), timeout_s)
+            log.warning(
+                "stopping: %d mission(s) aborted, waiting up to %.0f s for their vehicles to land",
+                len(lives),
+                timeout_s,
+            )
         for live in lives:
             self.abort(live.id, "the service is shutting down")
         deadline = time.monotonic() + timeout_s

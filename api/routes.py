@@ -13,8 +13,11 @@ from fastapi.responses import JSONResponse, Response
 from starlette.websockets import WebSocketDisconnect
 
 from api.catalogue import list_policies
-from api.missions import MissionConflict, MissionRejected, slot_message, state_message
+from api.flightlog import tlog_response
+from api.missions import MissionConflict, MissionRejected, slot_message_text, state_message
+from api.openapi import JsonBodyRoute
 from api.schemas import (
+    MAX_VEHICLES,
     AbortRequest,
     Health,
     MissionCreate,
@@ -35,7 +38,7 @@ def service(request: Request) -> Service:
     return request.app.state.service
 
 
-def authenticated(request: Request) -> None:
+async def authenticated(request: Request) -> None:  # async: no worker thread per request
     service(request).auth.require(request)
 
 
@@ -43,6 +46,7 @@ open_router = APIRouter(prefix="/api/v1")
 router = APIRouter(
     prefix="/api/v1",
     dependencies=[Depends(authenticated)],
+    route_class=JsonBodyRoute,
     responses={401: {"description": "missing or wrong bearer token"}},
 )
 
@@ -53,8 +57,12 @@ def healthz(request: Request) -> Health:
     return Health(status="ok", running_missions=service(request).manager.running_count())
 
 
-@router.get("/metrics", tags=["service"], response_class=Response,
-            responses={200: {"content": {"text/plain": {}}}})
+@router.get(
+    "/metrics",
+    tags=["service"],
+    response_class=Response,
+    responses={200: {"content": {"text/plain": {}}}},
+)
 def metrics(request: Request) -> Response:
     """Prometheus text exposition."""
     svc = service(request)
@@ -69,8 +77,12 @@ def metrics(request: Request) -> Response:
 def policies(request: Request) -> list[PolicyOut]:
     """Model-based baselines and trained policies (with their manifests)."""
     entries = list_policies(service(request).settings.policies_dir)
-    return [PolicyOut(name=p.name, kind=p.kind, n_uavs=p.n_uavs, scenario=p.scenario,
-                      manifest=p.manifest) for p in entries]
+    return [
+        PolicyOut(
+            name=p.name, kind=p.kind, n_uavs=p.n_uavs, scenario=p.scenario, manifest=p.manifest
+        )
+        for p in entries
+    ]
 
 
 def stored_detail(svc: Service, mission_id: int) -> dict:
@@ -87,8 +99,13 @@ def mission_detail(svc: Service, mission_id: int) -> dict:
     return view if view is not None else stored_detail(svc, mission_id)
 
 
-@router.post("/missions", status_code=201, response_model=MissionDetail, tags=["missions"],
-             responses={409: {"description": "too many missions, or a vehicle is in use"}})
+@router.post(
+    "/missions",
+    status_code=201,
+    response_model=MissionDetail,
+    tags=["missions"],
+    responses={409: {"description": "too many missions, or a vehicle is in use"}},
+)
 def create_mission(request: Request, body: MissionCreate) -> dict:
     """Start a tracking mission; 422 names the field and the reason, nothing is launched."""
     svc = service(request)
@@ -109,22 +126,41 @@ def list_missions(
 ) -> MissionPage:
     """Missions, newest first."""
     rows, total = service(request).store.page(offset, limit)
-    return MissionPage(items=[MissionOut(**mission_fields(r)) for r in rows], total=total,
-                       offset=offset, limit=limit)
+    return MissionPage(
+        items=[MissionOut(**mission_fields(r)) for r in rows],
+        total=total,
+        offset=offset,
+        limit=limit,
+    )
 
 
-@router.get("/missions/{mission_id}", response_model=MissionDetail, tags=["missions"],
-            responses={404: {"description": "no such mission"}})
-async def get_mission(request: Request, mission_id: MissionId) -> dict:
+@router.get(
+    "/missions/{mission_id}",
+    response_model=MissionDetail,
+    tags=["missions"],
+    responses={404: {"description": "no such mission"}},
+)
+async def get_mission(request: Request, mission_id: MissionId) -> Response:
     """State with reason, slot, the latest slot record (trace(PCRB), SINRs, vehicles)."""
-    svc = service(request)
-    view = svc.manager.live_view(mission_id)  # a flying mission is answered from memory
-    return view if view is not None else await run_in_threadpool(stored_detail, svc, mission_id)
+    details = service(request).details  # one encoding per slot for every poller
+    body = details.live(mission_id)  # a flying mission: from memory, on the event loop
+    if body is None:
+        body = await run_in_threadpool(details.stored, mission_id)
+    if body is None:
+        raise HTTPException(404, detail=f"mission {mission_id} does not exist")
+    return Response(body, media_type="application/json")
 
 
-@router.post("/missions/{mission_id}/abort", status_code=202, response_model=MissionDetail,
-             tags=["missions"], responses={404: {"description": "no such mission"},
-                                           409: {"description": "the mission has ended"}})
+@router.post(
+    "/missions/{mission_id}/abort",
+    status_code=202,
+    response_model=MissionDetail,
+    tags=["missions"],
+    responses={
+        404: {"description": "no such mission"},
+        409: {"description": "the mission has ended"},
+    },
+)
 def abort_mission(
     request: Request, mission_id: MissionId, body: Annotated[AbortRequest | None, Body()] = None
 ) -> dict:
@@ -133,25 +169,63 @@ def abort_mission(
     reason = (body or AbortRequest()).reason
     if not svc.manager.abort(mission_id, reason):
         ended = mission_detail(svc, mission_id)
-        raise HTTPException(409, detail=f"mission {mission_id} has already ended "
-                                        f"({ended['state']})")
+        raise HTTPException(
+            409, detail=f"mission {mission_id} has already ended ({ended['state']})"
+        )
     return mission_detail(svc, mission_id)
 
 
-@router.get("/missions/{mission_id}/telemetry", response_model=TelemetryPage,
-            tags=["missions"], responses={404: {"description": "no such mission"}})
+@router.get(
+    "/missions/{mission_id}/telemetry",
+    response_model=TelemetryPage,
+    tags=["missions"],
+    responses={404: {"description": "no such mission"}},
+)
 def telemetry(
     request: Request,
     mission_id: MissionId,
     after: Annotated[int, Query(ge=0, le=2**31, description="slots after this one")] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 500,
-) -> TelemetryPage:
+) -> Response:
     """Per-slot records in slot order."""
-    svc = service(request)
-    if svc.store.get(mission_id) is None:
+    page = service(request).store.telemetry_texts(mission_id, after, limit)
+    if page is None:
         raise HTTPException(404, detail=f"mission {mission_id} does not exist")
-    items = svc.store.telemetry(mission_id, after, limit)
-    return TelemetryPage(items=items, next_after=items[-1]["slot"] if items else after)
+    # the records as stored (JSON text, as the stream sends them): no decoding and re-encoding
+    items, next_after = ",".join(text for _, text in page), page[-1][0] if page else after
+    return Response(
+        f'{{"items":[{items}],"next_after":{next_after}}}', media_type="application/json"
+    )
+
+
+@router.get(
+    "/missions/{mission_id}/tlog",
+    tags=["missions"],
+    response_class=Response,
+    responses={
+        200: {
+            "content": {"application/zip": {}, "application/octet-stream": {}},
+            "description": "the flight logs, zipped; one .tlog with ?vehicle=",
+        },
+        404: {"description": "no such mission, or it has no flight log"},
+    },
+)
+def flight_log(
+    request: Request,
+    mission_id: MissionId,
+    vehicle: Annotated[
+        int | None, Query(ge=0, le=MAX_VEHICLES - 1, description="one vehicle's log (index from 0)")
+    ] = None,
+) -> Response:
+    """The mission's MAVLink telemetry logs (the .tlog format of MAVProxy and QGroundControl:
+    per frame, an 8-byte big-endian timestamp in us since the epoch, then the raw frame),
+    one per vehicle, everything it sent and was sent: a zip of ``vehicle-I.tlog``, or one
+    vehicle's ``.tlog`` with ``?vehicle=I``. Missions of link ``kinematic`` have none."""
+    svc = service(request)
+    row = svc.store.get(mission_id)
+    if row is None:
+        raise HTTPException(404, detail=f"mission {mission_id} does not exist")
+    return tlog_response(svc.settings.data_dir, row, vehicle)
 
 
 @open_router.websocket("/missions/{mission_id}/stream")
@@ -196,12 +270,16 @@ async def stream(
 async def _send_stored_slots(websocket: WebSocket, svc: Service, mission_id: int, after: int):
     """Send stored slots after ``after``; returns the last slot sent (or ``after``)."""
     while True:
-        page = await run_in_threadpool(svc.store.telemetry, mission_id, after,
-                                       STREAM_BACKLOG_PAGE)
-        for record in page:
-            await websocket.send_text(json.dumps(slot_message(mission_id, record)))
+        page = (
+            await run_in_threadpool(
+                svc.store.telemetry_texts, mission_id, after, STREAM_BACKLOG_PAGE
+            )
+            or []
+        )
+        for _, text in page:  # as stored: no decoding and re-encoding on the event loop
+            await websocket.send_text(slot_message_text(mission_id, text))
         if page:
-            after = page[-1]["slot"]
+            after = page[-1][0]
         if len(page) < STREAM_BACKLOG_PAGE:
             return after
 

@@ -101,7 +101,11 @@ def _mission_create_fields() -> dict[str, Any]:
         ),
     )
     fields["vehicles"] = (
-        StubVehicles | list[ConnectionString],
+        StubVehicles
+        | Annotated[
+            list[ConnectionString],
+            Field(json_schema_extra={"minItems": 1, "maxItems": MAX_VEHICLES, "uniqueItems": True}),
+        ],  # as _distinct
         Field(description=f"1..{MAX_VEHICLES} distinct connection strings, or {{'stub': N}}"),
     )
     return fields

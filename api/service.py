@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from api.auth import TokenAuth, load_or_create_token
+from api.details import MissionDetails
 from api.metrics import ServiceMetrics
 from api.missions import INTERRUPTED_REASON, MissionManager
 from api.settings import ServiceSettings
@@ -15,14 +16,13 @@ class Service:
     def __init__(self, settings: ServiceSettings) -> None:
         self.settings = settings
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        self.token, self.token_created = load_or_create_token(
-            settings.data_dir, settings.api_token
-        )
+        self.token, self.token_created = load_or_create_token(settings.data_dir, settings.api_token)
         self.auth = TokenAuth(self.token)
         self.store = Store(settings.database_url)
         self.interrupted_ids = self.store.mark_unfinished("interrupted", INTERRUPTED_REASON)
         self.metrics = ServiceMetrics()
         self.manager = MissionManager(self.store, settings, self.metrics)
+        self.details = MissionDetails(self.manager, self.store)
         self._closed = False
 
     def close(self) -> None:

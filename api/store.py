@@ -212,8 +212,10 @@ class Store:
                 .order_by(TelemetryRow.slot.desc())
                 .limit(1)
             )
-        return row, [t._asdict() for t in transitions], None if latest is None else json.loads(
-            latest
+        return (
+            row,
+            [t._asdict() for t in transitions],
+            None if latest is None else json.loads(latest),
         )
 
     def telemetry(self, mission_id: int, after_slot: int, limit: int) -> list[dict[str, Any]]:
@@ -226,6 +228,22 @@ class Store:
                 .limit(limit)
             ).all()
         return [json.loads(t) for t in texts]
+
+    def telemetry_texts(
+        self, mission_id: int, after_slot: int, limit: int
+    ) -> list[tuple[int, str]] | None:
+        """Like ``telemetry``, as (slot, the record's stored JSON text), read in one session
+        with the mission's existence; None if there is no such mission."""
+        with self._session() as s:
+            if s.scalar(select(MissionRow.id).where(MissionRow.id == mission_id)) is None:
+                return None
+            rows = s.execute(
+                select(TelemetryRow.slot, TelemetryRow.record)
+                .where(TelemetryRow.mission_id == mission_id, TelemetryRow.slot > after_slot)
+                .order_by(TelemetryRow.slot)
+                .limit(limit)
+            ).all()
+        return [(slot, text) for slot, text in rows]
 
     def mark_unfinished(self, state: str, reason: str) -> list[int]:
         """Give every mission not in a terminal state ``state``; returns their ids."""

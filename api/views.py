@@ -13,11 +13,18 @@ def mission_fields(row: MissionRow) -> dict[str, Any]:
     """MissionOut's fields."""
     request = row.request
     return {
-        "id": row.id, "state": row.state, "reason": row.reason, "slot": row.slot,
-        "slots": request["slots"], "policy": request["policy"],
-        "scenario": request.get("scenario", DEFAULT_SCENARIO), "link": request["link"],
-        "vehicles": list(row.connection_strings or []), "created_at": row.created_at,
-        "updated_at": row.updated_at, "request": request,
+        "id": row.id,
+        "state": row.state,
+        "reason": row.reason,
+        "slot": row.slot,
+        "slots": request["slots"],
+        "policy": request["policy"],
+        "scenario": request.get("scenario", DEFAULT_SCENARIO),
+        "link": request["link"],
+        "vehicles": list(row.connection_strings or []),
+        "created_at": row.created_at,
+        "updated_at": row.updated_at,
+        "request": request,
     }
 
 
@@ -27,6 +34,10 @@ def detail_fields(
     """MissionDetail's fields; vehicle_states as the mission ended (or in its last slot)."""
     vehicles = row.final_vehicle_states or (latest["vehicles"] if latest else [])
     return {
-        **mission_fields(row), "system_config": row.system_config, "latest": latest,
-        "vehicle_states": vehicles, "transitions": transitions, "summary": row.summary,
+        **mission_fields(row),
+        "system_config": row.system_config,
+        "latest": latest,
+        "vehicle_states": vehicles,
+        "transitions": transitions,
+        "summary": row.summary,
     }

@@ -3,7 +3,11 @@
 Vehicle i stands at its own EKF origin, placed ``home_layout_enu_m(n)[i]`` about the BS's
 geodetic position, so that each has a different LOCAL_NED frame, as real vehicles do.
 ``kill(i)`` ends vehicle i's process at once (a vehicle dying mid-flight); ``close()`` ends
-them all. With ``base_port`` None every vehicle binds a free port.
+them all. With ``base_port`` None every vehicle binds a free port. ``origin_delay_s`` (wall,
+2 s by default) passes from each start to its EKF origin, which lies ``origin_offset_m``
+(0.09 m) above home; ``takeoff_refusal_s`` (None: the flavour's, ArduPilot 2 s) is how long
+after arming a take-off is refused; ``params`` start every vehicle with these parameter
+values (``sim.params``).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from sim.transport import Faults
+from sim.vehicle import DEFAULT_ORIGIN_DELAY_S, DEFAULT_ORIGIN_OFFSET_M
 from swarm_isac.config import SystemConfig
 from swarm_isac.mission.frames import home_layout_enu_m, origin_offset_geodetic
 from swarm_isac.mission.spec import signing_secret
@@ -41,6 +46,10 @@ class StubSwarm:
         bs_geodetic: tuple[float, float, float] | None = None,
         host: str = "127.0.0.1",
         gcs_failsafe_s: float = 5.0,
+        origin_delay_s: float = DEFAULT_ORIGIN_DELAY_S,
+        origin_offset_m: float = DEFAULT_ORIGIN_OFFSET_M,
+        takeoff_refusal_s: float | None = None,
+        params: dict[str, float] | None = None,
     ) -> None:
         if not 1 <= n <= 250:
             raise ValueError(f"vehicles: allowed range is 1..250, got {n}")
@@ -79,6 +88,11 @@ class StubSwarm:
                     "--origin=" + ",".join(f"{v:.9f}" for v in self.origins[i]),
                     "--gcs-failsafe", str(gcs_failsafe_s),
                     "--faults", json.dumps(asdict(faults[i] or Faults())),
+                    "--origin-delay", str(origin_delay_s),
+                    "--origin-offset", str(origin_offset_m),
+                    *(["--takeoff-refusal", str(takeoff_refusal_s)]
+                      if takeoff_refusal_s is not None else []),
+                    *(f"--param={name}={value}" for name, value in (params or {}).items()),
                 ]  # fmt: skip
                 log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 -- lives as long as proc
                 proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log, text=True, env=env)

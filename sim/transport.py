@@ -30,7 +30,9 @@ class Faults:
     (wall) added to every packet the vehicle sends; garbage: probability that a sent packet is
     followed by random bytes or a truncated copy of itself; refuse_arm: the pre-arm failure
     the vehicle reports instead of arming; die_after_s: the vehicle process dies (no goodbye)
-    this many wall seconds after it arms.
+    this many wall seconds after it arms; lose_first_ack: the COMMAND_ACK of the first
+    command with this id (e.g. 22, MAV_CMD_NAV_TAKEOFF) is lost, so that the ground station
+    resends it.
     """
 
     loss: float = 0.0
@@ -38,6 +40,7 @@ class Faults:
     garbage: float = 0.0
     refuse_arm: str | None = None
     die_after_s: float | None = None
+    lose_first_ack: int | None = None
 
 
 class StubTransport:

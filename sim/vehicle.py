@@ -1,75 +1,68 @@
 """A SITL-like multicopter that speaks MAVLink 2 the way ArduCopter (or PX4) SITL does.
 
-It streams HEARTBEAT (quadrotor, ArduPilot or PX4, custom mode), SYS_STATUS,
-GPS_GLOBAL_ORIGIN, HOME_POSITION, GLOBAL_POSITION_INT, LOCAL_POSITION_NED and ATTITUDE at
-rates set by REQUEST_DATA_STREAM or MAV_CMD_SET_MESSAGE_INTERVAL (wall-clock), answers
-MAV_CMD_REQUEST_MESSAGE, sends STATUSTEXT, and flies (``sim.motion``) on simulated time
-that runs ``speedup`` times the wall clock. Commands (COMMAND_LONG or COMMAND_INT) get a
-COMMAND_ACK with ACCEPTED, DENIED (not now), FAILED (pre-arm checks) or UNSUPPORTED.
+It streams HEARTBEAT, SYS_STATUS, GPS_GLOBAL_ORIGIN, HOME_POSITION, GLOBAL_POSITION_INT,
+LOCAL_POSITION_NED and ATTITUDE (``sim.telemetry``) at rates set by REQUEST_DATA_STREAM or
+MAV_CMD_SET_MESSAGE_INTERVAL (wall-clock), answers MAV_CMD_REQUEST_MESSAGE, the parameter
+and mission protocols and MAVFTP (``sim.params``), sends STATUSTEXT, and flies
+(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock.
 
-ArduPilot flavour: modes STABILIZE, GUIDED, LOITER, RTL, LAND, BRAKE by SET_MODE or
-MAV_CMD_DO_SET_MODE; arm in STABILIZE/GUIDED/LOITER; MAV_CMD_NAV_TAKEOFF in GUIDED;
-SET_POSITION_TARGET_LOCAL_NED (type_mask honoured; LOCAL_NED and offset frames) acted on in
-GUIDED once airborne, ignored otherwise. PX4 flavour: PX4 custom-mode encoding, OFFBOARD
-entered only while setpoints stream (and left for AUTO.LOITER when they stop for 1 s), no
-take-off command needed. Both: after a GCS heartbeat has been seen, ``gcs_failsafe_s`` (5 s,
-wall) without one while airborne triggers RTL ("GCS failsafe"); landing disarms. The EKF
-origin is also home. A resent command (confirmation > 0, same parameters) is answered with
-the first result, not executed twice.
+Boot: the EKF origin (and home) is set ``origin_delay_s`` (wall) after start; before that
+there is no position, arming fails its pre-arm check and the modes that need a position are
+refused. The origin lies ``origin_offset_m`` above home, as a real EKF's does (584.09 m for
+a home at 584 m); LOCAL_POSITION_NED is about the origin.
+
+ArduPilot flavour, answering as ArduCopter 4.x does: modes STABILIZE, GUIDED, LOITER, RTL,
+LAND, BRAKE by SET_MODE or MAV_CMD_DO_SET_MODE (an unknown one: FAILED, "No such mode");
+arm in STABILIZE/GUIDED/LOITER; MAV_CMD_NAV_TAKEOFF in GUIDED while armed on the ground and
+not within ``takeoff_refusal_s`` (wall) of arming -- every refusal FAILED, no STATUSTEXT;
+disarm in flight FAILED. A resent command (confirmation > 0) is judged again in the state
+now. SET_POSITION_TARGET_LOCAL_NED (type_mask honoured; LOCAL_NED and offset frames) is
+acted on in GUIDED once airborne. Speeds, landing, RTL and the auto-disarm: ``sim.flight``.
+
+PX4 flavour (only its documented behaviour follows PX4): PX4 custom-mode encoding, OFFBOARD
+entered only while setpoints stream (left for AUTO.LOITER after COM_OF_LOSS_T without
+them), no take-off command needed; a resent command gets its first answer.
+
+Both: after a GCS heartbeat has been seen, the GCS failsafe timeout (5 s, wall) without one
+while airborne triggers RTL ("GCS Failsafe: RTL").
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import numpy as np
-import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from sim import telemetry
+from sim.flight import FlightModes
 from sim.motion import MotionLimits, PointMass
+from sim.params import ParamStore, answer_housekeeping
+from sim.telemetry import DEFAULT_INTERVALS_S, MESSAGE_IDS
 from sim.transport import StubTransport
 from swarm_isac.mission.modes import ROLES, Flavour, decode_mode, encode_mode, mode_from_set_mode
 
-ACCEPTED, DENIED, FAILED = (
-    mavlink.MAV_RESULT_ACCEPTED,
-    mavlink.MAV_RESULT_DENIED,
-    mavlink.MAV_RESULT_FAILED,
-)
-UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+ACCEPTED, DENIED = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED
+FAILED, UNSUPPORTED = mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_UNSUPPORTED
 IGNORE_POSITION, IGNORE_VELOCITY = 0b000000111, 0b000111000
 STREAM_GROUPS = {  # REQUEST_DATA_STREAM id -> message ids
     mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: ["SYS_STATUS"],
     mavlink.MAV_DATA_STREAM_POSITION: ["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"],
     mavlink.MAV_DATA_STREAM_EXTRA1: ["ATTITUDE"],
 }
-MESSAGE_IDS = {
-    "HEARTBEAT": 0,
-    "SYS_STATUS": 1,
-    "ATTITUDE": 30,
-    "LOCAL_POSITION_NED": 32,
-    "GLOBAL_POSITION_INT": 33,
-    "GPS_GLOBAL_ORIGIN": 49,
-    "AUTOPILOT_VERSION": 148,
-    "HOME_POSITION": 242,
-}
-DEFAULT_INTERVALS_S = {
-    "HEARTBEAT": 1.0,
-    "SYS_STATUS": 1.0,
-    "ATTITUDE": 0.25,
-    "LOCAL_POSITION_NED": 0.25,
-    "GLOBAL_POSITION_INT": 0.25,
-    "GPS_GLOBAL_ORIGIN": 5.0,
-    "HOME_POSITION": 5.0,
-}
-OFFBOARD_LOSS_S, RTL_ALTITUDE_M, TICK_S = 1.0, 15.0, 0.01
+TICK_S, PREARM_REPORT_S = 0.01, 30.0
 ARMABLE = {
     "ardupilot": {"STABILIZE", "GUIDED", "LOITER"},
     "px4": {"MANUAL", "POSCTL", "ALTCTL", "AUTO.LOITER", "OFFBOARD", "AUTO.READY"},
 }
+NEEDS_POSITION = {"GUIDED", "LOITER", "RTL", "BRAKE"}  # ArduCopter modes refused without one
+DEFAULT_ORIGIN_DELAY_S, DEFAULT_ORIGIN_OFFSET_M = 2.0, 0.09
+DEFAULT_TAKEOFF_REFUSAL_S = {"ardupilot": 2.0, "px4": 0.0}
 
 
-class StubVehicle:
+class StubVehicle(FlightModes):
     """One vehicle; ``run()`` serves it until ``stop()`` (or a ``die_after_s`` fault)."""
 
     def __init__(
@@ -82,9 +75,16 @@ class StubVehicle:
         signing_key: bytes | None = None,
         limits: MotionLimits | None = None,
         gcs_failsafe_s: float = 5.0,
+        origin_delay_s: float = DEFAULT_ORIGIN_DELAY_S,
+        origin_offset_m: float = DEFAULT_ORIGIN_OFFSET_M,
+        takeoff_refusal_s: float | None = None,
+        params: dict[str, float] | None = None,
     ) -> None:
-        self.io, self.flavour, self.speedup, self.origin = transport, flavour, speedup, origin
-        self.gcs_failsafe_s = gcs_failsafe_s
+        self.io, self.flavour, self.speedup, self.home = transport, flavour, speedup, origin
+        self.origin_delay_s, self.origin_offset_m = origin_delay_s, origin_offset_m
+        self.takeoff_refusal_s = (
+            DEFAULT_TAKEOFF_REFUSAL_S[flavour] if takeoff_refusal_s is None else takeoff_refusal_s
+        )
         self.mav = mavlink.MAVLink(transport, srcSystem=system_id, srcComponent=1)
         self.mav.robust_parsing = True
         if signing_key is not None:  # sign everything, accept only correctly signed input
@@ -93,21 +93,43 @@ class StubVehicle:
             self.mav.signing.allow_unsigned_callback = lambda _mav, _msg_id: False
             self.mav.signing.link_id = 0
             self.mav.signing.timestamp = int((time.time() - 1420070400) * 1e5)
-        self.body = PointMass(limits or MotionLimits())
+        if flavour == "ardupilot":
+            params = {"FS_GCS_TIMEOUT": gcs_failsafe_s, **(params or {})}
+        self.gcs_failsafe_s = gcs_failsafe_s
+        self.params = ParamStore(self.mav, flavour, params, self._param_changed)
+        self.limits = limits or MotionLimits()
+        self.body = PointMass(self.limits)
+        self._param_changed("", 0.0)
         self.mode = "STABILIZE" if flavour == "ardupilot" else "AUTO.LOITER"
-        self.armed, self.airborne = False, False
+        self.armed, self.airborne, self.flown = False, False, False
         self.target: np.ndarray | None = None
         self.target_velocity: np.ndarray | None = None
-        self.rtl_phase = ""
+        self.rtl_phase, self.rtl_loiter_s, self.landed_s = "", 0.0, 0.0
         self.intervals = dict(DEFAULT_INTERVALS_S)
         self.next_send = dict.fromkeys(self.intervals, 0.0)
         self.boot = time.monotonic()
+        self.origin_ready = origin_delay_s <= 0
         self.last_gcs: float | None = None
         self.last_setpoint = -math.inf
         self.last_setpoint_msg = None
         self.armed_at: float | None = None
-        self.last_command: tuple[tuple, int] = ((), 0)  # a resend is answered, not redone
+        self.ground_since: float | None = None  # wall time armed on the ground began
+        self.next_prearm_text = 0.0
+        self.last_command: tuple[tuple, int] = ((), 0)  # PX4: a resend is answered, not redone
+        self.ack_lost = False
         self.running = True
+
+    def _param_changed(self, _name: str, _value: float) -> None:
+        p = self.params
+        if self.flavour == "ardupilot":
+            self.limits = dataclasses.replace(
+                self.limits,
+                max_speed_h_mps=p["WPNAV_SPEED"] / 100,
+                max_climb_mps=p["WPNAV_SPEED_UP"] / 100,
+                max_descent_mps=p["WPNAV_SPEED_DN"] / 100,
+            )
+            self.gcs_failsafe_s = p["FS_GCS_TIMEOUT"] if p["FS_GCS_ENABLE"] >= 1 else math.inf
+        self.body.limits = self.limits
 
     # main loop
     def run(self) -> None:
@@ -121,6 +143,7 @@ class StubVehicle:
             if self.io.new_peer:  # greet a new ground station at once, not at the next second
                 self.io.new_peer = False
                 self.next_send["HEARTBEAT"] = now
+            self._boot(now)
             self.fly(min(now - last, 0.2) * self.speedup, now)
             last = now
             self.stream(now)
@@ -135,60 +158,30 @@ class StubVehicle:
     def text(self, line: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         self.mav.statustext_send(severity, line.encode()[:50])
 
-    # flight
-    def set_mode(self, name: str) -> None:
-        if name == self.mode:
-            return  # asking again for the current mode changes nothing
-        self.mode, self.rtl_phase = name, ""
-        self.target_velocity = None
-        role = {v: k for k, v in ROLES[self.flavour].items()}.get(name)
-        if role in ("return", "land") and self.armed and not self.airborne:
-            self._disarm()  # landed already: the land detector disarms
-            self.text("Disarming: landed")
-        elif role == "return":
-            self.rtl_phase = "climb"
-        elif role != "land":
-            self.target = self.body.position_ned_m.copy() if self.airborne else None
-        if name == "OFFBOARD" and self.last_setpoint_msg is not None:  # fly the streamed one
-            self._setpoint(self.last_setpoint_msg)
+    def _boot(self, now: float) -> None:
+        """The EKF origin once its delay has passed; pre-arm failures every 30 s to a GCS."""
+        if not self.origin_ready and now - self.boot >= self.origin_delay_s:
+            self.origin_ready = True
+            self.next_send["GPS_GLOBAL_ORIGIN"] = self.next_send["HOME_POSITION"] = now
+            if self.flavour == "ardupilot":
+                self.text("EKF3 IMU0 origin set")
+        failure = self.prearm_failure()
+        heard = self.last_gcs is not None and not self.armed
+        if failure and heard and now >= self.next_prearm_text:
+            self.text(f"PreArm: {failure}", mavlink.MAV_SEVERITY_CRITICAL)
+            self.next_prearm_text = now + PREARM_REPORT_S
 
-    def fly(self, dt_s: float, now: float) -> None:
-        b, roles = self.body, ROLES[self.flavour]
-        gcs_silent = self.last_gcs is not None and now - self.last_gcs > self.gcs_failsafe_s
-        if gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
-            self.text("GCS Failsafe: RTL", mavlink.MAV_SEVERITY_CRITICAL)
-            self.set_mode(roles["return"])
-        if self.mode == "OFFBOARD" and now - self.last_setpoint > OFFBOARD_LOSS_S:
-            self.text("Offboard lost: Hold", mavlink.MAV_SEVERITY_WARNING)
-            self.set_mode("AUTO.LOITER")
-        if self.mode == roles["return"]:
-            self._rtl_target()
-        elif self.mode == roles["land"]:
-            self.target = np.array([*b.position_ned_m[:2], 0.0])
-        if not self.armed or (not self.airborne and self.target is None):
-            return
-        sub = max(1, math.ceil(dt_s / 0.05))
-        for _ in range(sub):
-            b.step(dt_s / sub, self.target, self.target_velocity)
-        self.airborne = not b.on_ground or (self.target is not None and self.target[2] < -0.05)
-        if not self.airborne and self.mode in (roles["return"], roles["land"]):
-            self.armed, self.armed_at, self.target = False, None, None
-            self.text("Disarming: landed")
+    def prearm_failure(self) -> str | None:
+        """Why arming would fail now (the pre-arm checks), or None."""
+        if self.io.faults.refuse_arm is not None:
+            return self.io.faults.refuse_arm
+        if not self.origin_ready:
+            return "Need Position Estimate"
+        return None
 
-    def _rtl_target(self) -> None:
-        p = self.body.position_ned_m
-        if self.rtl_phase == "climb":
-            self.target = np.array([p[0], p[1], min(p[2], -RTL_ALTITUDE_M)])
-            if abs(p[2] - self.target[2]) < 0.1:
-                self.rtl_phase = "return"
-        if self.rtl_phase == "return":
-            self.target = np.array([0.0, 0.0, p[2] if self.target is None else self.target[2]])
-            if math.hypot(p[0], p[1]) < 0.1:
-                self.rtl_phase = "land"
-        if self.rtl_phase == "land":
-            self.target = np.array([0.0, 0.0, 0.0])
+    def custom_mode(self) -> int:
+        return encode_mode(self.flavour, self.mode)
 
-    # telemetry
     def stream(self, now: float) -> None:
         for name, interval in self.intervals.items():
             if interval > 0 and now >= self.next_send[name]:
@@ -196,69 +189,7 @@ class StubVehicle:
                 self.next_send[name] = now + interval
 
     def send(self, name: str) -> None:
-        b, ms = self.body, int((time.monotonic() - self.boot) * 1e3)
-        lat, lon, alt = self.origin
-        if name == "HEARTBEAT":
-            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
-                mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
-            )
-            state = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
-            autopilot = (
-                mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-                if self.flavour == "ardupilot"
-                else mavlink.MAV_AUTOPILOT_PX4
-            )
-            self.mav.heartbeat_send(
-                mavlink.MAV_TYPE_QUADROTOR,
-                autopilot,
-                base,
-                encode_mode(self.flavour, self.mode),
-                state,
-            )
-        elif name == "SYS_STATUS":
-            self.mav.sys_status_send(0, 0, 0, 500, 12600, -1, 90, 0, 0, 0, 0, 0, 0)
-        elif name == "ATTITUDE":
-            self.mav.attitude_send(ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        elif name == "LOCAL_POSITION_NED":
-            self.mav.local_position_ned_send(ms, *b.position_ned_m, *b.velocity_ned_mps)
-        elif name == "GLOBAL_POSITION_INT":
-            glat, glon, galt = _ned_to_geodetic(b.position_ned_m, self.origin)
-            v = (b.velocity_ned_mps * 100).astype(int)
-            self.mav.global_position_int_send(
-                ms,
-                int(glat * 1e7),
-                int(glon * 1e7),
-                int(galt * 1e3),
-                int(-b.position_ned_m[2] * 1e3),
-                int(v[0]),
-                int(v[1]),
-                int(v[2]),
-                0,
-            )
-        elif name == "GPS_GLOBAL_ORIGIN":
-            self.mav.gps_global_origin_send(int(lat * 1e7), int(lon * 1e7), int(alt * 1e3), 0)
-        elif name == "HOME_POSITION":
-            self.mav.home_position_send(
-                int(lat * 1e7),
-                int(lon * 1e7),
-                int(alt * 1e3),
-                0.0,
-                0.0,
-                0.0,
-                [1, 0, 0, 0],
-                0.0,
-                0.0,
-                0.0,
-            )
-        elif name == "AUTOPILOT_VERSION":
-            caps = (
-                mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            )
-            self.mav.autopilot_version_send(
-                caps, 0, 0, 0, 0, bytes(8), bytes(8), bytes(8), 0, 0, self.mav.srcSystem
-            )
+        telemetry.send(self, name)
 
     # input
     def handle(self, msg) -> None:
@@ -273,12 +204,18 @@ class StubVehicle:
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             key = (msg.command, *_params(msg))
             resend = getattr(msg, "confirmation", 0) > 0 and key == self.last_command[0]
-            result = self.last_command[1] if resend else self.command(msg.command, list(key[1:]))
+            if resend and self.flavour == "px4":
+                result = self.last_command[1]
+            else:  # ArduPilot judges every copy of a command afresh
+                result = self.command(msg.command, list(key[1:]))
             self.last_command = (key, result)
+            if self.io.faults.lose_first_ack == msg.command and not self.ack_lost:
+                self.ack_lost = True  # a fault: this answer never arrives
+                return
             self.mav.command_ack_send(msg.command, result)
         elif kind == "SET_MODE":
             name = decode_mode(self.flavour, msg.custom_mode)
-            if not name.startswith("MODE(") and self._mode_allowed(name):
+            if not name.startswith("MODE(") and self._mode_refusal(name) is None:
                 self.set_mode(name)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._setpoint(msg)
@@ -288,74 +225,96 @@ class StubVehicle:
                     for name in names:
                         rate = msg.req_message_rate if msg.start_stop else 0
                         self.intervals[name] = 1.0 / rate if rate > 0 else 0.0
+        elif not self.params.handle(msg):
+            answer_housekeeping(self.mav, msg)
 
-    def _mode_allowed(self, name: str) -> bool:
-        if name == "OFFBOARD":
-            return time.monotonic() - self.last_setpoint < 0.5
-        return True
+    def _mode_refusal(self, name: str) -> str | None:
+        """Why mode ``name`` cannot be entered now (a STATUSTEXT line), or None."""
+        if name == "OFFBOARD" and time.monotonic() - self.last_setpoint >= 0.5:
+            return f"Mode {name}: no setpoint stream"
+        if self.flavour == "ardupilot" and name in NEEDS_POSITION and not self.origin_ready:
+            return f"Mode change failed: {name} requires position"
+        return None
 
     def command(self, cmd: int, p: list[float]) -> int:
         names = {v: k for k, v in MESSAGE_IDS.items()}
-        roles = ROLES[self.flavour]
+        ardupilot, roles = self.flavour == "ardupilot", ROLES[self.flavour]
         if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             return self._arm() if p[0] > 0.5 else self._disarm()
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
             name = mode_from_set_mode(self.flavour, p[1], p[2])
             if name is None:
-                return UNSUPPORTED
-            if not self._mode_allowed(name):
-                self.text(f"Mode {name}: no setpoint stream", mavlink.MAV_SEVERITY_WARNING)
-                return DENIED
+                if not ardupilot:
+                    return UNSUPPORTED
+                self.text(f"No such mode {int(p[1])}", mavlink.MAV_SEVERITY_WARNING)
+                return FAILED
+            refusal = self._mode_refusal(name)
+            if refusal is not None:
+                self.text(refusal, mavlink.MAV_SEVERITY_WARNING)
+                return FAILED if ardupilot else DENIED
             self.set_mode(name)
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
-            if not self.armed or self.airborne or self.mode not in ("GUIDED", "AUTO.LOITER"):
-                return DENIED
-            alt = p[6] if self.flavour == "ardupilot" else p[6] - self.origin[2]
-            self.target = np.array([*self.body.position_ned_m[:2], -max(alt, 1.0)])
-            self.airborne = True
-            return ACCEPTED
-        if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self.set_mode(roles["return"])
-            return ACCEPTED
-        if cmd == mavlink.MAV_CMD_NAV_LAND:
-            self.set_mode(roles["land"])
+            return self._take_off(p[6])
+        if cmd in (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_NAV_LAND):
+            name = roles["return" if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH else "land"]
+            if self._mode_refusal(name) is not None:
+                return FAILED
+            self.set_mode(name)
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = names.get(int(p[0]))
             if name is None or name == "AUTOPILOT_VERSION":
                 return FAILED
             us = p[1]
-            self.intervals[name] = DEFAULT_INTERVALS_S[name] if us == 0 else max(us, 0) * 1e-6
+            interval = DEFAULT_INTERVALS_S[name] if us == 0 else max(us, 0) * 1e-6
+            self.intervals[name] = interval
+            self.next_send[name] = min(self.next_send[name], time.monotonic() + interval)
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
             if int(p[0]) not in names:
                 return UNSUPPORTED
-            self.send(names[int(p[0])])
+            self.send(names[int(p[0])])  # nothing for an origin or home not yet set
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self.send("AUTOPILOT_VERSION")
             return ACCEPTED
         return UNSUPPORTED
 
+    def _take_off(self, altitude: float) -> int:
+        if self.flavour == "px4":
+            if not self.armed or self.airborne or self.mode != "AUTO.LOITER":
+                return DENIED
+            altitude -= self.home[2]  # PX4's param7 is AMSL
+        elif not self.armed or self.airborne or self.mode != "GUIDED":
+            return FAILED  # ArduCopter: do_user_takeoff() false, no STATUSTEXT
+        elif time.monotonic() - self.armed_at < self.takeoff_refusal_s:
+            return FAILED  # motors still spooling up: ArduCopter refuses the first try
+        self.target = np.array([*self.body.position_ned_m[:2], -max(altitude, 1.0)])
+        self.airborne, self.ground_since = True, None
+        return ACCEPTED
+
     def _arm(self) -> int:
         if self.armed:
             return ACCEPTED
-        reason = self.io.faults.refuse_arm
+        reason = self.prearm_failure()
         if reason is None and self.mode not in ARMABLE[self.flavour]:
             reason = f"Mode {self.mode} not armable"
         if reason is not None:
             self.text(f"PreArm: {reason}", mavlink.MAV_SEVERITY_CRITICAL)
             return FAILED
         self.armed, self.armed_at = True, time.monotonic()
+        self.ground_since = self.armed_at
         self.text("Arming motors")
         return ACCEPTED
 
     def _disarm(self) -> int:
         if self.airborne:
+            if self.flavour == "ardupilot":
+                return FAILED  # ArduCopter: no force, no disarm in flight, no STATUSTEXT
             self.text("Disarm: vehicle is flying", mavlink.MAV_SEVERITY_WARNING)
             return DENIED
-        self.armed, self.armed_at, self.target = False, None, None
+        self.armed, self.armed_at, self.target, self.ground_since = False, None, None, None
         return ACCEPTED
 
     def _setpoint(self, msg) -> None:
@@ -367,8 +326,8 @@ class StubVehicle:
             return
         mask, frame = msg.type_mask, msg.coordinate_frame
         base = self.body.position_ned_m
-        if frame == mavlink.MAV_FRAME_LOCAL_NED:
-            wanted = np.array([msg.x, msg.y, msg.z], dtype=float)
+        if frame == mavlink.MAV_FRAME_LOCAL_NED:  # about the EKF origin -> about home
+            wanted = np.array([msg.x, msg.y, msg.z - self.origin_offset_m], dtype=float)
         elif frame in (mavlink.MAV_FRAME_LOCAL_OFFSET_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED):
             wanted = base + [msg.x, msg.y, msg.z]
         else:
@@ -383,7 +342,7 @@ class StubVehicle:
             ]
             self.target, self.target_velocity = None, np.array(v)
         if self.flavour == "px4" and self.target is not None and self.target[2] < -0.05:
-            self.airborne = True
+            self.airborne, self.ground_since = True, None
 
 
 def _params(msg) -> list[float]:
@@ -391,8 +350,3 @@ def _params(msg) -> list[float]:
     if msg.get_type() == "COMMAND_LONG":
         return [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
     return [msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z]
-
-
-def _ned_to_geodetic(ned_m: np.ndarray, origin: tuple[float, float, float]) -> tuple:
-    n, e, d = (float(v) for v in ned_m)
-    return pymap3d.ned2geodetic(n, e, d, *origin)

@@ -83,6 +83,7 @@ async function refreshMissions() {
     const row = document.createElement("tr");
     row.dataset.id = m.id;
     row.className = m.id === state.selected ? "selected" : "";
+    row.title = m.reason || "";  // e.g. "waiting for EKF origin: vehicles 0, 1" in preflight
     for (const text of [m.id, m.policy, m.state, `${m.slot}/${m.slots}`]) {
       const cell = document.createElement("td");
       cell.textContent = text;
@@ -122,6 +123,27 @@ async function abortMission() {
   } catch (err) { if (err instanceof Unauthorized) handle(err); else $("mission-reason").textContent = err.message; }
 }
 
+// The selected mission's MAVLink logs (GET /missions/{id}/tlog, a zip of vehicle-I.tlog);
+// fetched with the token, since a plain link cannot carry the Authorization header.
+async function downloadFlightLog() {
+  if (state.selected === null) return;
+  const id = state.selected;
+  try {
+    const response = await fetch(`${API}/missions/${id}/tlog`,
+      { headers: { Authorization: `Bearer ${state.token}` } });
+    if (response.status === 401) throw new Unauthorized("the token was refused");
+    if (!response.ok) {
+      const body = response.headers.get("content-type")?.includes("json") ? await response.json() : null;
+      throw new Error(describeError(response.status, body));
+    }
+    const link = document.createElement("a");
+    link.href = URL.createObjectURL(await response.blob());
+    link.download = `mission-${id}-tlogs.zip`;
+    link.click();
+    setTimeout(() => URL.revokeObjectURL(link.href), 60000);
+  } catch (err) { if (err instanceof Unauthorized) handle(err); else $("mission-reason").textContent = err.message; }
+}
+
 // --- the selected mission, live ----------------------------------------------
 async function select(id) {
   if (state.socket) { state.socket.onclose = null; state.socket.close(); }
@@ -137,6 +159,7 @@ async function select(id) {
   state.bsPosition = mission.system_config.bs_position_m;
   showState(mission.state, mission.reason, mission.slot, mission.slots);
   $("mission-title").textContent = `Mission ${id} - ${mission.policy}, ${mission.link}`;
+  $("tlog-button").disabled = mission.link === "kinematic";  // in-process: no MAVLink, no log
   $("mission-title").dataset.slots = mission.slots;
   openStream(id);
 }
@@ -229,6 +252,7 @@ $("token-form").addEventListener("submit", (event) => {
 $("forget-token").addEventListener("click", () => { localStorage.removeItem(TOKEN_KEY); askToken(); });
 $("start-form").addEventListener("submit", startMission);
 $("abort-button").addEventListener("click", abortMission);
+$("tlog-button").addEventListener("click", downloadFlightLog);
 setInterval(() => { if (state.token && !$("token-dialog").open) refreshMissions().catch(handle); }, 2000);
 setInterval(() => { if (state.token && !$("token-dialog").open) refreshVehicles().catch(handle); }, 1000);
 requestAnimationFrame(draw);

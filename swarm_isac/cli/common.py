@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from swarm_isac.config import DEFAULT_SCENARIO, SystemConfig, load_config, scenario_names
 from swarm_isac.policies import BASELINES
@@ -11,6 +12,20 @@ POLICY_HELP = (
     "checkpoint file, shipped policy name (a folder under policies/ with manifest.json) "
     f"or baseline ({', '.join(sorted(BASELINES))})"
 )
+
+
+def add_command(
+    sub: argparse._SubParsersAction,
+    name: str,
+    run: Callable[[argparse.Namespace], int],
+    help: str,
+    description: str | None = None,
+) -> argparse.ArgumentParser:
+    """The parser of one (sub)command: ``help`` in its parent's list, ``description`` in its
+    own --help, and ``run(args)`` what ``swarm-isac`` calls with the parsed arguments."""
+    parser = sub.add_parser(name, help=help, description=description)
+    parser.set_defaults(run=run)
+    return parser
 
 
 class UserError(Exception):

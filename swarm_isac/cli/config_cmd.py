@@ -4,20 +4,21 @@ from __future__ import annotations
 
 import argparse
 
-from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.cli.common import add_command, add_config_options, config_from_args
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("config", help="inspect the system configuration")
     inner = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
-    show = inner.add_parser(
+    show = add_command(
+        inner,
         "show",
+        run_show,
         help="print the effective configuration (defaults, file, then --set overrides)",
         description="Print the effective system configuration as YAML. dB/dBm values are "
         "shown as configured; the code uses them in SI units.",
     )
     add_config_options(show)
-    show.set_defaults(run=run_show)
 
 
 def run_show(args: argparse.Namespace) -> int:

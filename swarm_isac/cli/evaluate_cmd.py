@@ -5,15 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import POLICY_HELP, config_from_args
+from swarm_isac.cli.common import POLICY_HELP, add_command, config_from_args
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
 from swarm_isac.config import build_config, parse_sets
 from swarm_isac.policies import BASELINES, load, resolve_learned
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "evaluate",
+        run,
         help="evaluate a checkpoint, shipped policy or baseline for K episodes",
         description="Run K episodes with deterministic actions (the Gaussian mean of each "
         "learned actor) and write what simulate writes: OUT/slots.csv, OUT/summary.json "
@@ -27,7 +29,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=POLICY_HELP,
     )
     add_rollout_options(parser, "evaluate-NAME")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

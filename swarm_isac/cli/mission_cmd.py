@@ -10,25 +10,31 @@ from pathlib import Path
 
 from swarm_isac.cli.common import (
     POLICY_HELP,
+    add_command,
     add_config_options,
     config_from_args,
     positive_float,
     positive_int,
 )
+from swarm_isac.mission.links.forward import parse_forward
+from swarm_isac.mission.links.tlog import find_tlogs
 from swarm_isac.mission.spec import MissionSpec, MissionState
 from swarm_isac.mission.telemetry import write_mission_csv
 from swarm_isac.policies import FALLBACK_POLICY, default_policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "mission",
+        run,
         help="fly a tracking mission with real (or stub) vehicles; per-slot CSV and summary",
         description="Connect to one vehicle per --vehicle (N = their number), take off, fly "
         "to the configured start positions, run the policy for T slots while the BS beams, "
         "senses and tracks the (simulated) target, then return and land. Every position "
         "target passes the safety filter (speed, separation, geofence, altitude floor). "
-        "Writes OUT/telemetry.csv and OUT/summary.json. With stub vehicles run at "
+        "Writes OUT/telemetry.csv, OUT/summary.json and one MAVLink log per vehicle, "
+        "OUT/vehicle-I.tlog. With stub vehicles run at "
         "`swarm-isac sim --speedup X`, pass --time-scale X.",
     )
     parser.add_argument(
@@ -57,13 +63,37 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--slot-period", type=positive_float, default=1.0, help="wall s per slot at scale 1 (1)"
     )
     parser.add_argument("--heartbeat-timeout", type=positive_float, default=3.0, metavar="S")
+    parser.add_argument(
+        "--ready-timeout",
+        type=positive_float,
+        default=60.0,
+        metavar="S",
+        help="wall s to wait for every vehicle's EKF origin, position and pre-arm checks (60)",
+    )
     parser.add_argument("--on-vehicle-lost", choices=("continue", "return_all"), default="continue")
     parser.add_argument("--signing-key", help="sign every command (MAVLink 2; --link mavlink)")
+    parser.add_argument(
+        "--forward",
+        action="append",
+        default=[],
+        type=forward_target,
+        metavar="udpout:HOST:PORT",
+        help="mirror every vehicle's MAVLink to this endpoint (QGroundControl, MAVProxy; "
+        "watch-only), repeatable; --link mavlink or mavsdk",
+    )
     parser.add_argument("--seed", type=int, default=0, help="measurement/fading seed (0)")
     parser.add_argument("--out", type=Path, help="output folder (runs/mission-POLICY)")
     parser.add_argument("--json", action="store_true", help="print the summary as the last line")
     add_config_options(parser)
-    parser.set_defaults(run=run)
+
+
+def forward_target(text: str) -> str:
+    """argparse type: a forward target, ``udpout:HOST:PORT``."""
+    try:
+        parse_forward(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
 
 
 class ProgressLine:
@@ -113,13 +143,15 @@ def run(args: argparse.Namespace) -> int:
             "time_scale": args.time_scale,
             "config": cfg.model_dump(),
             "heartbeat_timeout_s": args.heartbeat_timeout,
+            "ready_timeout_s": args.ready_timeout,
             "on_vehicle_lost": args.on_vehicle_lost,
             "seed": args.seed,
             "signing_key": args.signing_key,
+            "forward": args.forward,
         }
     )
-    runner = MissionRunner(spec, ProgressLine(spec.slots))
     out = args.out or Path("runs") / f"mission-{policy}"
+    runner = MissionRunner(spec, ProgressLine(spec.slots), log_dir=out)
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {}
     worker = threading.Thread(target=lambda: result.update(runner.run()), name="mission")
@@ -142,7 +174,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if result["state"] != MissionState.completed.value:
         print(f"reason: {result['reason']}", file=sys.stderr)
-    print(f"wrote {out / 'telemetry.csv'}, {out / 'summary.json'}")
+    tlogs = "".join(f", {path}" for path in find_tlogs(out).values())
+    print(f"wrote {out / 'telemetry.csv'}, {out / 'summary.json'}{tlogs}")
     if args.json:
         print(json.dumps(result))
     return 0 if result["state"] == MissionState.completed.value else 1

@@ -6,13 +6,15 @@ import argparse
 import json
 from pathlib import Path
 
-from swarm_isac.cli.common import UserError
+from swarm_isac.cli.common import UserError, add_command
 from swarm_isac.experiments.replay import ReplayError, replay
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "replay",
+        run,
         help="score a JSON sequence of UAV positions and beams (SPEC.md replay format)",
         description="Score any externally designed sequence of UAV positions and beams. "
         "Input: {config?, fading: 'los' | {seed}, evaluate_at: 'predicted' | 'true', "
@@ -22,7 +24,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("input", type=Path, help="input JSON file")
     parser.add_argument("--out", type=Path, help="output JSON file (default: stdout)")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

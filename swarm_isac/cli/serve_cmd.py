@@ -6,7 +6,7 @@ import argparse
 import socket
 from pathlib import Path
 
-from swarm_isac.cli.common import UserError
+from swarm_isac.cli.common import UserError, add_command
 
 DEMO_VEHICLES = 2
 DEMO_SLOTS = 100
@@ -22,8 +22,10 @@ def port_number(text: str) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     from api.settings import DEFAULT_HOST, DEFAULT_PORT
 
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "serve",
+        run,
         help="run the mission service: REST API, WebSocket stream and dashboard",
         description="Serve the mission API under /api/v1 (OpenAPI docs at /docs) and the live "
         "dashboard at /. Missions and telemetry are kept in DATA_DIR/missions.sqlite3 (or "
@@ -31,10 +33,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "DATA_DIR/api-token, generated and printed on the first start.",
     )
     parser.add_argument("--host", default=DEFAULT_HOST, help=f"bind address ({DEFAULT_HOST})")
-    parser.add_argument("--port", type=port_number, default=DEFAULT_PORT,
-                        help=f"TCP port ({DEFAULT_PORT})")
-    parser.add_argument("--data-dir", type=Path,
-                        help="state folder ($SWARM_ISAC_DATA_DIR or ~/.local/share/swarm-isac)")
+    parser.add_argument(
+        "--port", type=port_number, default=DEFAULT_PORT, help=f"TCP port ({DEFAULT_PORT})"
+    )
+    parser.add_argument(
+        "--data-dir",
+        type=Path,
+        help="state folder ($SWARM_ISAC_DATA_DIR or ~/.local/share/swarm-isac)",
+    )
     parser.add_argument(
         "--demo",
         action="store_true",
@@ -42,7 +48,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "with the default policy (the best shipped one for N = 2 on the paper scenario, else "
         "hover-zf), and print the token",
     )
-    parser.set_defaults(run=run)
 
 
 def check_port_free(host: str, port: int) -> None:
@@ -53,8 +58,10 @@ def check_port_free(host: str, port: int) -> None:
         try:
             probe.bind((host, port))
         except OSError as err:
-            raise UserError(f"--host/--port: cannot listen on {host}:{port}: {err.strerror}; "
-                            "choose another with --port") from None
+            raise UserError(
+                f"--host/--port: cannot listen on {host}:{port}: {err.strerror}; "
+                "choose another with --port"
+            ) from None
 
 
 def open_service(data_dir: Path | None):
@@ -70,8 +77,10 @@ def open_service(data_dir: Path | None):
     except OSError as err:
         raise UserError(f"--data-dir {settings.data_dir}: {err.strerror or err}") from None
     except SQLAlchemyError as err:
-        raise UserError(f"database {settings.database_url} (SWARM_ISAC_DATABASE_URL): "
-                        f"{type(err).__name__}: {err.args[0] if err.args else err}") from None
+        raise UserError(
+            f"database {settings.database_url} (SWARM_ISAC_DATABASE_URL): "
+            f"{type(err).__name__}: {err.args[0] if err.args else err}"
+        ) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -85,19 +94,27 @@ def run(args: argparse.Namespace) -> int:
     shown_host = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     url = f"http://{shown_host}:{args.port}/"
     if service.interrupted_ids:
-        print(f"marked {len(service.interrupted_ids)} mission(s) left flying by the last run "
-              f"interrupted: {service.interrupted_ids}")
+        print(
+            f"marked {len(service.interrupted_ids)} mission(s) left flying by the last run "
+            f"interrupted: {service.interrupted_ids}"
+        )
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         print(f"note: listening on {args.host}, reachable from other machines")
     if service.token_created:
-        print(f"API token (generated now, stored in {service.settings.data_dir / 'api-token'}, "
-              f"not shown again): {service.token}")
+        print(
+            f"API token (generated now, stored in {service.settings.data_dir / 'api-token'}, "
+            f"not shown again): {service.token}"
+        )
     if args.demo:
-        row = service.manager.start(MissionCreate.model_validate(  # no policy: the default
-            {"vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
-        ))
-        print(f"demo: mission {row.id} flying {row.request['policy']!r} on {DEMO_VEHICLES} "
-              "stub vehicles")
+        row = service.manager.start(
+            MissionCreate.model_validate(  # no policy: the default
+                {"vehicles": {"stub": DEMO_VEHICLES}, "slots": DEMO_SLOTS}
+            )
+        )
+        print(
+            f"demo: mission {row.id} flying {row.request['policy']!r} on {DEMO_VEHICLES} "
+            "stub vehicles"
+        )
         if not service.token_created:
             print(f"API token: {service.token}")
         print(f"open (token included): {url}#token={service.token}")

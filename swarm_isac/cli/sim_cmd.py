@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from swarm_isac.cli.common import UserError, positive_float, positive_int
+from swarm_isac.cli.common import UserError, add_command, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "sim",
+        run,
         help="run N stub vehicles (MAVLink 2, ArduCopter- or PX4-SITL-like) until Ctrl-C",
         description="Start N built-in stub vehicles on loopback, one process, system id "
         "(1..N) and port each, and print for each the connection string a ground station "
@@ -32,7 +34,49 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--signing-key", help="MAVLink 2 signing key: only commands signed with it are obeyed"
     )
-    parser.set_defaults(run=run)
+    parser.add_argument(
+        "--origin-delay",
+        type=non_negative_float,
+        default=2.0,
+        metavar="S",
+        help="wall s from start to each EKF origin, as a booting autopilot (2)",
+    )
+    parser.add_argument(
+        "--takeoff-refusal",
+        type=non_negative_float,
+        metavar="S",
+        help="wall s after arming during which a take-off is refused (ArduPilot 2, PX4 0)",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="start every vehicle with this parameter value, e.g. DISARM_DELAY=3 (repeatable)",
+    )
+
+
+def non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return value
+
+
+def _params(texts: list[str]) -> dict[str, float]:
+    params = {}
+    for text in texts:
+        name, sep, value = text.partition("=")
+        try:
+            params[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise UserError(f"--param: expected NAME=VALUE with a number, got {text!r}")
+    return params
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,6 +90,9 @@ def run(args: argparse.Namespace) -> int:
             args.speedup,
             args.signing_key,
             transport=args.transport,
+            origin_delay_s=args.origin_delay,
+            takeoff_refusal_s=args.takeoff_refusal,
+            params=_params(args.param),
         )
     except (RuntimeError, OSError) as err:
         raise UserError(str(err)) from None
@@ -55,8 +102,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"vehicle {i} (system id {i + 1}, {args.flavour}): {conn}", flush=True)
             vehicles = " ".join(f"--vehicle {c}" for c in swarm.connection_strings)
             link = "mavsdk" if args.flavour == "px4" else "mavlink"
-            print(f"fly them: swarm-isac mission {vehicles} --link {link}",
-                  flush=True)
+            print(f"fly them: swarm-isac mission {vehicles} --link {link}", flush=True)
             print("Ctrl-C stops the swarm", file=sys.stderr, flush=True)
             swarm.wait()
         except KeyboardInterrupt:

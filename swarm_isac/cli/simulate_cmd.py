@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from swarm_isac.cli.common import add_config_options, config_from_args, positive_int
+from swarm_isac.cli.common import add_command, add_config_options, config_from_args, positive_int
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.plots import plot_run
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
@@ -17,8 +17,10 @@ from swarm_isac.policies import BASELINES, Policy, make_policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "simulate",
+        run,
         help="run a policy for K episodes and write per-slot CSV, summary.json and plots",
         description="Run K episodes of a scenario (--scenario; default paper: Table "
         "SystemParameters) with one policy, in one batch. Writes OUT/slots.csv (one row per "
@@ -29,7 +31,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--policy", default="hover-zf", help=f"policy name ({', '.join(sorted(BASELINES))})"
     )
     add_rollout_options(parser, "simulate-POLICY")
-    parser.set_defaults(run=run)
 
 
 def add_rollout_options(parser: argparse.ArgumentParser, default_out: str) -> None:

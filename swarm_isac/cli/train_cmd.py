@@ -5,13 +5,21 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm_isac.cli.common import UserError, add_config_options, config_from_args, positive_int
+from swarm_isac.cli.common import (
+    UserError,
+    add_command,
+    add_config_options,
+    config_from_args,
+    positive_int,
+)
 from swarm_isac.config import METHODS, TrainingConfig, build_config, build_training_config
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser(
+    parser = add_command(
+        sub,
         "train",
+        run,
         help="train c-happo, happo, an ablation (ncl, nkr, nqr) or res-happo; checkpoints "
         "and metrics",
         description="Train the UAV and BS actors with HAPPO. The paper's methods: c-happo "
@@ -43,7 +51,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(parser)
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

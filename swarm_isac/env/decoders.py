@@ -38,9 +38,7 @@ def speed_mapping(raw: np.ndarray, max_step_m: float) -> np.ndarray:
     return max_step_m * raw / np.maximum(norm, 1.0)
 
 
-def decode_waypoints(
-    previous: np.ndarray, raw: np.ndarray, limits: SafetyLimits
-) -> np.ndarray:
+def decode_waypoints(previous: np.ndarray, raw: np.ndarray, limits: SafetyLimits) -> np.ndarray:
     """Next UAV positions (B, N, 3) m from the previous positions and raw actions (B, N, 3)."""
     return safe_waypoints(previous, previous + speed_mapping(raw, limits.max_step_m), limits)
 

@@ -26,9 +26,7 @@ FIRST_VALIDATION_SEED = 20_000
 BASELINE_NAMES: tuple[str, ...] = ("hover-zf", "hover-mrt", "approach-zf", "ga", "random")
 
 
-def evaluate_heldout(
-    name: str, cfg: SystemConfig, seeds: Sequence[int] = HELDOUT_SEEDS
-) -> dict:
+def evaluate_heldout(name: str, cfg: SystemConfig, seeds: Sequence[int] = HELDOUT_SEEDS) -> dict:
     """``summarise`` of policy ``name`` (baseline, shipped name or checkpoint) acting in
     ``cfg`` for one episode per seed; ``seed`` in the summary is the list of seeds and
     ``per_episode_pcrb_trace`` each episode's mean trace(PCRB), in the seeds' order."""

@@ -51,9 +51,7 @@ class ParallelEnvAdapter:
 
     def reset(self, seed: int | None) -> tuple[list[np.ndarray], np.ndarray]:
         """Reset copy i with seed + i (or unseeded)."""
-        obs = [
-            e.reset(seed=None if seed is None else seed + i)[0] for i, e in enumerate(self.envs)
-        ]
+        obs = [e.reset(seed=None if seed is None else seed + i)[0] for i, e in enumerate(self.envs)]
         self._last = obs
         return self._arrays(obs)
 

@@ -90,6 +90,7 @@ class Learner:
             rec["r"].append(torch.as_tensor(reward, dtype=torch.float32))
             for k, val in info.items():
                 infos.setdefault(k, []).append(np.asarray(val))
+
         def per_agent(key: str) -> list[torch.Tensor]:
             return [torch.stack(x) for x in zip(*rec[key], strict=True)]
 

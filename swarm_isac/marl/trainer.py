@@ -66,9 +66,7 @@ def isac_curriculum(cfg: SystemConfig, tcfg: TrainingConfig) -> Curriculum | Non
     """The method's curriculum over ``cfg`` (None for happo and ncl)."""
     if not tcfg.flags.curriculum:
         return None
-    return Curriculum(
-        cfg, tcfg.reduced_grading(), tcfg.curriculum_levels, tcfg.curriculum_r_min
-    )
+    return Curriculum(cfg, tcfg.reduced_grading(), tcfg.curriculum_levels, tcfg.curriculum_r_min)
 
 
 def episode_seed(seed: int, episode: int) -> int:

@@ -1,8 +1,13 @@
 """The mission runtime: fly N vehicles with a policy while the BS beams, senses and tracks.
 
-Phases (``MissionState``): preflight (connect, read each EKF origin, telemetry and mode),
-taking_off (arm, climb, fly to the configured start positions), tracking (the per-slot
-loop), returning (every vehicle flies home and lands), then completed / aborted / failed.
+Phases (``MissionState``): preflight (connect; wait, within ``ready_timeout_s``, until every
+vehicle has its EKF origin, a position estimate and passing pre-arm checks, the reason
+saying what is still missing; read each origin, speeds, mode), taking_off (every vehicle at
+once: arm and take off at once, so that none disarms itself on the ground while the others
+are armed, a refused take-off retried a few times with a short backoff; climb; fly to the
+configured start positions), tracking (the per-slot loop), returning (every vehicle flies
+home and lands), then completed / aborted / failed. The climb, transit and return timeouts
+follow the vehicles' own speeds (``phases``) unless the spec fixes them.
 
 One slot t (ARCHITECTURE.md): the vehicles' positions are read at the end of slot t-1 and
 converted to the mission frame; observation; policy; safety filter (speed, separation,
@@ -22,6 +27,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -29,11 +35,21 @@ from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links
+from swarm_isac.mission.links.base import FlightSpeeds
+from swarm_isac.mission.phases import (
+    TAKEOFF_RETRY_S,
+    climb_timeout_s,
+    return_timeout_s,
+    run_each,
+    transit_timeout_s,
+    waiting_line,
+)
 from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
 from swarm_isac.mission.telemetry import slot_record, summarise_mission
 from swarm_isac.policies import load as load_policy
 
 LOG = logging.getLogger(__name__)
+WALL_SLACK_S = 5.0  # wall s on top of each flight timeout: commands and telemetry over a radio
 
 
 class _Stop(Exception):
@@ -47,8 +63,15 @@ class _Failure(Exception):
 class MissionRunner:
     """Runs one ``MissionSpec`` in the calling thread; ``abort`` may come from any thread."""
 
-    def __init__(self, spec: MissionSpec, listener: MissionListener | None = None) -> None:
+    def __init__(
+        self,
+        spec: MissionSpec,
+        listener: MissionListener | None = None,
+        log_dir: Path | None = None,
+    ) -> None:
+        """``log_dir``: where each vehicle's flight log goes (``vehicle-I.tlog``; None: none)."""
         self.spec = spec
+        self.log_dir = log_dir
         self.cfg = spec.check()
         self.policy = load_policy(spec.policy, self.cfg, spec.seed)
         self.listener = listener
@@ -72,6 +95,9 @@ class MissionRunner:
         self.missed_slots = 0
         self.interventions = 0
         self.positions_m = np.zeros((len(spec.vehicles), 3))
+        self.homes_m: np.ndarray | None = None  # (N, 3) where each stood before take-off
+        self.speeds: list[FlightSpeeds] = []
+        self.takeoff_retries = [0] * len(spec.vehicles)
 
     # read-only views
     @property
@@ -135,73 +161,123 @@ class MissionRunner:
     def _preflight(self) -> None:
         spec = self.spec
         self._transition(MissionState.preflight, f"connecting to {len(spec.vehicles)} vehicles")
-        self.links = make_links(spec, self.cfg)
+        self.links = make_links(spec, self.cfg, self.log_dir)
         self._connect_all()
+        for link in self.links:
+            link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
+        self._wait_ready()
         for link in self.links:
             origin = link.origin(spec.command_timeout_s)
             self.frames.append(VehicleFrame(origin, self.cfg.bs_geodetic, self.cfg.bs_position_m))
             link.preflight(spec.telemetry_rate_hz, spec.command_timeout_s)
-        self._read_positions(before_tracking=True)
+        self.speeds = [FlightSpeeds()] * len(self.links)
+
+        def read_speeds(i: int) -> None:
+            self.speeds[i] = self.links[i].speeds(min(1.0, spec.command_timeout_s))
+
+        run_each(read_speeds, len(self.links), self._sleep, "speeds")  # defaults on error
+        self.homes_m = self._read_positions(before_tracking=True)
 
     def _connect_all(self) -> None:
         """Connect every link at once (each within connect_timeout_s), waking at once on
         abort; the failure of the first vehicle that failed, in vehicle order, fails it."""
-        errors: dict[int, Exception] = {}
-
-        def connect(i: int, link: VehicleLink) -> None:
-            try:
-                link.connect(self.spec.connect_timeout_s)
-            except Exception as err:  # noqa: BLE001 -- re-raised below, in the mission thread
-                errors[i] = err
-
-        threads = [
-            threading.Thread(target=connect, args=(i, link), name=f"connect {i}", daemon=True)
-            for i, link in enumerate(self.links)
-        ]
-        for thread in threads:
-            thread.start()
-        while any(thread.is_alive() for thread in threads):
-            self._sleep(0.05)
+        timeout = self.spec.connect_timeout_s
+        errors = run_each(lambda i: self.links[i].connect(timeout), len(self.links), self._sleep,
+                          "connect")  # fmt: skip
         if errors:
             raise errors[min(errors)]
 
+    def _wait_ready(self) -> None:
+        """Until every vehicle is ready to fly (``VehicleLink.missing``), within
+        ready_timeout_s (wall); each change of what is missing is a new preflight reason."""
+        spec = self.spec
+        deadline = time.monotonic() + spec.ready_timeout_s
+        shown = ""
+        while True:
+            self._read_positions(before_tracking=True)  # a silent vehicle fails the mission
+            missing = [link.missing() for link in self.links]
+            if not any(missing):
+                return
+            line = waiting_line(missing)
+            if line != shown:
+                self._transition(MissionState.preflight, f"waiting for {line}")
+                shown = line
+            if time.monotonic() >= deadline:
+                raise LinkError(
+                    f"not ready to fly within ready_timeout_s = {spec.ready_timeout_s} s; "
+                    f"waiting for {waiting_line(missing, spec.vehicles)}"
+                )
+            self._sleep(0.1)
+
     def _take_off(self) -> None:
-        spec, starts = self.spec, self.cfg.uav_positions0
-        self._transition(MissionState.taking_off, "arming")
-        for link in self.links:
-            self._check_abort()
-            link.arm(spec.command_timeout_s)
+        spec, starts, homes = self.spec, self.cfg.uav_positions0, self.homes_m
+        self._transition(MissionState.taking_off, "arming and taking off")
         climb = (
             starts[:, 2]
             if spec.takeoff_altitude_m is None
             else np.full(len(starts), spec.takeoff_altitude_m)
         )
-        for i, link in enumerate(self.links):
-            ground = self.positions_m[i]
-            target = self.frames[i].mission_to_ned([ground[0], ground[1], climb[i]])
-            link.take_off(-float(target[2]), spec.command_timeout_s)
-        self._transition(MissionState.taking_off, "climbing")
-        above = self.positions_m.copy()
-        above[:, 2] = climb
-        self._wait_until_at(above, "climb", move=False)
-        self._transition(MissionState.taking_off, "flying to the start positions")
-        self._wait_until_at(starts, "flight to the start positions", move=True)
+        altitudes = [
+            -float(self.frames[i].mission_to_ned([g[0], g[1], climb[i]])[2])
+            for i, g in enumerate(homes)
+        ]
 
-    def _wait_until_at(self, targets: np.ndarray, what: str, move: bool) -> None:
+        def launch(i: int) -> None:  # each ends soon after an abort
+            self._launch(i, altitudes[i])
+
+        errors = run_each(launch, len(self.links), time.sleep, "launch")
+        self._check_abort()
+        if errors:
+            raise errors[min(errors)]
+        retried = [f"vehicle {i} x{n}" for i, n in enumerate(self.takeoff_retries) if n]
+        note = f" (take-off retried: {', '.join(retried)})" if retried else ""
+        self._transition(MissionState.taking_off, f"climbing{note}")
+        above = homes.copy()
+        above[:, 2] = climb
+        timeout = spec.takeoff_timeout_s or climb_timeout_s(self.speeds, climb - homes[:, 2])
+        self._wait_until_at(above, "climb", move=False, timeout_s=timeout)
+        self._transition(MissionState.taking_off, "flying to the start positions")
+        far = np.linalg.norm(starts - above, axis=-1)
+        timeout = spec.takeoff_timeout_s or transit_timeout_s(
+            self.speeds, far, self.cfg.max_speed_mps
+        )
+        self._wait_until_at(starts, "flight to the start positions", move=True, timeout_s=timeout)
+
+    def _launch(self, i: int, altitude_m: float) -> None:
+        """Arm vehicle i and start its climb to ``altitude_m`` (its NED, up) at once; a
+        refused take-off (ArduCopter refuses one just after arming) is tried again after
+        each TAKEOFF_RETRY_S pause, re-arming first if the vehicle disarmed itself."""
+        link, timeout = self.links[i], self.spec.command_timeout_s
+        link.arm(timeout)
+        for attempt, pause in enumerate((*TAKEOFF_RETRY_S, None)):
+            try:
+                link.take_off(altitude_m, timeout)
+                return
+            except LinkError as err:
+                if pause is None:
+                    raise LinkError(f"{err} (take-off tried {attempt + 1} times)") from None
+                LOG.info("vehicle %d: take-off refused (%s); again in %.2f s", i, err, pause)
+                self.takeoff_retries[i] += 1
+            if self._abort.wait(pause):
+                return
+            if not link.state().armed:
+                link.arm(timeout)
+
+    def _wait_until_at(self, targets: np.ndarray, what: str, move: bool, timeout_s: float) -> None:
         """Each slot period: (if ``move``) send a filtered step toward ``targets`` (N, 3) m;
-        return once every vehicle is within the position tolerance."""
+        return once every vehicle is within the position tolerance, else LinkError after
+        ``timeout_s`` of mission time (and WALL_SLACK_S for the radio)."""
         spec = self.spec
-        rounds = 0  # one slot period each: the timeout counts in mission time
+        deadline = time.monotonic() + timeout_s / spec.time_scale + WALL_SLACK_S
         while True:
             pos = self._read_positions(before_tracking=True)
             far = np.linalg.norm(pos - targets, axis=-1) > spec.position_tolerance_m
             if not far.any():
                 return
-            rounds += 1
-            if rounds * spec.slot_period_s > spec.takeoff_timeout_s:
+            if time.monotonic() > deadline:
                 raise LinkError(
                     f"vehicles {np.flatnonzero(far).tolist()} did not finish the {what} within "
-                    f"takeoff_timeout_s = {spec.takeoff_timeout_s} s"
+                    f"{timeout_s:.0f} s (mission time, takeoff_timeout_s)"
                 )
             if move:
                 self._send(safe_waypoints(pos[None], targets[None], self.limits)[0])
@@ -255,15 +331,30 @@ class MissionRunner:
                 self.links[i].hold()
             for i in live:
                 self.links[i].return_home()
-            deadline = time.monotonic() + self.spec.return_timeout_s / self.spec.time_scale
+            timeout = self._return_timeout_s(live)
+            wall = timeout / self.spec.time_scale + WALL_SLACK_S
+            deadline = time.monotonic() + wall
             while any(self.links[i].state().armed for i in live):
                 if time.monotonic() > deadline:
-                    reason += "; not every vehicle landed within return_timeout_s"
+                    reason += (
+                        f"; not every vehicle landed within {timeout:.0f} s (mission time, "
+                        "return_timeout_s)"
+                    )
                     break
                 time.sleep(min(0.05, self.spec.slot_wall_s))
         except Exception as err:  # noqa: BLE001 -- the return is best effort
             reason += f"; return incomplete: {err}"
         self._transition(final, reason)
+
+    def _return_timeout_s(self, live: list[int]) -> float:
+        """Mission s for vehicles ``live`` to fly home from where they were last seen and land."""
+        if self.spec.return_timeout_s is not None or not live:
+            return self.spec.return_timeout_s or 0.0
+        homes = self.positions_m if self.homes_m is None else self.homes_m
+        here, home = self.positions_m[live], homes[live]
+        speeds = [self.speeds[i] if self.speeds else FlightSpeeds() for i in live]
+        away = np.linalg.norm(here[:, :2] - home[:, :2], axis=-1)
+        return return_timeout_s(speeds, here[:, 2] - home[:, 2], away)
 
     # helpers
     def _check_abort(self) -> None:
@@ -290,7 +381,7 @@ class MissionRunner:
             st = link.state()
             if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
                 self._declare_lost(i, before_tracking)
-            elif st.position_ned_m is not None:
+            elif st.position_ned_m is not None and i < len(self.frames):
                 self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
         return self.positions_m.copy()
 

@@ -3,8 +3,11 @@
 Times: ``slot_period_s`` is the wall-clock slot period at ``time_scale`` 1 (the physics slot
 stays ``SystemConfig.slot_duration_s``); at time scale X a slot lasts slot_period_s / X of
 wall time. ``takeoff_timeout_s`` and ``return_timeout_s`` are mission time (divided by the
-time scale too); ``connect_timeout_s``, ``command_timeout_s`` and ``heartbeat_timeout_s``
-are wall-clock (radio links do not speed up).
+time scale too); left out (null) they follow each vehicle's speeds (its climb, landing and
+return parameters, with margin). ``connect_timeout_s``, ``ready_timeout_s`` (how long to
+wait for every vehicle's EKF origin, position estimate and pre-arm checks),
+``command_timeout_s`` and ``heartbeat_timeout_s`` are wall-clock (radio links and a booting
+autopilot do not speed up).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from swarm_isac.config import (
     build_config,
     format_validation_error,
 )
+from swarm_isac.mission.links.forward import MAX_FORWARDS, ForwardTarget
 
 Vec3 = tuple[float, float, float]
 
@@ -63,7 +67,8 @@ class MissionSpec(BaseModel):
     scenario: the named preset of the system (``swarm_isac.config.scenario_names``).
     config: SystemConfig overrides on the scenario (its ``n_uavs`` is len(vehicles), its
     ``slots`` is ``slots``). signing_key: MAVLink 2 signing secret (64 hex digits = the
-    32-byte key, any other text is hashed with SHA-256); mavlink link only.
+    32-byte key, any other text is hashed with SHA-256); mavlink link only. forward:
+    ``udpout:HOST:PORT`` endpoints that get a copy of the swarm's MAVLink (``links/forward.py``).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -89,10 +94,26 @@ class MissionSpec(BaseModel):
     position_tolerance_m: float = Field(0.5, gt=0, le=50)
     connect_timeout_s: float = Field(10.0, gt=0, le=600)
     command_timeout_s: float = Field(3.0, gt=0, le=600)
-    takeoff_timeout_s: float = Field(300.0, gt=0, le=36000)
-    return_timeout_s: float = Field(300.0, gt=0, le=36000)
+    ready_timeout_s: float = Field(
+        60.0, gt=0, le=3600, description="wall s to wait for every vehicle to be ready to fly"
+    )
+    takeoff_timeout_s: float | None = Field(
+        None, gt=0, le=36000, description="mission s for the climb and for the flight to the "
+        "start positions; null: from the vehicles' speeds and the distances"
+    )  # fmt: skip
+    return_timeout_s: float | None = Field(
+        None, gt=0, le=36000, description="mission s for the return and landing; null: from "
+        "the vehicles' speeds, heights and distances from home"
+    )  # fmt: skip
     seed: int = 0
     signing_key: str | None = Field(None, min_length=1)
+    forward: list[ForwardTarget] = Field(
+        default_factory=list,
+        max_length=MAX_FORWARDS,
+        json_schema_extra={"uniqueItems": True},
+        description="udpout:HOST:PORT endpoints (QGroundControl, MAVProxy) that receive a copy "
+        "of every vehicle's MAVLink during the mission (watch-only; links mavlink and mavsdk)",
+    )
 
     @classmethod
     def parse(cls, data: dict[str, Any]) -> MissionSpec:
@@ -144,7 +165,23 @@ class MissionSpec(BaseModel):
             )
         if self.signing_key is not None and self.link != "mavlink":
             raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
+        self._check_forward()
         return cfg
+
+    def _check_forward(self) -> None:
+        if not self.forward:
+            return
+        if self.link == "kinematic":
+            raise ConfigError("forward: link 'kinematic' has no MAVLink traffic to forward")
+        if self.link == "mavsdk" and any("://" in v for v in self.vehicles):
+            raise ConfigError(
+                "forward: give the mavsdk vehicles in pymavlink form (udpout:HOST:PORT, ...); "
+                "the bytes of a MAVSDK URL stay inside MAVSDK"
+            )
+        if clash := set(self.forward) & set(self.vehicles):
+            raise ConfigError(f"forward: {sorted(clash)[0]} is also a vehicle")
+        if len(set(self.forward)) < len(self.forward):
+            raise ConfigError("forward: each target may appear only once")
 
     @property
     def slot_wall_s(self) -> float:

@@ -9,16 +9,37 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-from swarm_isac.config import linear_to_db
+from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env import SlotResult
+from swarm_isac.mission.links import VehicleLink
+from swarm_isac.mission.spec import MissionSpec, MissionState
 
-if TYPE_CHECKING:
-    from swarm_isac.mission.runner import MissionRunner
+
+class MissionView(Protocol):
+    """What telemetry reads of a running mission (``mission.runner.MissionRunner`` is one),
+    so that this module need not import the runner."""
+
+    spec: MissionSpec
+    cfg: SystemConfig
+    links: Sequence[VehicleLink]
+    positions_m: np.ndarray
+    lost: list[int]
+    records: list[dict]
+    latencies_s: list[float]
+    interventions: int
+    missed_slots: int
+
+    @property
+    def state(self) -> MissionState: ...
+
+    @property
+    def reason(self) -> str: ...
 
 
 def _num(x: float) -> float | None:
@@ -34,7 +55,7 @@ def _nums(values: np.ndarray) -> list:
     return [_nums(v) for v in arr]
 
 
-def vehicle_reports(runner: MissionRunner) -> list[dict]:
+def vehicle_reports(runner: MissionView) -> list[dict]:
     """One dict per vehicle: id (index), connection, connected, armed, mode, position_enu_m,
     lost."""
     out = []
@@ -54,7 +75,7 @@ def vehicle_reports(runner: MissionRunner) -> list[dict]:
     return out
 
 
-def slot_record(runner: MissionRunner, res: SlotResult, interventions: int, time_s: float) -> dict:
+def slot_record(runner: MissionView, res: SlotResult, interventions: int, time_s: float) -> dict:
     """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload)."""
     links = res.links
     return {
@@ -77,7 +98,7 @@ def slot_record(runner: MissionRunner, res: SlotResult, interventions: int, time
     }
 
 
-def summarise_mission(runner: MissionRunner) -> dict:
+def summarise_mission(runner: MissionView) -> dict:
     """state, reason, slots_flown, mean_pcrb_trace (None before any slot), violation_rate
     (share of UAV-slots with comm. SINR under gamma_min), safety_interventions,
     lost_vehicles (indices), missed_slots, slot latency p50/p99 in ms."""

@@ -60,8 +60,7 @@ class LearnedPolicy:
         want = (trained.n_uavs, trained.mx, trained.my)
         if got != want:
             raise ValueError(
-                f"policy {name}: trained for (n_uavs, mx, my) = {want}, the configuration "
-                f"has {got}"
+                f"policy {name}: trained for (n_uavs, mx, my) = {want}, the configuration has {got}"
             )
         self.name = name
         self.training = TrainingConfig.model_validate(data["training_config"])

@@ -197,9 +197,7 @@ class ApproachPolicy(ModelBasedPolicy):
         approach = safe_waypoints(uav, self.standoff_points(uav, target), self.limits)
         crb_approach = self._modelled_crb(approach, target)
         crb_hover = self._modelled_crb(uav, target)
-        back = safe_waypoints(
-            uav, np.broadcast_to(self.cfg.uav_positions0, uav.shape), self.limits
-        )
+        back = safe_waypoints(uav, np.broadcast_to(self.cfg.uav_positions0, uav.shape), self.limits)
         fallback = np.where(np.isfinite(crb_hover)[:, None, None], uav, back)
         take = np.isfinite(crb_approach) & (crb_approach <= crb_hover)
         return np.where(take[:, None, None], approach, fallback)

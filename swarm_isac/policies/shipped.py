@@ -91,7 +91,8 @@ def best_shipped(n_uavs: int, scenario: str, root: Path | None = None) -> str | 
     scored = [
         (trace, name)
         for name, manifest in shipped_manifests(root).items()
-        if manifest_n_uavs(manifest) == n_uavs and manifest_scenario(manifest) == scenario
+        if manifest_n_uavs(manifest) == n_uavs
+        and manifest_scenario(manifest) == scenario
         and (trace := qualifying_trace(manifest)) is not None
     ]
     return min(scored)[1] if scored else None

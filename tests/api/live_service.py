@@ -43,13 +43,26 @@ class ServiceProcess:
         self.extra_args: list[str] = []
 
     def command(self) -> list[str]:
-        return [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
-                "serve", "--port", str(self.port), "--data-dir", str(self.data_dir),
-                *self.extra_args]
+        return [
+            sys.executable,
+            "-c",
+            "from swarm_isac.cli import main; raise SystemExit(main())",
+            "serve",
+            "--port",
+            str(self.port),
+            "--data-dir",
+            str(self.data_dir),
+            *self.extra_args,
+        ]
 
     def start(self) -> ServiceProcess:
-        self.proc = subprocess.Popen(self.command(), env=self.env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True)
+        self.proc = subprocess.Popen(
+            self.command(),
+            env=self.env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         deadline = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -87,13 +100,16 @@ class ServiceProcess:
         return httpx.Client(base_url=f"{self.base_url}/api/v1", headers=headers, timeout=30.0)
 
     def stream(self, mission_id: int, token: str | None = None, after: int = 0):
-        url = (f"ws://127.0.0.1:{self.port}/api/v1/missions/{mission_id}/stream"
-               f"?token={token or self.token}&after={after}")
+        url = (
+            f"ws://127.0.0.1:{self.port}/api/v1/missions/{mission_id}/stream"
+            f"?token={token or self.token}&after={after}"
+        )
         return connect(url, open_timeout=10, close_timeout=5)
 
 
-def watch(service: ServiceProcess, mission_id: int, after: int = 0,
-          timeout_s: float = 180.0) -> list[dict]:
+def watch(
+    service: ServiceProcess, mission_id: int, after: int = 0, timeout_s: float = 180.0
+) -> list[dict]:
     """Every message of a mission's stream until the server closes it."""
     messages = []
     with service.stream(mission_id, after=after) as ws:

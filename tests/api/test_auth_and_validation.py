@@ -11,8 +11,12 @@ from tests.api.live_service import TOKEN
 
 GOOD = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
 PROTECTED = [
-    ("GET", "/missions"), ("POST", "/missions"), ("GET", "/missions/1"),
-    ("POST", "/missions/1/abort"), ("GET", "/missions/1/telemetry"), ("GET", "/policies"),
+    ("GET", "/missions"),
+    ("POST", "/missions"),
+    ("GET", "/missions/1"),
+    ("POST", "/missions/1/abort"),
+    ("GET", "/missions/1/telemetry"),
+    ("GET", "/policies"),
     ("GET", "/metrics"),
 ]
 
@@ -20,8 +24,11 @@ PROTECTED = [
 @pytest.mark.parametrize(("method", "path"), PROTECTED)
 @pytest.mark.parametrize("token", [None, "wrong-token", TOKEN + "x", TOKEN[:-1]])
 def test_401_without_or_with_a_wrong_token(shared_service, method, path, token):
-    with shared_service.client(token=token) if token else httpx.Client(
-        base_url=f"{shared_service.base_url}/api/v1") as anonymous:
+    with (
+        shared_service.client(token=token)
+        if token
+        else httpx.Client(base_url=f"{shared_service.base_url}/api/v1") as anonymous
+    ):
         response = anonymous.request(method, path, json=GOOD if method == "POST" else None)
     assert response.status_code == 401, response.text
     assert response.headers["www-authenticate"] == "Bearer"
@@ -56,8 +63,11 @@ BAD_FIELDS = [
     ({"vehicles": ["udpout:127.0.0.1:70000", "udpout:127.0.0.1:2"]}, "vehicles", "1..65535"),
     ({"policy": "trained-n4"}, "vehicles", "flies N = 4 UAVs, got 2"),
     ({"link": "carrier-pigeon"}, "link", "'kinematic', 'mavlink' or 'mavsdk'"),
-    ({"link": "kinematic", "vehicles": ["udpout:127.0.0.1:1", "udpout:127.0.0.1:2"]},
-     "vehicles", "in-process"),
+    (
+        {"link": "kinematic", "vehicles": ["udpout:127.0.0.1:1", "udpout:127.0.0.1:2"]},
+        "vehicles",
+        "in-process",
+    ),
     ({"slots": 0}, "slots", "greater than or equal to 1"),
     ({"slots": 100001}, "slots", "less than or equal to 100000"),
     ({"slot_period_s": 0}, "slot_period_s", "greater than 0"),
@@ -77,8 +87,11 @@ BAD_FIELDS = [
 ]
 
 
-@pytest.mark.parametrize(("change", "field", "reason"), BAD_FIELDS,
-                         ids=[f"{f}-{i}" for i, (_, f, _) in enumerate(BAD_FIELDS)])
+@pytest.mark.parametrize(
+    ("change", "field", "reason"),
+    BAD_FIELDS,
+    ids=[f"{f}-{i}" for i, (_, f, _) in enumerate(BAD_FIELDS)],
+)
 def test_422_names_the_field_and_the_reason_and_launches_nothing(
     shared_service, change, field, reason
 ):
@@ -107,8 +120,11 @@ def test_policies_list_baselines_and_trained_manifests(shared_service):
 
 def test_unknown_missions_are_404(shared_service):
     with shared_service.client() as client:
-        for method, path in [("GET", "/missions/999"), ("POST", "/missions/999/abort"),
-                             ("GET", "/missions/999/telemetry")]:
+        for method, path in [
+            ("GET", "/missions/999"),
+            ("POST", "/missions/999/abort"),
+            ("GET", "/missions/999/telemetry"),
+        ]:
             assert client.request(method, path).status_code == 404
         assert client.get("/missions", params={"limit": 0}).status_code == 422
         assert client.get("/missions/1/telemetry", params={"after": -1}).status_code == 422
@@ -117,8 +133,13 @@ def test_unknown_missions_are_404(shared_service):
 def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     base = shared_service.base_url
     schema = httpx.get(f"{base}/openapi.json").json()
-    assert {"/api/v1/missions", "/api/v1/missions/{mission_id}", "/api/v1/policies",
-            "/api/v1/missions/{mission_id}/telemetry", "/api/v1/healthz"} <= schema["paths"].keys()
+    assert {
+        "/api/v1/missions",
+        "/api/v1/missions/{mission_id}",
+        "/api/v1/policies",
+        "/api/v1/missions/{mission_id}/telemetry",
+        "/api/v1/healthz",
+    } <= schema["paths"].keys()
     page = httpx.get(f"{base}/docs").text
     assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
     assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
@@ -128,4 +149,5 @@ def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     assert "the best shipped policy for N and the scenario" in request["policy"]["description"]
     dashboard = httpx.get(f"{base}/").text
     assert "app.js" in dashboard and "http" not in dashboard.split("<body>")[1].replace(
-        'href="docs"', "")
+        'href="docs"', ""
+    )

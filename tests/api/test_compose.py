@@ -32,8 +32,14 @@ def compose_command() -> list[str]:
 
 def compose_config(*args: str) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("COMPOSE_", "SWARM_ISAC_"))}
-    done = subprocess.run([*compose_command(), *args, "config", "--format", "json"],
-                          cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [*compose_command(), *args, "config", "--format", "json"],
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
 

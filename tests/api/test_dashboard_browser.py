@@ -14,9 +14,16 @@ from playwright.sync_api import sync_playwright
 from tests.api.live_service import TOKEN
 
 CHROMIUM = os.environ.get("SWARM_ISAC_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 SCREENSHOT_COPY = os.environ.get("SWARM_ISAC_DASHBOARD_SCREENSHOT")  # e.g. docs/dashboard.png
 WAIT_MS = 120_000
 POINTS_JS = "Number(document.querySelector('#chart-pcrb polyline.series')?.dataset.points)"
@@ -52,8 +59,9 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.fill("#start-slots", "80")
             page.fill("#start-time-scale", "8")
             page.click("#start-button")
-            page.wait_for_function("document.querySelectorAll('#view-top circle.uav').length == 2",
-                                   timeout=WAIT_MS)
+            page.wait_for_function(
+                "document.querySelectorAll('#view-top circle.uav').length == 2", timeout=WAIT_MS
+            )
             page.wait_for_function(f"{POINTS_JS} >= 3", timeout=WAIT_MS)
             first_positions, first_points = uav_positions(page), pcrb_points(page)
             page.wait_for_function(f"{POINTS_JS} >= {first_points + 20}", timeout=WAIT_MS)
@@ -70,7 +78,7 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             assert page.locator("#missions tbody tr").count() == 1
             page.click("#abort-button")
             page.wait_for_function(
-                "document.querySelector('#mission-state').textContent == 'aborted'",
-                timeout=WAIT_MS)
+                "document.querySelector('#mission-state').textContent == 'aborted'", timeout=WAIT_MS
+            )
         finally:
             browser.close()

@@ -26,7 +26,10 @@ def test_start_watch_and_finish(service, client):
     assert messages[-1]["type"] == "state" and messages[-1]["final"]
     assert messages[-1]["state"] == "completed", messages[-1]
     assert [m["state"] for m in messages if m["type"] == "state"][:3] == [
-        "preflight", "taking_off", "tracking"] or messages[0]["type"] == "state"
+        "preflight",
+        "taking_off",
+        "tracking",
+    ] or messages[0]["type"] == "state"
     assert all(len(m["record"]["uav_positions"]) == 2 for m in messages if m["type"] == "slot")
 
     done = client.get(f"/missions/{mission['id']}").json()
@@ -36,8 +39,9 @@ def test_start_watch_and_finish(service, client):
     assert len(done["vehicle_states"]) == 2
     assert done["summary"]["slots_flown"] == 30
     assert [t["state"] for t in done["transitions"]][-2:] == ["returning", "completed"]
-    assert len(done["vehicles"]) == 2 and all(v.startswith("udpout:127.0.0.1:")
-                                                for v in done["vehicles"])
+    assert len(done["vehicles"]) == 2 and all(
+        v.startswith("udpout:127.0.0.1:") for v in done["vehicles"]
+    )
 
     page = client.get(f"/missions/{mission['id']}/telemetry", params={"after": 10, "limit": 5})
     assert [r["slot"] for r in page.json()["items"]] == [11, 12, 13, 14, 15]
@@ -57,11 +61,15 @@ def test_start_watch_and_finish(service, client):
     assert 'swarm_isac_missions_stored{state="completed"} 1.0' in metrics
 
 
-def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_so(
-    service, client
-):
-    body = {"vehicles": {"stub": 2}, "link": "kinematic", "scenario": "far-target", "slots": 5,
-            "time_scale": 50, "config": {"power_w": 4.0}}
+def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_so(service, client):
+    body = {
+        "vehicles": {"stub": 2},
+        "link": "kinematic",
+        "scenario": "far-target",
+        "slots": 5,
+        "time_scale": 50,
+        "config": {"power_w": 4.0},
+    }
     response = client.post("/missions", json=body)
     assert response.status_code == 201, response.text
     mission = response.json()
@@ -148,12 +156,14 @@ def test_other_links_fly_stub_missions(service, client, link):
 def test_a_late_subscriber_gets_every_slot_once(service, client):
     """Joining mid-mission: the stored slots first, then the live ones, no gap, no repeat;
     ``after`` skips the older ones."""
-    mission = client.post("/missions", json={**MINIMAL, "link": "kinematic", "slots": 60,
-                                             "time_scale": 10}).json()
+    mission = client.post(
+        "/missions", json={**MINIMAL, "link": "kinematic", "slots": 60, "time_scale": 10}
+    ).json()
     wait_for_mission(client, mission["id"], lambda m: m["slot"] >= 5)
     late = watch(service, mission["id"])
     assert [m["record"]["slot"] for m in late if m["type"] == "slot"] == list(range(1, 61))
     assert late[-1]["final"] and late[-1]["state"] == "completed"
-    tail = [m["record"]["slot"] for m in watch(service, mission["id"], after=50)
-            if m["type"] == "slot"]
+    tail = [
+        m["record"]["slot"] for m in watch(service, mission["id"], after=50) if m["type"] == "slot"
+    ]
     assert tail == list(range(51, 61))

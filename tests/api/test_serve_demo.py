@@ -44,8 +44,9 @@ def test_serve_refuses_a_taken_port_before_starting_anything(tmp_path):
         second = ServiceProcess(tmp_path / "two")
         second.port = first.port
         second.extra_args = ["--demo"]
-        done = subprocess.run(second.command(), env=second.env, capture_output=True, text=True,
-                              timeout=120)
+        done = subprocess.run(
+            second.command(), env=second.env, capture_output=True, text=True, timeout=120
+        )
         assert done.returncode == 2
         assert f"cannot listen on 127.0.0.1:{first.port}" in done.stderr
         assert "Traceback" not in done.stderr

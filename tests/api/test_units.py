@@ -78,16 +78,25 @@ def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp
     """The rules themselves: tests/policies/test_shipped.py; here the service's view."""
     assert best_shipped_policy(tmp_path, 2) == "hover-zf"
     for name, n, scenario, score, violations, zf in [
-        ("good-n2", 2, "paper", 0.05, 0.0, 0.07), ("better-n4", 4, "paper", 0.01, 0.0, 0.07),
-        ("best-n2", 2, "paper", 0.04, 0.0, 0.07), ("loses-n2", 2, "paper", 0.02, 0.0, 0.01),
-        ("violent-n2", 2, "paper", 0.01, 0.02, 0.07), ("far-n2", 2, "far-target", 0.03, 0.0, 0.07),
+        ("good-n2", 2, "paper", 0.05, 0.0, 0.07),
+        ("better-n4", 4, "paper", 0.01, 0.0, 0.07),
+        ("best-n2", 2, "paper", 0.04, 0.0, 0.07),
+        ("loses-n2", 2, "paper", 0.02, 0.0, 0.01),
+        ("violent-n2", 2, "paper", 0.01, 0.02, 0.07),
+        ("far-n2", 2, "far-target", 0.03, 0.0, 0.07),
     ]:
         (tmp_path / name).mkdir()
-        (tmp_path / name / "manifest.json").write_text(json.dumps(
-            {"system_config": {"n_uavs": n, "scenario": scenario},
-             "evaluation": {"policy": {"mean_pcrb_trace": score, "violation_rate": violations},
-                            "baselines": {"hover-zf": {"mean_pcrb_trace": zf,
-                                                       "violation_rate": 0.0}}}}))
+        (tmp_path / name / "manifest.json").write_text(
+            json.dumps(
+                {
+                    "system_config": {"n_uavs": n, "scenario": scenario},
+                    "evaluation": {
+                        "policy": {"mean_pcrb_trace": score, "violation_rate": violations},
+                        "baselines": {"hover-zf": {"mean_pcrb_trace": zf, "violation_rate": 0.0}},
+                    },
+                }
+            )
+        )
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "manifest.json").write_text("{not json")
     assert best_shipped_policy(tmp_path, 2) == "best-n2"  # loses-n2 is lower but loses to zf

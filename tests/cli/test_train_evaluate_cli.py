@@ -80,8 +80,10 @@ def test_evaluate_keeps_a_learned_policys_system_unless_a_scenario_is_given(tmp_
     base = ["evaluate", "--policy", "nqr-n2", "--episodes", "1", "--set", "slots=2", "--no-plots"]
     assert main([*base, "--out", str(tmp_path / "trained")]) == 0
     assert main([*base, "--scenario", "far-target", "--out", str(tmp_path / "far")]) == 0
-    for run, scenario, target in [("trained", "paper", [60.0, 0.0, 60.0]),
-                                  ("far", "far-target", [200.0, 0.0, 80.0])]:
+    for run, scenario, target in [
+        ("trained", "paper", [60.0, 0.0, 60.0]),
+        ("far", "far-target", [200.0, 0.0, 80.0]),
+    ]:
         summary = json.loads((tmp_path / run / "summary.json").read_text())
         config = yaml.safe_load((tmp_path / run / "config.yaml").read_text())
         assert summary["scenario"] == config["scenario"] == scenario

@@ -45,8 +45,7 @@ def test_res_happo_improves_on_its_own_starting_point(tmp_path):
     traces = []
     for episodes in (1, 25):  # one update barely moves the means: the starting point
         out = tmp_path / str(episodes)
-        train(isac_env(cfg, tcfg), tcfg, episodes, seed=0, out=out, system_cfg=cfg,
-              progress=False)
+        train(isac_env(cfg, tcfg), tcfg, episodes, seed=0, out=out, system_cfg=cfg, progress=False)
         policy = load(str(out / "checkpoint.pt"))
         traces.append(rollout(policy, cfg, 4, seed=list(range(10_000, 10_004))).pcrb_trace.mean())
     start, trained = traces

@@ -88,8 +88,17 @@ def _validated(tmp_path, episodes, scores, extra=(), resume=False):
         trace, violations = scores[len(seen) - 1]
         return {"pcrb_trace": trace, "violation_rate": violations, "return": -100 * trace}
 
-    rows = train(isac_env(cfg, tcfg), tcfg, episodes, seed=3, out=tmp_path, resume=resume,
-                 system_cfg=cfg, progress=False, validate=validate)
+    rows = train(
+        isac_env(cfg, tcfg),
+        tcfg,
+        episodes,
+        seed=3,
+        out=tmp_path,
+        resume=resume,
+        system_cfg=cfg,
+        progress=False,
+        validate=validate,
+    )
     return rows, seen
 
 

@@ -11,7 +11,7 @@ import yaml
 from swarm_isac import policies
 from swarm_isac.cli import main
 from swarm_isac.policies import shipped as shipped_module
-from swarm_isac.policies.shipped import SHIPPED_DIR
+from swarm_isac.policies.shipped import SHIPPED_DIR, default_policy
 
 
 def test_kinematic_mission_cli(tmp_path, capsys):
@@ -52,10 +52,12 @@ KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k
              "--slots", "3", "--time-scale", "10000", "--json"]  # fmt: skip
 
 
-def test_without_a_policy_the_mission_flies_hover_zf_on_its_scenario(tmp_path, capsys):
+def test_without_a_policy_the_mission_flies_the_shipped_default_of_its_scenario(tmp_path, capsys):
     assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert (summary["policy"], summary["scenario"]) == ("hover-zf", "far-target")
+    best = default_policy(2, "far-target")
+    assert best == "res-happo-far-target-n2"  # shipped, and it beats every baseline
+    assert (summary["policy"], summary["scenario"]) == (best, "far-target")
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert config["scenario"] == "far-target"
     assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
@@ -67,9 +69,10 @@ def test_without_a_policy_the_mission_flies_the_best_shipped_one(tmp_path, capsy
     winner = shipped / "winner-n2"
     shutil.copytree(SHIPPED_DIR / "nqr-n2", winner)
     manifest = json.loads((winner / "manifest.json").read_text())
-    manifest["evaluation"] = {"policy": {"mean_pcrb_trace": 0.05, "violation_rate": 0.0},
-                              "baselines": {"hover-zf": {"mean_pcrb_trace": 0.07,
-                                                         "violation_rate": 0.00125}}}
+    manifest["evaluation"] = {
+        "policy": {"mean_pcrb_trace": 0.05, "violation_rate": 0.0},
+        "baselines": {"hover-zf": {"mean_pcrb_trace": 0.07, "violation_rate": 0.00125}},
+    }
     (winner / "manifest.json").write_text(json.dumps(manifest))
     monkeypatch.setattr(shipped_module, "SHIPPED_DIR", shipped)
     monkeypatch.setattr(policies, "SHIPPED_DIR", shipped)

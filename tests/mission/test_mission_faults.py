@@ -56,7 +56,7 @@ def test_garbage_and_truncated_frames_do_not_stop_the_ground_station(stub_swarm)
 
 def test_random_datagrams_at_the_ground_station_socket(stub_swarm):
     """Bytes from a stranger straight at the GCS's own UDP port (it listens with udpin)."""
-    swarm = stub_swarm(1, speedup=SCALE)
+    swarm = stub_swarm(1, speedup=SCALE, origin_delay_s=0.0)
     link = MavlinkLink(swarm.connection_strings[0])
     try:
         link.connect(10.0)
@@ -76,8 +76,8 @@ def test_refused_arm_fails_with_the_statustext_reason(stub_swarm):
     faults = [None, Faults(refuse_arm="Battery below minimum arming voltage")]
     swarm = stub_swarm(2, speedup=SCALE, faults=faults)
     rec = Recorder()
-    summary = fly(stub_spec(swarm.connection_strings), rec)
-    assert summary["state"] == "failed"
+    summary = fly(stub_spec(swarm.connection_strings, ready_timeout_s=3.0), rec)
+    assert summary["state"] == "failed"  # its pre-arm checks never pass
     assert "PreArm: Battery below minimum arming voltage" in summary["reason"]
     assert swarm.connection_strings[1] in summary["reason"]
     assert summary["slots_flown"] == 0

@@ -130,8 +130,14 @@ def test_a_shipped_learned_policy_flies_a_mission():
     the simulation's episode closely rather than exactly."""
     from swarm_isac.policies import load
 
-    spec = MissionSpec(policy="c-happo-n2", vehicles=["kinematic"] * 2, link="kinematic",
-                       slots=10, time_scale=1e5, seed=2)
+    spec = MissionSpec(
+        policy="c-happo-n2",
+        vehicles=["kinematic"] * 2,
+        link="kinematic",
+        slots=10,
+        time_scale=1e5,
+        seed=2,
+    )
     summary = MissionRunner(spec).run()
     cfg = build_config({"n_uavs": 2, "slots": 10})
     sim = rollout(load("c-happo-n2", cfg, 2), cfg, episodes=1, seed=2)

@@ -17,8 +17,16 @@ def checkpoint(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     cfg = SystemConfig(slots=5)
     tcfg = build_training_config("nkr", ["hidden_sizes=[16]", "n_envs=2"])
-    train(isac_env(cfg, tcfg), tcfg, 2, 0, out=out, curriculum=isac_curriculum(cfg, tcfg),
-          system_cfg=cfg, progress=False)
+    train(
+        isac_env(cfg, tcfg),
+        tcfg,
+        2,
+        0,
+        out=out,
+        curriculum=isac_curriculum(cfg, tcfg),
+        system_cfg=cfg,
+        progress=False,
+    )
     return out / "checkpoint.pt"
 
 

@@ -14,13 +14,26 @@ ZF = {"mean_pcrb_trace": 0.0716, "violation_rate": 0.00125}  # hover-zf, paper, 
 GA = {"mean_pcrb_trace": 0.0686, "violation_rate": 0.143}  # better trace, breaks gamma_min
 
 
-def ship(root: Path, name: str, trace: float, violations: float, n: int = 2,
-         scenario: str | None = None, baselines: dict | None = None, old: bool = False) -> None:
+def ship(
+    root: Path,
+    name: str,
+    trace: float,
+    violations: float,
+    n: int = 2,
+    scenario: str | None = None,
+    baselines: dict | None = None,
+    old: bool = False,
+) -> None:
     """A manifest as export_policy writes it (old: before scenarios, baselines_same_protocol)."""
-    manifest = {"system_config": {"n_uavs": n},
-                "evaluation": {"policy": {"mean_pcrb_trace": trace, "violation_rate": violations},
-                               "baselines_same_protocol" if old else "baselines":
-                               {"hover-zf": ZF, "ga": GA} if baselines is None else baselines}}
+    manifest = {
+        "system_config": {"n_uavs": n},
+        "evaluation": {
+            "policy": {"mean_pcrb_trace": trace, "violation_rate": violations},
+            "baselines_same_protocol" if old else "baselines": {"hover-zf": ZF, "ga": GA}
+            if baselines is None
+            else baselines,
+        },
+    }
     if not old:
         manifest.update(n_uavs=n, scenario=scenario or "paper")
     (root / name).mkdir(parents=True)
@@ -86,4 +99,3 @@ def test_old_manifests_are_paper_with_n_from_their_system_config(tmp_path):
     assert best_shipped(3, "paper", tmp_path) == "old"
     ship(tmp_path, "old-loser", 0.08, 0.0, n=3, old=True)
     assert best_shipped(3, "paper", tmp_path) == "old"
-

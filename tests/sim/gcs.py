@@ -48,13 +48,13 @@ class Gcs:
                 return msg
         return None
 
-    def send_command(self, cmd: int, *params: float) -> None:
+    def send_command(self, cmd: int, *params: float, confirmation: int = 0) -> None:
         p = [*params, *[0.0] * (7 - len(params))]
-        self.conn.mav.command_long_send(self.sysid, 1, cmd, 0, *p)
+        self.conn.mav.command_long_send(self.sysid, 1, cmd, confirmation, *p)
 
-    def command(self, cmd: int, *params: float, timeout: float = 3.0) -> int | None:
+    def command(self, cmd: int, *params: float, timeout: float = 3.0, confirmation: int = 0):
         """Send a COMMAND_LONG; its COMMAND_ACK result (None: no answer)."""
-        self.send_command(cmd, *params)
+        self.send_command(cmd, *params, confirmation=confirmation)
         ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd, timeout)
         return None if ack is None else ack.result
 

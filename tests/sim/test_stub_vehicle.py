@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
 from sim.transport import Faults
 from swarm_isac.mission.modes import encode_mode
@@ -15,22 +14,6 @@ from tests.sim.gcs import Gcs, mavlink
 GUIDED, STABILIZE, RTL = 4, 0, 6
 ACCEPTED, DENIED = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED
 FAILED, UNSUPPORTED = mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_UNSUPPORTED
-
-
-@pytest.fixture
-def gcs_for(stub_swarm):
-    opened: list[Gcs] = []
-
-    def make(n: int = 1, key: str | None = None, gcs_key: bytes | None = None, **kw) -> Gcs:
-        swarm = stub_swarm(n, signing_key=key, **kw)
-        g = Gcs(swarm.connection_strings[0], key=gcs_key)
-        g.swarm = swarm
-        opened.append(g)
-        return g
-
-    yield make
-    for g in opened:
-        g.close()
 
 
 def airborne(g: Gcs, alt: float = 10.0) -> None:
@@ -63,8 +46,8 @@ def test_heartbeat_origin_and_streams(gcs_for):
 def test_command_ack_results(gcs_for):
     g = gcs_for(faults=Faults(refuse_arm="Throttle below failsafe"))
     assert g.command(mavlink.MAV_CMD_DO_FLIGHTTERMINATION, 1) == UNSUPPORTED
-    assert g.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == DENIED  # disarmed
-    assert g.set_mode(12345) == UNSUPPORTED
+    assert g.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == FAILED  # disarmed
+    assert g.set_mode(12345) == FAILED  # as ArduCopter: "No such mode"
     assert g.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == FAILED
     assert "PreArm: Throttle below failsafe" in g.texts
 
@@ -153,7 +136,7 @@ def test_signing_rejects_unsigned_and_wrongly_signed_commands(gcs_for):
 
 
 def test_dies_mid_flight(stub_swarm):
-    swarm = stub_swarm(1, faults=Faults(die_after_s=0.3))
+    swarm = stub_swarm(1, faults=Faults(die_after_s=0.3), origin_delay_s=0.0)
     g = Gcs(swarm.connection_strings[0])
     try:
         assert g.set_mode(GUIDED) == ACCEPTED

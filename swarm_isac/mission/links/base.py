@@ -50,25 +50,81 @@ class VehicleState:
         return (time.monotonic() if now is None else now) - self.last_heartbeat
 
 
+@dataclass(frozen=True)
+class FlightSpeeds:
+    """How fast a vehicle climbs, lands and returns (m/s, m, s): what the mission's timeouts
+    for the climb, the return and the landing follow. The defaults are ArduCopter's
+    (WPNAV_SPEED_UP, WPNAV_SPEED_DN = LAND_SPEED_HIGH 0, LAND_SPEED, LAND_ALT_LOW,
+    WPNAV_SPEED, RTL_ALT, RTL_LOIT_TIME); ``PX4_SPEEDS`` are PX4's (MPC_Z_VEL_MAX_UP,
+    MPC_Z_VEL_MAX_DN, MPC_LAND_SPEED, MPC_XY_CRUISE, RTL_RETURN_ALT). Each estimate counts
+    every leg at full speed plus ``settle_s`` to speed up, slow down and detect the landing.
+    """
+
+    climb_mps: float = 2.5
+    descent_mps: float = 1.5  # landing, above land_alt_low_m
+    land_mps: float = 0.5  # landing, below land_alt_low_m
+    land_alt_low_m: float = 10.0
+    horizontal_mps: float = 10.0
+    return_altitude_m: float = 15.0
+    return_hover_s: float = 5.0
+    settle_s: float = 2.0
+
+    def climb_s(self, height_m: float) -> float:
+        return max(height_m, 0.0) / self.climb_mps + self.settle_s
+
+    def land_s(self, height_m: float) -> float:
+        h = max(height_m, 0.0)
+        low = min(h, self.land_alt_low_m)
+        return (h - low) / self.descent_mps + low / self.land_mps + self.settle_s
+
+    def return_s(self, height_m: float, distance_m: float) -> float:
+        """RTL from ``height_m`` above home, ``distance_m`` from it, until landed."""
+        top = max(height_m, self.return_altitude_m)
+        return (
+            (top - max(height_m, 0.0)) / self.climb_mps
+            + distance_m / self.horizontal_mps
+            + self.return_hover_s
+            + self.land_s(top)
+            + 2 * self.settle_s
+        )
+
+
+PX4_SPEEDS = FlightSpeeds(3.0, 1.0, 0.7, 10.0, 5.0, 60.0, 0.0)
+
+
 class VehicleLink(Protocol):
-    """connect, preflight, arm, take off, send a position target, read state, hold, return."""
+    """connect, wait until ready, preflight, arm, take off, send a position target, read
+    state, hold, return."""
 
     connection: str
 
     def connect(self, timeout_s: float) -> None:
         """Open the link and wait for the vehicle's first heartbeat."""
 
+    def request_telemetry(self, rate_hz: float, timeout_s: float) -> None:
+        """Ask for the position and status streams at ``rate_hz``."""
+
+    def missing(self) -> list[str]:
+        """What the vehicle still lacks to fly ("EKF origin", "position estimate", "pre-arm
+        checks (REASON)"); empty once it is ready. Non-blocking."""
+
+    def speeds(self, timeout_s: float) -> FlightSpeeds:
+        """The vehicle's climb, landing and return speeds (its parameters where it tells
+        them, else its autopilot family's defaults)."""
+
     def origin(self, timeout_s: float) -> Geodetic:
         """The vehicle's EKF origin (lat deg, lon deg, height m)."""
 
     def preflight(self, rate_hz: float, timeout_s: float) -> None:
-        """Request telemetry at ``rate_hz`` and enter the mode that takes position targets."""
+        """Request telemetry at ``rate_hz`` (unless done) and enter the mode that takes
+        position targets; once ``missing()`` is empty."""
 
     def arm(self, timeout_s: float) -> None:
         """Arm; LinkError carries the pre-arm reason if the vehicle refuses."""
 
     def take_off(self, altitude_m: float, timeout_s: float) -> None:
-        """Start climbing to ``altitude_m`` above the origin (returns once accepted)."""
+        """Start climbing to ``altitude_m`` above the origin (returns once accepted, or once
+        seen climbing when only the answer to a resent copy, judged again, was a refusal)."""
 
     def send_position(self, ned_m: np.ndarray) -> None:
         """Position target (3,) LOCAL_NED m; non-blocking."""

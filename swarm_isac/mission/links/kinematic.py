@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from swarm_isac.mission.frames import Geodetic
-from swarm_isac.mission.links.base import LinkError, VehicleState
+from swarm_isac.mission.links.base import FlightSpeeds, LinkError, VehicleState
 
 
 class KinematicLink:
@@ -28,6 +28,15 @@ class KinematicLink:
 
     def origin(self, timeout_s: float) -> Geodetic:
         return self._origin
+
+    def request_telemetry(self, rate_hz: float, timeout_s: float) -> None:
+        """Nothing to ask: its state is always current."""
+
+    def missing(self) -> list[str]:
+        return []  # ready from the start
+
+    def speeds(self, timeout_s: float) -> FlightSpeeds:
+        return FlightSpeeds()  # it moves instantly; the defaults only bound the waits
 
     def preflight(self, rate_hz: float, timeout_s: float) -> None:
         self._state.mode = "GUIDED"

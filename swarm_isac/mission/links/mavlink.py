@@ -6,7 +6,8 @@ stubs and SITL's ``--out`` ports expect), ``udpin:HOST:PORT``, ``tcp:HOST:PORT``
 serial device ``/dev/ttyUSB0,57600``. MAVLink 2 throughout; with a signing key every
 message sent is signed. Two threads per link: a receiver that keeps ``VehicleState``
 current (it survives any bytes the radio delivers), and a keep-alive that sends the GCS
-heartbeat at 1 Hz, re-asserts a requested hold/return mode until the vehicle reports it,
+heartbeat at 1 Hz, asks for the EKF origin each second until a booting autopilot has one,
+re-asserts a requested hold/return mode until the vehicle reports it,
 and re-sends the last position target at 10 Hz in OFFBOARD (PX4 leaves OFFBOARD when the
 stream stops).
 """
@@ -23,7 +24,20 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402 -- MAVLINK20 must be set before the import
 
 from swarm_isac.mission.frames import Geodetic  # noqa: E402
-from swarm_isac.mission.links.base import LinkError, VehicleState, wait_for  # noqa: E402
+from swarm_isac.mission.links.base import (  # noqa: E402
+    FlightSpeeds,
+    LinkError,
+    VehicleState,
+    wait_for,
+)
+from swarm_isac.mission.links.readiness import (  # noqa: E402
+    SPEED_PARAMS,
+    missing_items,
+    prearm_passing,
+    speeds_from_params,
+    speeds_known,
+)
+from swarm_isac.mission.links.tap import FrameTap  # noqa: E402
 from swarm_isac.mission.modes import (  # noqa: E402
     ROLES,
     Flavour,
@@ -41,6 +55,7 @@ TELEMETRY = (  # message ids streamed at the mission's telemetry rate
 )
 
 
+ORIGIN_MESSAGES = (mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
 FRAME_MARKERS = (bytes([mavlink.PROTOCOL_MARKER_V2]), bytes([mavlink.PROTOCOL_MARKER_V1]))
 
 
@@ -73,14 +88,21 @@ def resync_at_datagrams(conn: mavutil.mavudp) -> None:
 class MavlinkLink:
     """One vehicle over one pymavlink connection."""
 
-    def __init__(self, connection: str, secret: bytes | None = None) -> None:
+    def __init__(
+        self, connection: str, secret: bytes | None = None, tap: FrameTap | None = None
+    ) -> None:
         self.connection = connection
         self._secret = secret
+        self.tap = tap  # flight log and forwarding (links/tap.py), or None
         self._conn = None
         self._state = VehicleState()
         self._lock = threading.Lock()
         self._send_lock = threading.Lock()
-        self._acks: dict[int, int] = {}
+        self._acks: dict[int, list[int]] = {}  # every COMMAND_ACK result since it was sent
+        self._params: dict[str, float] = {}  # PARAM_VALUEs heard
+        self._prearm: bool | None = False  # SYS_STATUS pre-arm bit (None: not reported)
+        self._prearm_text = ""  # the latest "PreArm: ..." STATUSTEXT
+        self._rate_hz: float | None = None  # telemetry rate asked for
         self._origin: Geodetic | None = None
         self._home: Geodetic | None = None
         self.flavour: Flavour = "ardupilot"
@@ -105,6 +127,8 @@ class MavlinkLink:
             resync_at_datagrams(self._conn)
         if self._secret is not None:
             self._conn.setup_signing(self._secret, sign_outgoing=True)
+        if self.tap is not None:
+            self.tap.attach(self._conn.mav)
         self._heartbeat()
         for target in (self._receive, self._keep_alive):
             thread = threading.Thread(target=target, name=f"mavlink {self.connection}", daemon=True)
@@ -121,6 +145,8 @@ class MavlinkLink:
         if self._conn is not None:
             self._conn.close()
             self._conn = None
+        if self.tap is not None:
+            self.tap.close()
 
     def _send(self, method: str, *args) -> None:
         with self._send_lock:
@@ -131,12 +157,15 @@ class MavlinkLink:
         self._send("heartbeat_send", mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
     def _keep_alive(self) -> None:
-        tick, next_heartbeat, next_mode = 0.1, 0.0, 0.0
+        tick, next_heartbeat, next_mode, next_origin = 0.1, 0.0, 0.0, 0.0
         while not self._stop.wait(tick):
             now = time.monotonic()
             if now >= next_heartbeat:
                 self._heartbeat()
                 next_heartbeat = now + 1.0
+            if self._system and self._origin is None and self._home is None and now >= next_origin:
+                self._request_origin()  # a booting autopilot sets it only after a while
+                next_origin = now + 1.0
             wanted = self._wanted_mode
             if wanted and now >= next_mode and self._state.armed and self._state.mode != wanted:
                 self._command(mavlink.MAV_CMD_DO_SET_MODE, *set_mode_params(self.flavour, wanted))
@@ -185,10 +214,16 @@ class MavlinkLink:
             self._home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
         elif kind == "COMMAND_ACK":
             with self._lock:
-                self._acks[msg.command] = msg.result
+                self._acks.setdefault(msg.command, []).append(msg.result)
         elif kind == "STATUSTEXT":
             with self._lock:
                 self._state.status_texts = [*self._state.status_texts[-19:], msg.text]
+            if msg.text.startswith("PreArm:"):
+                self._prearm_text = msg.text
+        elif kind == "SYS_STATUS":  # until the first, pre-arm checks count as failing
+            self._prearm = prearm_passing(msg)
+        elif kind == "PARAM_VALUE":
+            self._params[msg.param_id] = float(msg.param_value)
 
     # commands
     def _command(self, command: int, *params: float, confirmation: int = 0) -> None:
@@ -198,11 +233,20 @@ class MavlinkLink:
     def command(self, command: int, *params: float, timeout_s: float) -> None:
         """COMMAND_LONG, re-sent every 0.5 s until its COMMAND_ACK; LinkError unless ACCEPTED
         (with the STATUSTEXT lines that arrived meanwhile)."""
+        texts_before = len(self._state.status_texts)
+        result, _sends = self._command_result(command, *params, timeout_s=timeout_s)
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            self._refused(command, result, texts_before)
+
+    def _command_result(self, command: int, *params: float, timeout_s: float) -> tuple[int, int]:
+        """Send until the first COMMAND_ACK: (ACCEPTED if any answer so far accepted it, else
+        the first answer's result; copies sent). The vehicle judges each resent copy again
+        (ArduPilot), so a copy of an accepted command may come back refused."""
         name = _name("MAV_CMD", command)
         with self._lock:
             self._acks.pop(command, None)
-            texts_before = len(self._state.status_texts)
         deadline = time.monotonic() + timeout_s
+        sends = 0
         for confirmation in range(256):  # a resend counts up (MAVLink command protocol)
             if command in self._acks:
                 break
@@ -211,23 +255,42 @@ class MavlinkLink:
                     f"{self.connection}: no COMMAND_ACK for {name} within {timeout_s} s"
                 )
             self._command(command, *params, confirmation=confirmation)
+            sends += 1
             wait_for(lambda: command in self._acks, min(0.5, deadline - time.monotonic()))
-        result = self._acks[command]
-        if result != mavlink.MAV_RESULT_ACCEPTED:
-            wait_for(lambda: len(self._state.status_texts) > texts_before, 0.1)
-            with self._lock:
-                texts = self._state.status_texts[texts_before:]
-            why = f": {'; '.join(texts)}" if texts else ""
-            raise LinkError(f"{self.connection}: {name} {_name('MAV_RESULT', result)}{why}")
+        with self._lock:
+            results = list(self._acks[command])
+        accepted = mavlink.MAV_RESULT_ACCEPTED in results
+        return (mavlink.MAV_RESULT_ACCEPTED if accepted else results[0]), sends
+
+    def _refused(self, command: int, result: int, texts_before: int) -> None:
+        """Raise LinkError for a refused command, with the STATUSTEXT lines since it went out."""
+        wait_for(lambda: len(self._state.status_texts) > texts_before, 0.1)
+        with self._lock:
+            texts = self._state.status_texts[texts_before:]
+        why = f": {'; '.join(texts)}" if texts else ""
+        name = _name("MAV_CMD", command)
+        raise LinkError(f"{self.connection}: {name} {_name('MAV_RESULT', result)}{why}")
+
+    def _request_origin(self) -> None:
+        for msg_id in ORIGIN_MESSAGES:
+            self._command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
+
+    def missing(self) -> list[str]:
+        origin = self._origin is not None or self._home is not None
+        position = self._state.position_ned_m is not None
+        return missing_items(origin, position, self._prearm, self._prearm_text)
+
+    def speeds(self, timeout_s: float) -> FlightSpeeds:
+        """Read the speed parameters by name (PARAM_REQUEST_READ); defaults for the unknown."""
+        for name in SPEED_PARAMS[self.flavour]:
+            self._send("param_request_read_send", self._system, 1, name.encode(), -1)
+        wait_for(lambda: speeds_known(self.flavour, self._params), timeout_s)
+        return speeds_from_params(self.flavour, dict(self._params))
 
     def origin(self, timeout_s: float) -> Geodetic:
         deadline = time.monotonic() + timeout_s
         while self._origin is None and time.monotonic() < deadline:  # ask again every 0.5 s
-            for msg_id in (
-                mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
-                mavlink.MAVLINK_MSG_ID_HOME_POSITION,
-            ):
-                self._command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
+            self._request_origin()
             wait_for(lambda: self._origin is not None, min(0.5, deadline - time.monotonic()))
         origin = self._origin or self._home
         if origin is None:
@@ -236,11 +299,16 @@ class MavlinkLink:
             )
         return origin
 
-    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+    def request_telemetry(self, rate_hz: float, timeout_s: float) -> None:
         for msg_id in TELEMETRY:
             self.command(
                 mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate_hz, timeout_s=timeout_s
             )
+        self._rate_hz = rate_hz
+
+    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+        if self._rate_hz != rate_hz:
+            self.request_telemetry(rate_hz, timeout_s)
         if self.flavour == "ardupilot":
             self.set_mode(ROLES["ardupilot"]["track"], timeout_s)
         if not wait_for(lambda: self._state.position_ned_m is not None, timeout_s):
@@ -256,14 +324,33 @@ class MavlinkLink:
 
     def take_off(self, altitude_m: float, timeout_s: float) -> None:
         if self.flavour == "ardupilot":
-            self.command(
-                mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m, timeout_s=timeout_s
-            )
+            self._take_off_guided(altitude_m, timeout_s)
             return
         here = self.state().position_ned_m
         self._setpoint = np.array([here[0], here[1], -altitude_m])
         time.sleep(0.3)  # OFFBOARD is entered only under a setpoint stream
         self.set_mode(ROLES["px4"]["track"], timeout_s)
+
+    def _take_off_guided(self, altitude_m: float, timeout_s: float) -> None:
+        """NAV_TAKEOFF (param7: m above home; ``altitude_m`` is above the EKF origin). When
+        only a resent copy was answered, refused, the first copy may have been accepted (its
+        answer lost): a vehicle seen climbing has taken off."""
+        origin, home = self._origin, self._home
+        above_home = altitude_m + (origin[2] - home[2] if origin and home else 0.0)
+        start = self.state().position_ned_m
+        texts_before = len(self._state.status_texts)
+        take_off = mavlink.MAV_CMD_NAV_TAKEOFF
+        result, sends = self._command_result(take_off, 0, 0, 0, 0, 0, 0, above_home,
+                                             timeout_s=timeout_s)  # fmt: skip
+        if result == mavlink.MAV_RESULT_ACCEPTED:
+            return
+        if sends > 1 and start is not None and wait_for(lambda: self._climbed(start), 1.5):
+            return
+        self._refused(take_off, result, texts_before)
+
+    def _climbed(self, start: np.ndarray, by_m: float = 0.1) -> bool:
+        now = self._state.position_ned_m
+        return now is not None and start[2] - now[2] > by_m
 
     def _send_target(self, ned_m: np.ndarray) -> None:
         n, e, d = (float(v) for v in ned_m)

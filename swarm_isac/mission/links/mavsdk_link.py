@@ -4,7 +4,9 @@
 Connection strings are taken in pymavlink form and translated (``udpout:H:P`` ->
 ``udpout://H:P``, ``udpin:H:P`` -> ``udpin://H:P``, ``tcp:H:P`` -> ``tcpout://H:P``, a serial
 device ``/dev/X,BAUD`` -> ``serial:///dev/X:BAUD``); MAVSDK's own ``scheme://`` form passes
-through. MAVSDK reports no heartbeat times, so the link
+through. With a tap (a flight log or forwarding) the link carries MAVSDK's bytes over
+pymavlink itself (``raw_bridge.py``); a vehicle given as a MAVSDK URL has neither.
+MAVSDK reports no heartbeat times, so the link
 counts the vehicle as heard whenever a position report arrives (streamed at the mission's
 telemetry rate) -- a vehicle that stops talking goes silent the same way.
 """
@@ -23,7 +25,16 @@ from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw
 from mavsdk.plugins.telemetry import Telemetry, TelemetryError
 
 from swarm_isac.mission.frames import Geodetic
-from swarm_isac.mission.links.base import LinkError, VehicleState, wait_for
+from swarm_isac.mission.links.base import (
+    PX4_SPEEDS,
+    FlightSpeeds,
+    LinkError,
+    VehicleState,
+    wait_for,
+)
+from swarm_isac.mission.links.raw_bridge import RawBridge
+from swarm_isac.mission.links.readiness import missing_items
+from swarm_isac.mission.links.tap import FrameTap
 
 LOG = logging.getLogger("mavsdk")
 PY_LEVELS = {
@@ -63,19 +74,24 @@ def mavsdk_url(connection: str) -> str:
 class MavsdkLink:
     """One vehicle through one Mavsdk instance (its own I/O thread)."""
 
-    def __init__(self, connection: str) -> None:
+    def __init__(self, connection: str, tap: FrameTap | None = None) -> None:
         self.connection = connection
+        self.tap = tap  # flight log and forwarding (links/tap.py), or None
+        self._bridge: RawBridge | None = None  # carries the bytes when there is a tap
         self._sdk: Mavsdk | None = None
         self._action: Action | None = None  # with _telemetry and _offboard, once connected
         self._state = VehicleState()
         self._lock = threading.Lock()
+        self._health = None  # Telemetry.Health, once reported
+        self._rate_hz: float | None = None
 
     def connect(self, timeout_s: float) -> None:
         url = mavsdk_url(self.connection)
         config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         self._sdk = Mavsdk(config)
-        result = self._sdk.add_any_connection(url)
-        if result != ConnectionResult.SUCCESS:
+        if self.tap is not None:  # our own transport, so that the tap sees the bytes
+            self._bridge = RawBridge(self._sdk, self.connection, self.tap)
+        elif (result := self._sdk.add_any_connection(url)) != ConnectionResult.SUCCESS:
             raise LinkError(f"{self.connection}: cannot open: {result.name}")
         system = self._sdk.first_autopilot(timeout_s)
         if system is None:
@@ -87,6 +103,7 @@ class MavsdkLink:
         self._telemetry.subscribe_armed(self._on_armed)
         self._telemetry.subscribe_flight_mode(self._on_mode)
         self._telemetry.subscribe_status_text(self._on_text)
+        self._telemetry.subscribe_health(self._on_health)
         with self._lock:
             self._state.last_heartbeat = time.monotonic()
 
@@ -99,10 +116,28 @@ class MavsdkLink:
     def _on_armed(self, armed, _user) -> None:
         with self._lock:
             self._state.armed = bool(armed)
+            self._state.last_heartbeat = time.monotonic()  # heard before it has a position
 
     def _on_mode(self, mode, _user) -> None:
         with self._lock:
             self._state.mode = getattr(mode, "name", str(mode))
+            self._state.last_heartbeat = time.monotonic()
+
+    def _on_health(self, health, _user) -> None:
+        with self._lock:
+            self._health = health
+            self._state.last_heartbeat = time.monotonic()
+
+    def missing(self) -> list[str]:
+        h = self._health
+        origin = h is not None and h.is_home_position_ok  # MAVSDK's view of HOME_POSITION
+        prearm = None if h is None else bool(h.is_armable)
+        texts = [t for t in self._state.status_texts if "PreArm" in t or "Preflight" in t]
+        position = self._state.position_ned_m is not None
+        return missing_items(origin, position, prearm, texts[-1] if texts else "")
+
+    def speeds(self, timeout_s: float) -> FlightSpeeds:
+        return PX4_SPEEDS  # PX4's defaults (MPC_*, RTL_RETURN_ALT)
 
     def _on_text(self, status, _user) -> None:
         with self._lock:
@@ -115,11 +150,16 @@ class MavsdkLink:
             raise LinkError(f"{self.connection}: no GPS_GLOBAL_ORIGIN: {err}") from None
         return float(o.latitude_deg), float(o.longitude_deg), float(o.altitude_m)
 
-    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+    def request_telemetry(self, rate_hz: float, timeout_s: float) -> None:
         try:
             self._telemetry.set_rate_position_velocity_ned(rate_hz)
         except TelemetryError as err:
             raise LinkError(f"{self.connection}: telemetry rate refused: {err}") from None
+        self._rate_hz = rate_hz
+
+    def preflight(self, rate_hz: float, timeout_s: float) -> None:
+        if self._rate_hz != rate_hz:
+            self.request_telemetry(rate_hz, timeout_s)
         if not wait_for(lambda: self._state.position_ned_m is not None, timeout_s):
             raise LinkError(f"{self.connection}: no position report within {timeout_s} s")
 
@@ -159,6 +199,11 @@ class MavsdkLink:
             self._action.return_to_launch_async(lambda *_: None)
 
     def close(self) -> None:
+        if self._bridge is not None:  # no bytes may reach the Mavsdk instance once it is gone
+            self._bridge.close()
+            self._bridge = None
+        if self.tap is not None:
+            self.tap.close()
         if self._sdk is not None:
             self._sdk.destroy()
             self._sdk, self._action = None, None

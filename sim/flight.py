@@ -1,0 +1,127 @@
+"""The stub vehicle's autopilot in flight (a mixin of ``sim.vehicle.StubVehicle``): mode
+changes, the failsafes and automatic disarms, the landing descent, RTL's phases.
+
+ArduPilot flavour, ArduCopter's parameters (``sim.params``): LAND descends at
+LAND_SPEED_HIGH (0: WPNAV_SPEED_DN) above LAND_ALT_LOW and LAND_SPEED below; RTL climbs to
+RTL_ALT (or stays higher), flies home at RTL_SPEED (0: WPNAV_SPEED), hovers RTL_LOIT_TIME,
+then lands; touchdown in LAND or RTL disarms after the land detector's 1 s; armed on the
+ground for DISARM_DELAY s it disarms itself. PX4 flavour: RTL at 15 m with no hover, the
+disarms COM_DISARM_PRFLT and COM_DISARM_LAND. Motion (the land detector, RTL's hover) runs
+on simulated time; the failsafe and auto-disarm timers on the wall clock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sim.motion import MotionLimits
+from swarm_isac.mission.modes import ROLES
+
+PX4_RTL_ALTITUDE_M, LAND_DETECT_S = 15.0, 1.0
+
+
+class FlightModes:
+    """What the modes make the body do; the vehicle's state lives in ``StubVehicle``."""
+
+    def set_mode(self, name: str) -> None:
+        if name == self.mode:
+            return  # asking again for the current mode changes nothing
+        self.mode, self.rtl_phase, self.landed_s = name, "", 0.0
+        self.target_velocity = None
+        role = {v: k for k, v in ROLES[self.flavour].items()}.get(name)
+        if role in ("return", "land") and self.armed and not self.airborne:
+            self._disarm()  # landed already: the land detector disarms
+            self.text("Disarming: landed")
+        elif role == "return":
+            self.rtl_phase = "climb"
+        elif role != "land":
+            self.target = self.body.position_ned_m.copy() if self.airborne else None
+        if name == "OFFBOARD" and self.last_setpoint_msg is not None:  # fly the streamed one
+            self._setpoint(self.last_setpoint_msg)
+
+    def fly(self, dt_s: float, now: float) -> None:
+        b, roles = self.body, ROLES[self.flavour]
+        self._failsafes(now)
+        landing = self.mode == roles["land"] or self.rtl_phase == "land"
+        if self.mode == roles["return"]:
+            self._rtl_target(dt_s)
+        elif self.mode == roles["land"]:
+            self.target = np.array([*b.position_ned_m[:2], 0.0])
+        if not self.armed or (not self.airborne and self.target is None):
+            return
+        b.limits = self._flight_limits(landing)
+        sub = max(1, math.ceil(dt_s / 0.05))
+        for _ in range(sub):
+            b.step(dt_s / sub, self.target, self.target_velocity)
+        self.airborne = not b.on_ground or (self.target is not None and self.target[2] < -0.05)
+        self.flown = self.flown or self.airborne
+        if self.airborne:
+            self.ground_since, self.landed_s = None, 0.0
+        elif self.ground_since is None:
+            self.ground_since = now
+        if not self.airborne and self.mode in (roles["return"], roles["land"]):
+            self.landed_s += dt_s  # the land detector, then (PX4) COM_DISARM_LAND
+            after_land = self.params["COM_DISARM_LAND"] if self.flavour == "px4" else 0.0
+            if self.flavour == "px4" and after_land <= 0:
+                return
+            if self.landed_s >= LAND_DETECT_S + after_land:
+                self.armed, self.armed_at, self.target = False, None, None
+                self.ground_since = None
+                self.text("Disarming: landed")
+
+    def _failsafes(self, now: float) -> None:
+        """GCS heartbeat loss, offboard loss (PX4), auto-disarm on the ground (wall-clock)."""
+        roles = ROLES[self.flavour]
+        gcs_silent = self.last_gcs is not None and now - self.last_gcs > self.gcs_failsafe_s
+        if gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
+            self.text("GCS Failsafe: RTL", mavlink.MAV_SEVERITY_CRITICAL)
+            self.set_mode(roles["return"])
+        if self.mode == "OFFBOARD" and now - self.last_setpoint > self.params["COM_OF_LOSS_T"]:
+            self.text("Offboard lost: Hold", mavlink.MAV_SEVERITY_WARNING)
+            self.set_mode("AUTO.LOITER")
+        if not self.armed or self.airborne or self.ground_since is None:
+            return
+        if self.flavour == "ardupilot":
+            delay = self.params["DISARM_DELAY"]
+        else:  # PX4: only before the first take-off; after a landing COM_DISARM_LAND rules
+            delay = -1.0 if self.flown else self.params["COM_DISARM_PRFLT"]
+        if delay > 0 and now - self.ground_since >= delay:
+            self.armed, self.armed_at, self.target, self.ground_since = False, None, None, None
+
+    def _flight_limits(self, landing: bool) -> MotionLimits:
+        """The speed limits now: the descent of a landing follows LAND_SPEED(_HIGH)."""
+        if self.flavour != "ardupilot":
+            return self.limits
+        p = self.params
+        if self.rtl_phase == "return" and p["RTL_SPEED"] > 0:
+            return dataclasses.replace(self.limits, max_speed_h_mps=p["RTL_SPEED"] / 100)
+        if not landing:
+            return self.limits
+        low = p["LAND_SPEED"] / 100
+        high = max(p["LAND_SPEED_HIGH"] / 100 or self.limits.max_descent_mps, low)
+        above = -self.body.position_ned_m[2] > p["LAND_ALT_LOW"] / 100
+        return dataclasses.replace(self.limits, max_descent_mps=high if above else low)
+
+    def _rtl_target(self, dt_s: float) -> None:
+        p = self.body.position_ned_m
+        ardupilot = self.flavour == "ardupilot"
+        rtl_alt = self.params["RTL_ALT"] / 100 if ardupilot else PX4_RTL_ALTITUDE_M
+        if self.rtl_phase == "climb":
+            self.target = np.array([p[0], p[1], min(p[2], -rtl_alt)])
+            if abs(p[2] - self.target[2]) < 0.01 and abs(self.body.velocity_ned_mps[2]) < 0.05:
+                self.rtl_phase = "return"
+        if self.rtl_phase == "return":
+            self.target = np.array([0.0, 0.0, p[2] if self.target is None else self.target[2]])
+            if math.hypot(p[0], p[1]) < 0.1:
+                self.rtl_phase = "loiter"
+                self.rtl_loiter_s = self.params["RTL_LOIT_TIME"] / 1000 if ardupilot else 0.0
+        if self.rtl_phase == "loiter":
+            self.rtl_loiter_s -= dt_s
+            if self.rtl_loiter_s <= 0:
+                self.rtl_phase = "land"
+        if self.rtl_phase == "land":
+            self.target = np.array([0.0, 0.0, 0.0])
