@@ -24,5 +24,9 @@ observation: None
 reference: approach-zf
 beam_offset_scale: 0.02
 log_power_scale: 1.0
+anneal_lr: True
+eval_every: 10
+eval_episodes: 16
+eval_select: pcrb
 checkpoint_every: 10
 torch_threads: 1
