@@ -1,4 +1,4 @@
-"""HAPPO on a task nobody here wrote: mpe2's simple_spread_v3 with continuous actions,
+"""HAPPO on a task nobody here wrote: mpe2's simple_spread_v4 with continuous actions,
 through ``swarm_isac.marl.adapter.ParallelEnvAdapter``.
 
     python benchmarks/simple_spread.py --episodes 800 --seed 0 [--csv curve.csv]
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 
-from mpe2 import simple_spread_v3
+from mpe2 import simple_spread_v4
 
 from swarm_isac.config import build_training_config
 from swarm_isac.marl.adapter import ParallelEnvAdapter
@@ -40,7 +40,7 @@ def main() -> None:
     args = parser.parse_args()
     tcfg = build_training_config("happo", MPE_HP + args.hp)
     env = ParallelEnvAdapter(
-        lambda: simple_spread_v3.parallel_env(continuous_actions=True, max_cycles=25),
+        lambda: simple_spread_v4.parallel_env(continuous_actions=True, max_cycles=25),
         tcfg.n_envs,
     )
     rows = train(env, tcfg, args.episodes, args.seed, progress=False)

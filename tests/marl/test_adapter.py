@@ -1,18 +1,16 @@
 """The external-env adapter on mpe2's simple_spread (continuous actions)."""
 
 import numpy as np
-import pytest
+from mpe2 import simple_spread_v4
 
 from swarm_isac.config import build_training_config
 from swarm_isac.marl.adapter import ParallelEnvAdapter
 from swarm_isac.marl.trainer import train
 
-simple_spread_v3 = pytest.importorskip("mpe2.simple_spread_v3")
-
 
 def test_adapter_shapes_and_training_runs():
     env = ParallelEnvAdapter(
-        lambda: simple_spread_v3.parallel_env(continuous_actions=True, max_cycles=5), 2
+        lambda: simple_spread_v4.parallel_env(continuous_actions=True, max_cycles=5), 2
     )
     obs, state = env.reset(0)
     assert len(obs) == 3 and obs[0].shape == (2, 18) and state.shape == (2, env.state_dim)
