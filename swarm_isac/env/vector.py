@@ -41,7 +41,7 @@ def decode_actions(
     """Raw per-agent actions [uav_0 (B, 3), .., bs (B, D)] -> (safe waypoints (B, N, 3) m,
     power-normalised beams (B, M, N+1)). Training and the learned policy both decode here."""
     raw_uav = np.stack(actions[:-1], axis=1).astype(float)
-    return decoder.decode(obs, raw_uav, np.asarray(actions[-1], dtype=float), limits)
+    return decoder.decode(obs, raw_uav, actions[-1], limits)
 
 
 def beam_decoder(cfg: SystemConfig, kronecker: bool, qr: bool, rank: int) -> BeamDecoder:

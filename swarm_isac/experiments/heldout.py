@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.rollout import rollout, summarise
 from swarm_isac.marl.trainer import Validator, episode_seed
@@ -52,8 +50,8 @@ def validator(cfg: SystemConfig, episodes: int) -> Validator:
         records = rollout(LearnedPolicy(snapshot, "validation", cfg), cfg, len(seeds), seeds)
         return {
             "pcrb_trace": float(records.pcrb_trace.mean()),
-            "violation_rate": float(np.mean(records.sinr_comm < cfg.gamma_min)),
-            "return": float(records.reward.sum(axis=1).mean()),
+            "violation_rate": records.violation_rate(cfg.gamma_min),
+            "return": records.mean_return,
         }
 
     return score

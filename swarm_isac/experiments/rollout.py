@@ -36,6 +36,15 @@ class EpisodeRecords:
     estimate: np.ndarray
     safety_interventions: int
 
+    def violation_rate(self, gamma_min: float) -> float:
+        """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
+        return float(np.mean(self.sinr_comm < gamma_min))
+
+    @property
+    def mean_return(self) -> float:
+        """Mean over episodes of the episode's sum of eq. Reward."""
+        return float(self.reward.sum(axis=1).mean())
+
 
 def rollout(
     policy: Policy,
@@ -133,8 +142,8 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "mean_pcrb_trace_ci95": [lo, hi],
         "median_pcrb_trace": float(np.median(per_episode)),
         "mean_sq_error": float(np.mean(np.sum((records.estimate - records.truth)[:, 1:] ** 2, -1))),
-        "violation_rate": float(np.mean(records.sinr_comm < cfg.gamma_min)),
-        "mean_return": float(records.reward.sum(axis=1).mean()),
+        "violation_rate": records.violation_rate(cfg.gamma_min),
+        "mean_return": records.mean_return,
         "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),
         "safety_interventions": records.safety_interventions,
     }

@@ -13,9 +13,10 @@ from swarm_isac.policies.checkpoint import load_checkpoint
 SMALL = ["hidden_sizes=[32, 32]", "n_envs=2", "checkpoint_every=2"]
 
 
-def _run(tmp_path, episodes, resume=False, method="c-happo"):
+def _run(tmp_path, episodes, resume=False, method="c-happo", extra=(), validate=None):
+    """A short run on a 6-slot system with ``SMALL`` plus ``extra`` hyper-parameters."""
     cfg = SystemConfig(slots=6)
-    tcfg = build_training_config(method, SMALL)
+    tcfg = build_training_config(method, [*SMALL, *extra])
     return train(
         isac_env(cfg, tcfg),
         tcfg,
@@ -26,6 +27,7 @@ def _run(tmp_path, episodes, resume=False, method="c-happo"):
         curriculum=isac_curriculum(cfg, tcfg),
         system_cfg=cfg,
         progress=False,
+        validate=validate,
     )
 
 
@@ -79,8 +81,6 @@ def test_curriculum_advances_above_r_min_and_stops_at_last():
 def _validated(tmp_path, episodes, scores, extra=(), resume=False):
     """A res-happo run whose validator returns ``scores[k]`` at its k-th call and records the
     snapshots it was given."""
-    cfg = SystemConfig(slots=6)
-    tcfg = build_training_config("res-happo", [*SMALL, "eval_every=2", *extra])
     seen = []
 
     def validate(snapshot):
@@ -88,17 +88,7 @@ def _validated(tmp_path, episodes, scores, extra=(), resume=False):
         trace, violations = scores[len(seen) - 1]
         return {"pcrb_trace": trace, "violation_rate": violations, "return": -100 * trace}
 
-    rows = train(
-        isac_env(cfg, tcfg),
-        tcfg,
-        episodes,
-        seed=3,
-        out=tmp_path,
-        resume=resume,
-        system_cfg=cfg,
-        progress=False,
-        validate=validate,
-    )
+    rows = _run(tmp_path, episodes, resume, "res-happo", ["eval_every=2", *extra], validate)
     return rows, seen
 
 
@@ -127,9 +117,7 @@ def test_resumed_validation_keeps_the_best_so_far(tmp_path):
 
 
 def test_annealed_lr_falls_linearly_to_zero(tmp_path):
-    cfg = SystemConfig(slots=6)
-    tcfg = build_training_config("res-happo", [*SMALL, "anneal_lr=true", "lr=1e-3"])
-    train(isac_env(cfg, tcfg), tcfg, 4, seed=3, out=tmp_path, system_cfg=cfg, progress=False)
+    _run(tmp_path, 4, method="res-happo", extra=["anneal_lr=true", "lr=1e-3"])
     data = load_checkpoint(tmp_path / "checkpoint.pt")
     for opt in [*data["learner"]["actor_opts"], data["learner"]["critic_opt"]]:
         assert opt["param_groups"][0]["lr"] == pytest.approx(1e-3 * (1 - 3 / 4))
