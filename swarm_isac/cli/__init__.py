@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from swarm_isac.cli import (
     config_cmd,
     evaluate_cmd,
+    experiment_cmd,
     mission_cmd,
     replay_cmd,
     serve_cmd,
@@ -30,6 +31,7 @@ COMMANDS = [
     replay_cmd,
     train_cmd,
     evaluate_cmd,
+    experiment_cmd,
     sim_cmd,
     mission_cmd,
     serve_cmd,

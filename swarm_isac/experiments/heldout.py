@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.rollout import rollout, summarise
 from swarm_isac.marl.trainer import Validator, episode_seed
@@ -24,15 +26,30 @@ FIRST_VALIDATION_SEED = 20_000
 BASELINE_NAMES: tuple[str, ...] = ("hover-zf", "hover-mrt", "approach-zf", "ga", "random")
 
 
-def evaluate_heldout(name: str, cfg: SystemConfig, seeds: Sequence[int] = HELDOUT_SEEDS) -> dict:
+def evaluate_heldout(
+    name: str,
+    cfg: SystemConfig,
+    seeds: Sequence[int] = HELDOUT_SEEDS,
+    label: str | None = None,
+    first_episode: bool = False,
+) -> dict:
     """``summarise`` of policy ``name`` (baseline, shipped name or checkpoint) acting in
-    ``cfg`` for one episode per seed; ``seed`` in the summary is the list of seeds and
-    ``per_episode_pcrb_trace`` each episode's mean trace(PCRB), in the seeds' order."""
+    ``cfg`` for one episode per seed; ``seed`` in the summary is the list of seeds,
+    ``per_episode_pcrb_trace`` and ``per_episode_return`` each episode's mean trace(PCRB) and
+    return, in the seeds' order. label: the summary's ``policy`` (default ``name``);
+    first_episode: add ``first_episode``, the first episode's ``truth`` and ``estimate``
+    ((T+1, 6): m, m/s), ``uav_positions`` ((T+1, N, 3) m) and ``pcrb_trace`` ((T,))."""
     policy = load(name, cfg, seeds[0])
     records = rollout(policy, cfg, len(seeds), list(seeds))
-    summary = summarise(records, cfg, name, seeds[0])
+    summary = summarise(records, cfg, label or name, seeds[0])
     summary["seed"] = list(seeds)
     summary["per_episode_pcrb_trace"] = records.pcrb_trace.mean(axis=1).tolist()
+    summary["per_episode_return"] = records.reward.sum(axis=1).tolist()
+    if first_episode:
+        summary["first_episode"] = {  # 6 significant digits: a figure's data, not a result's
+            key: np.vectorize(lambda v: float(f"{v:.6g}"))(getattr(records, key)[0]).tolist()
+            for key in ("truth", "estimate", "uav_positions", "pcrb_trace")
+        }
     return summary
 
 

@@ -1,0 +1,214 @@
+"""The paper's Section V as named experiments: which runs each needs, and what it reports.
+
+Every learned run is the paper-faithful preset (Table CHAPPOParameters, ``config.training``)
+on the paper scenario, N = 2 unless the experiment varies it, 240 episodes, seeds 0..K-1,
+scored after its last episode under the held-out protocol (20 episodes, seeds
+10000..10019, deterministic actions). The model-based baselines, GA and the shipped
+res-happo policy are scored under the same protocol. Runs that two experiments share (main's
+c-happo is rank's r = 2, lambda-c's lambda_c = 5 and ablation's c-happo) are one cached run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from swarm_isac.experiments.backends import Report, run_specs
+from swarm_isac.experiments.reports import REPORTS, write_rows
+from swarm_isac.experiments.runs import DEFAULT_CACHE, RunSpec
+
+EPISODES = 240
+HELDOUT = (("heldout", ()),)
+BEST_LEARNED = "res-happo-paper-n2"
+"""The best learned method of the learning issue, drawn as a reference (shipped policy)."""
+RANKS = (1, 2, 3)
+LAMBDA_C = (0.5, 5.0, 10.0, 20.0)
+ABLATION = ("c-happo", "ncl", "nkr", "nqr", "happo")
+UAV_COUNTS = (2, 4, 6, 8)
+DEFAULT_RESULTS = Path("docs/results")
+MAIN_REFERENCES = ("ga", "random", "hover-mrt", "hover-zf", "approach-zf", BEST_LEARNED)
+
+
+def trained(
+    method: str, seeds: int, sets: tuple[str, ...] = (), hp: tuple[str, ...] = (), evals=HELDOUT
+) -> list[RunSpec]:
+    """One paper-faithful training run of ``method`` per seed 0..seeds-1."""
+    return [
+        RunSpec(method, sets=sets, hp=hp, episodes=EPISODES, seed=s, evals=evals)
+        for s in range(seeds)
+    ]
+
+
+def reference(policy: str, sets: tuple[str, ...] = (), evals=HELDOUT) -> RunSpec:
+    """A policy scored as it is (a baseline, GA, or a shipped policy): no training."""
+    return RunSpec(policy, sets=sets, episodes=0, seed=0, evals=evals)
+
+
+def bs_only(n_uavs: int) -> tuple[str, ...]:
+    """System overrides for sensing without UAV fusion: CI weight 1 on the BS, 0 on each UAV."""
+    return (f"fusion_weights=[1{', 0' * n_uavs}]",)
+
+
+def uav_count_evals(n_uavs: int):
+    return (("heldout", ()), ("bs-only", bs_only(n_uavs)))
+
+
+def _rank_specs(seeds: int) -> list[RunSpec]:
+    return [s for r in RANKS for s in trained("c-happo", seeds, hp=(f"kronecker_rank={r}",))]
+
+
+def _lambda_specs(seeds: int) -> list[RunSpec]:
+    return [s for lc in LAMBDA_C for s in trained("c-happo", seeds, sets=(f"lambda_c={lc}",))]
+
+
+def _main_specs(seeds: int) -> list[RunSpec]:
+    learned = [s for m in ("c-happo", "happo") for s in trained(m, seeds)]
+    return learned + [reference(p) for p in MAIN_REFERENCES]
+
+
+def _tracking_specs(seeds: int) -> list[RunSpec]:
+    return [s for m in ("c-happo", "happo") for s in trained(m, seeds)] + [reference("hover-zf")]
+
+
+def _trajectory_specs(seeds: int) -> list[RunSpec]:
+    return trained("c-happo", seeds) + [reference(BEST_LEARNED)]
+
+
+def _ablation_specs(seeds: int) -> list[RunSpec]:
+    return [s for m in ABLATION for s in trained(m, seeds)] + [reference("hover-zf")]
+
+
+def _uav_count_specs(seeds: int) -> list[RunSpec]:
+    out = []
+    for n in UAV_COUNTS:
+        sets, evals = (f"n_uavs={n}",), uav_count_evals(n)
+        out += trained("c-happo", seeds, sets=sets, evals=evals)
+        out += [reference(p, sets, evals) for p in ("hover-zf", "approach-zf")]
+    return out
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A named experiment: ``specs(seeds)`` lists its runs (``reports.REPORTS[name]`` turns
+    their results into its data, figure and summary)."""
+
+    name: str
+    figure: str
+    description: str
+    default_seeds: int
+    specs: Callable[[int], list[RunSpec]]
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment(
+            "rank",
+            "Fig. KRCurve",
+            "reward curves of C-HAPPO for Kronecker rank r = 1, 2, 3",
+            3,
+            _rank_specs,
+        ),
+        Experiment(
+            "lambda-c",
+            "Figs. RewardCurve_lambda, ViolationCurve_lambda",
+            "reward and violation rate of C-HAPPO for lambda_c in {0.5, 5, 10, 20}",
+            3,
+            _lambda_specs,
+        ),
+        Experiment(
+            "main",
+            "Figs. RewardCurve, PCRBCurve",
+            "reward and trace(PCRB) of C-HAPPO, HAPPO, GA and RANDOM; hover-mrt, hover-zf, "
+            f"approach-zf and {BEST_LEARNED} as references",
+            5,
+            _main_specs,
+        ),
+        Experiment(
+            "tracking",
+            "Fig. 2DTargetFlightCurve",
+            "predicted against true target x, y, z (first held-out episode), C-HAPPO and HAPPO",
+            3,
+            _tracking_specs,
+        ),
+        Experiment(
+            "trajectories",
+            "Fig. 3DFlightCurve",
+            f"3-D flight paths of the UAVs and the target, C-HAPPO and {BEST_LEARNED}",
+            3,
+            _trajectory_specs,
+        ),
+        Experiment(
+            "ablation",
+            "Figs. AblationRewardCurve, AblationPCRBCurve",
+            "C-HAPPO, NCL, NKR, NQR and HAPPO over 240 episodes",
+            5,
+            _ablation_specs,
+        ),
+        Experiment(
+            "uav-count",
+            "Fig. SensingFuseCurve",
+            "trace(PCRB) with and without UAV sensing fusion, N = 2, 4, 6, 8",
+            3,
+            _uav_count_specs,
+        ),
+    )
+}
+
+
+def run_experiment(
+    name: str,
+    seeds: int | None = None,
+    out_root: Path = DEFAULT_RESULTS,
+    report: Report | None = None,
+    **backend,
+) -> Path:
+    """Run (what the cache lacks of) experiment ``name`` with ``seeds`` seeds per
+    configuration (default: the experiment's), then write OUT_ROOT/NAME/ (data CSV, figure
+    PNG, summary.md, runs.csv: each run's cache key and held-out scores). ``backend``:
+    ``backends.run_specs``' jobs, backend, cache, work, ray_address. Returns the folder."""
+    experiment = EXPERIMENTS[name]
+    k = experiment.default_seeds if seeds is None else seeds
+    results = run_specs(experiment.specs(k), report=report, **backend)
+    out = out_root / name
+    out.mkdir(parents=True, exist_ok=True)
+    body = REPORTS[name](results, out)
+    trained = [r for r in results if r.spec.trains]
+    train_s = sum(r.metrics[-1]["wall_s"] for r in trained)
+    runs = [
+        {
+            "key": r.key,
+            "method": r.spec.method,
+            "scenario": r.spec.scenario,
+            "sets": " ".join(r.spec.sets),
+            "hp": " ".join(r.spec.hp),
+            "seed": r.spec.seed,
+            "episodes": r.spec.episodes if r.spec.trains else 0,
+            **{
+                f"{e}_{m}": r.evals[e][m]
+                for e, _ in r.spec.evals
+                for m in ("mean_pcrb_trace", "violation_rate", "mean_return")
+            },
+        }
+        for r in results
+    ]
+    write_rows(out / "runs.csv", runs)
+    header = [
+        f"# Experiment `{name}`: {experiment.description}",
+        "",
+        f"The paper's {experiment.figure}. Regenerate: `swarm-isac experiment {name} "
+        f"--seeds {k}` (cached runs are read from `{backend.get('cache', DEFAULT_CACHE)}`, "
+        "the rest trained). Paper-faithful presets (Table CHAPPOParameters), paper scenario, "
+        f"{EPISODES} training episodes per run, seeds 0..{k - 1}; scored on the held-out "
+        "protocol (20 episodes, seeds 10000..10019, deterministic actions, last checkpoint). "
+        "Curves: mean over seeds of a trailing 10-episode mean, 95 % Student-t band over "
+        "seeds. Intervals of learned methods: 95 % Student t over the per-seed means; of "
+        "policies without training: 95 % BCa bootstrap over the 20 episodes.",
+        "",
+        f"{len(results)} runs ({len(trained)} trained; their training wall time adds up to "
+        f"{train_s / 60:.1f} min, measured with two runs sharing the 2 cores).",
+        "",
+    ]
+    (out / "summary.md").write_text("\n".join(header) + body + "\n")
+    return out
