@@ -19,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "experiment",
         run,
         help="reproduce a figure of the paper's Section V over seeds (rank, lambda-c, main, "
-        "tracking, trajectories, ablation, uav-count, or all)",
+        "tracking, trajectories, ablation, uav-count, alternatives, or all)",
         description="Run a named experiment of the paper's Section V and write "
         "OUT/NAME/: its data (CSV), figure (PNG), summary.md and runs.csv. Every run "
         "(training plus held-out evaluation) is cached under --cache by the hash of its "

@@ -75,6 +75,17 @@ def _trajectory_specs(seeds: int) -> list[RunSpec]:
     return trained("c-happo", seeds) + [reference(BEST_LEARNED)]
 
 
+ALTERNATIVE_LR = ("lr=3e-4",)
+M0_SCALES = (0.01, 100.0)
+SHIPPED_PAPER_METHODS = ("c-happo-n2", "nqr-n2")
+
+
+def _alternative_specs(seeds: int) -> list[RunSpec]:
+    learned = [s for m in ("c-happo", "happo") for s in trained(m, seeds, hp=ALTERNATIVE_LR)]
+    m0 = [reference("hover-zf", (f"m0_scale={x}",)) for x in M0_SCALES]
+    return learned + m0 + [reference(p) for p in (*SHIPPED_PAPER_METHODS, "hover-zf")]
+
+
 def _ablation_specs(seeds: int) -> list[RunSpec]:
     return [s for m in ABLATION for s in trained(m, seeds)] + [reference("hover-zf")]
 
@@ -153,6 +164,15 @@ EXPERIMENTS: dict[str, Experiment] = {
             3,
             _uav_count_specs,
         ),
+        Experiment(
+            "alternatives",
+            "(REPRODUCTION.md)",
+            "the settings behind the differences from the paper: C-HAPPO and HAPPO at "
+            "lr 3e-4, hover-zf at M_0 = 0.01 I and 100 I, the shipped 720-episode c-happo-n2 "
+            "and nqr-n2",
+            3,
+            _alternative_specs,
+        ),
     )
 }
 
@@ -203,11 +223,12 @@ def run_experiment(
         f"{EPISODES} training episodes per run, seeds 0..{k - 1}; scored on the held-out "
         "protocol (20 episodes, seeds 10000..10019, deterministic actions, last checkpoint). "
         "Curves: mean over seeds of a trailing 10-episode mean, 95 % Student-t band over "
-        "seeds. Intervals of learned methods: 95 % Student t over the per-seed means; of "
-        "policies without training: 95 % BCa bootstrap over the 20 episodes.",
+        "seeds. Intervals of learned methods: 95 % Student t over the per-seed means (clipped at "
+        "0); of policies without training: 95 % BCa bootstrap over the 20 episodes.",
         "",
         f"{len(results)} runs ({len(trained)} trained; their training wall time adds up to "
         f"{train_s / 60:.1f} min, measured with two runs sharing the 2 cores).",
+        "",
         "",
     ]
     (out / "summary.md").write_text("\n".join(header) + body + "\n")

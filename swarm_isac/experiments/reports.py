@@ -3,7 +3,8 @@
 Learning curves are the mean over seeds with a 95 % band (Student t over seeds) of each run's
 training metric, smoothed by a trailing mean over ``SMOOTH`` episodes. Final scores are each
 run's held-out evaluation (20 episodes, seeds 10000..10019); a learned method's score is the
-mean over its seeds, with a 95 % Student-t interval over the per-seed means; a policy that
+mean over its seeds, with a 95 % Student-t interval over the per-seed means (its lower end
+clipped at 0); a policy that
 needs no training is one run, with the 95 % BCa bootstrap interval over its 20 episodes.
 """
 
@@ -54,12 +55,22 @@ def curves(results: Sequence[RunResult], column: str) -> tuple[np.ndarray, np.nd
     return np.arange(1, length + 1), np.stack([trailing_mean(v) for v in values])
 
 
-def convergence_episode(smoothed: np.ndarray, tail: int = 20) -> int:
-    """First episode (1-based) after which ``smoothed`` (E,) stays above the final level minus
-    ``CONVERGED`` of its magnitude; the final level is the mean of the last ``tail``."""
+def convergence_episode(smoothed: np.ndarray, tail: int = 20) -> int | None:
+    """First episode (1-based) from which ``smoothed`` (E,) stays within ``CONVERGED`` of the
+    final level's magnitude (the mean of the last ``tail``), or None when that happens only
+    inside those last ``tail`` episodes (no settled level within the run)."""
     final = float(smoothed[-tail:].mean())
-    below = np.nonzero(smoothed < final - CONVERGED * abs(final))[0]
-    return 1 if below.size == 0 else int(below[-1]) + 2
+    outside = np.nonzero(np.abs(smoothed - final) > CONVERGED * abs(final))[0]
+    episode = 1 if outside.size == 0 else int(outside[-1]) + 2
+    return None if episode > smoothed.size - tail else episode
+
+
+def curve_band(smoothed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds of smoothed curves (S, E) with the 95 % Student-t band, clipped to the
+    seeds' own range at each episode (a heavy-tailed metric's t band otherwise reaches
+    values no run can take: positive returns, negative traces)."""
+    mean, lo, hi = t_band(smoothed)
+    return mean, np.maximum(lo, smoothed.min(axis=0)), np.minimum(hi, smoothed.max(axis=0))
 
 
 def score(results: Sequence[RunResult], name: str = "heldout") -> dict[str, float | list]:
@@ -71,6 +82,7 @@ def score(results: Sequence[RunResult], name: str = "heldout") -> dict[str, floa
         lo, hi = evals[0]["mean_pcrb_trace_ci95"]
     else:
         _, lo, hi = (float(x[0]) for x in t_band(traces[:, None]))
+        lo = max(lo, 0.0)  # a mean of positive values; Student t knows no such bound
     return {
         "mean_pcrb_trace": float(traces.mean()),
         "ci_low": float(lo),
@@ -108,6 +120,10 @@ def setting(name: str) -> Callable[[RunResult], str]:
     return key
 
 
+def _episode(episode: int | None) -> str:
+    return "none" if episode is None else str(episode)
+
+
 def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
@@ -138,13 +154,21 @@ def write_rows(path: Path, rows: list[dict]) -> None:
         writer.writerows(rows)
 
 
+def write_scores(path: Path, rows: Sequence[tuple[str, dict]]) -> None:
+    """``score`` dicts by configuration label, one CSV row each (per-seed values left out)."""
+    write_rows(
+        path,
+        [{"configuration": k, **{a: b for a, b in s.items() if a != "per_seed"}} for k, s in rows],
+    )
+
+
 def curve_rows(groups: dict[str, list[RunResult]], columns: Sequence[str]) -> list[dict]:
     """Long-format learning-curve data: one row per configuration, column and episode."""
     rows = []
     for label, runs in groups.items():
         for column in columns:
             episodes, smoothed = curves(runs, column)
-            mean, lo, hi = t_band(smoothed)
+            mean, lo, hi = curve_band(smoothed)
             raw = np.array([[row[column] for row in r.metrics[: episodes.size]] for r in runs])
             for i, ep in enumerate(episodes):
                 rows.append(
@@ -171,15 +195,22 @@ def plot_curves(
 ) -> None:
     """Mean over seeds of each group's smoothed ``column`` with its 95 % band; references:
     label -> held-out value, drawn as horizontal lines."""
+    top = -np.inf
     for label, runs in groups.items():
         episodes, smoothed = curves(runs, column)
-        mean, lo, hi = t_band(smoothed)
+        mean, lo, hi = curve_band(smoothed)
         (line,) = ax.plot(episodes, mean, lw=1.6, label=f"{label} ({len(runs)} seeds)")
         ax.fill_between(episodes, lo, hi, color=line.get_color(), alpha=0.2)
+        top = max(top, float(hi.max()))
     for i, (label, value) in enumerate((references or {}).items()):
         ax.axhline(value, color=f"C{(i + len(groups)) % 10}", ls="--", lw=1.2, label=label)
-    if log:
-        ax.set_yscale("symlog" if column == "return" else "log")
+        top = max(top, value)
+    if log and column == "return":
+        ax.set_yscale("symlog")
+        if top < 0:  # returns are negative: no empty decades above the highest curve
+            ax.set_ylim(top=top / 2)
+    elif log:
+        ax.set_yscale("log")
     ax.set_xlabel("training episode")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
@@ -302,24 +333,23 @@ def report_main(results: list[RunResult], out: Path) -> str:
         out / "main.png",
     )
     rows = [(k, score(v)) for k, v in groups.items()] + list(refs.items())
-    write_rows(
-        out / "scores.csv",
-        [{"configuration": k, **{a: b for a, b in s.items() if a != "per_seed"}} for k, s in rows],
-    )
+    write_scores(out / "scores.csv", rows)
     conv = []
     for k, v in groups.items():
-        episodes, smoothed = curves(v, "return")
-        per_seed = [convergence_episode(s) for s in smoothed]
+        _, smoothed = curves(v, "return")
+        per_seed = [convergence_episode(c) for c in smoothed]
         conv.append(
-            f"{k}: {convergence_episode(t_band(smoothed)[0])} (mean curve; per seed "
-            f"{', '.join(map(str, per_seed))})"
+            f"{k}: {_episode(convergence_episode(curve_band(smoothed)[0]))} (mean curve; per "
+            f"seed {', '.join(_episode(e) for e in per_seed)})"
         )
     return "\n\n".join(
         [
             score_table(rows, PAPER_MAIN),
-            "Convergence episode (first episode after which the smoothed training return stays "
-            f"within {CONVERGED:.0%} of its final level; the paper: c-happo about 50, happo about "
-            "90): " + "; ".join(conv) + ".",
+            "Convergence episode (first episode from which the smoothed training return stays "
+            f"within {CONVERGED:.0%} of its final level, the mean of the last 20 episodes; none: "
+            "it does not settle before them; the paper: c-happo about 50, happo about 90): "
+            + "; ".join(conv)
+            + ".",
             "GA, RANDOM and the model-based references need no training: they are drawn as "
             "horizontal lines at their held-out values. " + LEVEL_NOTE,
         ]
@@ -508,6 +538,20 @@ def report_uav_count(results: list[RunResult], out: Path) -> str:
     )
 
 
+def report_alternatives(results: list[RunResult], out: Path) -> str:
+    groups = group(results, lambda r: " ".join([r.spec.method, *r.spec.sets, *r.spec.hp]))
+    trained = {k: v for k, v in groups.items() if v[0].spec.trains}
+    write_rows(out / "curves.csv", curve_rows(trained, ["return", "pcrb_trace"]))
+    plot_panels(
+        trained,
+        [return_panel("lr 3e-4: training return"), pcrb_panel("lr 3e-4: training trace(PCRB)")],
+        out / "alternatives.png",
+    )
+    rows = [(k, score(v)) for k, v in groups.items()]
+    write_scores(out / "scores.csv", rows)
+    return score_table(rows) + "\n\n" + LEVEL_NOTE
+
+
 REPORTS: dict[str, Callable[[list[RunResult], Path], str]] = {
     "rank": report_rank,
     "lambda-c": report_lambda_c,
@@ -516,4 +560,5 @@ REPORTS: dict[str, Callable[[list[RunResult], Path], str]] = {
     "trajectories": report_trajectories,
     "ablation": report_ablation,
     "uav-count": report_uav_count,
+    "alternatives": report_alternatives,
 }

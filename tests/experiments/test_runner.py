@@ -60,6 +60,13 @@ def test_runner_trains_nothing_that_is_cached(tmp_path, monkeypatch):
     assert load_cached(tiny(0), cache) is None
     redone = run_specs([tiny(0)], cache=cache, work=work)[0]
     assert trainings == [0, 1] and redone.comparable() == first[0].comparable()
+    # two specs of one key are one run, evaluated as both ask
+    fused = dataclasses.replace(tiny(0), evals=(("bs-only", ("fusion_weights=[1, 0, 0]",)),))
+    both = run_specs([tiny(0), fused], cache=cache, work=work)
+    assert trainings == [0, 1] and set(both[1].evals) == {"heldout", "bs-only"}
+    assert (
+        both[1].evals["bs-only"]["mean_pcrb_trace"] != both[1].evals["heldout"]["mean_pcrb_trace"]
+    )
 
 
 def test_local_pool_and_ray_give_identical_results(tmp_path):
@@ -161,5 +168,9 @@ def test_bad_names_and_counts_exit_2_with_one_line(args, message):
 def test_curve_helpers():
     np.testing.assert_allclose(trailing_mean(np.array([1.0, 3, 5, 7]), 2), [1, 2, 4, 6])
     curve = np.concatenate([np.linspace(-100, -10, 30), np.full(40, -10.0)])
-    assert convergence_episode(curve) == 30  # -11 at index 28 is the last one below -11
+    assert convergence_episode(curve) == 30  # -13.1 at index 28 is the last one below -11
     assert convergence_episode(np.full(50, -5.0)) == 1
+    crash = np.concatenate([np.full(60, -10.0), np.full(20, -1000.0)])
+    assert convergence_episode(crash) is None  # settles only inside the final 20
+    spikes = np.concatenate([np.full(50, -10.0), [-50.0], np.full(30, -10.0)])
+    assert convergence_episode(spikes) == 52
