@@ -499,41 +499,45 @@ def report_uav_count(results: list[RunResult], out: Path) -> str:
             )
             table.append((f"{method}, N = {n}, {shown}", s))
     write_rows(out / "uav-count.csv", rows)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for i, method in enumerate(dict.fromkeys(r["method"] for r in rows)):
-        for shown, style in (("fusion", "-o"), ("no UAV fusion", "--s")):
-            sel = [r for r in rows if r["method"] == method and r["sensing"] == shown]
-            n = np.array([r["n_uavs"] for r in sel])
-            y = np.array([r["mean_pcrb_trace"] for r in sel])
-            err = np.array(
-                [
-                    [r["mean_pcrb_trace"] - r["ci_low"] for r in sel],
-                    [r["ci_high"] - r["mean_pcrb_trace"] for r in sel],
-                ]
-            )
-            ax.errorbar(
-                n,
-                y,
-                yerr=np.maximum(err, 0),
-                fmt=style,
-                color=f"C{i}",
-                capsize=3,
-                label=f"{method}, {shown}",
-            )
-    ax.set_yscale("log")
-    ax.set_xlabel("number of UAVs N")
-    ax.set_ylabel("held-out mean trace(PCRB)")
-    ax.set_title("Fig. SensingFuseCurve")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    untrained = {r.spec.method for r in results if not r.spec.trains}
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    panels = (
+        (axes[0], methods, "log", "Fig. SensingFuseCurve: every method"),
+        (axes[1], [m for m in methods if m in untrained], "linear", "model-based only"),
+    )
+    for ax, shown_methods, scale, title in panels:
+        for method in shown_methods:
+            color = f"C{methods.index(method)}"
+            for shown, style in (("fusion", "-o"), ("no UAV fusion", "--s")):
+                sel = [r for r in rows if r["method"] == method and r["sensing"] == shown]
+                y = np.array([r["mean_pcrb_trace"] for r in sel])
+                err = np.array([y - [r["ci_low"] for r in sel], [r["ci_high"] for r in sel] - y])
+                ax.errorbar(
+                    [r["n_uavs"] for r in sel],
+                    y,
+                    yerr=np.maximum(err, 0),
+                    fmt=style,
+                    color=color,
+                    capsize=3,
+                    label=f"{method}, {shown}",
+                )
+        ax.set_yscale(scale)
+        ax.set_xlabel("number of UAVs N")
+        ax.set_ylabel("held-out mean trace(PCRB)")
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
     save(fig, out / "uav-count.png")
     return "\n\n".join(
         [
             score_table(table),
-            "'no UAV fusion' flies the same policy (trained with fusion) and scores it with the "
-            "BS's CRB alone (CI weight 1 on the BS, 0 on each UAV), so the difference is what the "
-            "UAVs' echoes add along the same trajectories and beams. The paper: 2.5 with against "
-            "9.0 without at N = 8.",
+            "'no UAV fusion' scores with the BS's CRB alone (CI weight 1 on the BS, 0 on each "
+            "UAV). c-happo flies the same policy (trained with fusion), so the difference is "
+            "what the UAVs' echoes add along the same trajectories and beams. The model-based "
+            "policies plan for the configuration they are scored in (without fusion approach-zf "
+            "has no reason to approach and flies as hover-zf). The paper: 2.5 with against 9.0 "
+            "without at N = 8.",
         ]
     )
 
