@@ -90,6 +90,7 @@ def score(results: Sequence[RunResult], name: str = "heldout") -> dict[str, floa
         "violation_rate": float(np.mean([e["violation_rate"] for e in evals])),
         "mean_return": float(np.mean([e["mean_return"] for e in evals])),
         "seeds": len(evals),
+        "median_of_seeds": float(np.median(traces)),
         "per_seed": [float(t) for t in traces],
     }
 
@@ -130,15 +131,19 @@ def _fmt(x: float) -> str:
 
 def score_table(rows: Sequence[tuple[str, dict]], paper: dict[str, str] | None = None) -> str:
     """Markdown table of ``score`` dicts; ``paper``: the paper's number per row label."""
-    head = "| configuration | mean trace(PCRB) [95 % CI] | per seed | violations | mean return |"
-    sep = "|---|---|---|---|---|"
+    head = (
+        "| configuration | mean trace(PCRB) [95 % CI] | median of seeds | per seed | violations "
+        "| mean return |"
+    )
+    sep = "|---|---|---|---|---|---|"
     if paper is not None:
         head, sep = head + " paper |", sep + "---|"
     lines = [head, sep]
     for label, s in rows:
         line = (
             f"| {label} | {_fmt(s['mean_pcrb_trace'])} [{_fmt(s['ci_low'])}, "
-            f"{_fmt(s['ci_high'])}] | {', '.join(_fmt(t) for t in s['per_seed'])} | "
+            f"{_fmt(s['ci_high'])}] | {_fmt(s['median_of_seeds'])} | "
+            f"{', '.join(_fmt(t) for t in s['per_seed'])} | "
             f"{s['violation_rate']:.2%} | {_fmt(s['mean_return'])} |"
         )
         if paper is not None:
@@ -467,12 +472,15 @@ def report_ablation(results: list[RunResult], out: Path) -> str:
     )
     rows = [(k, score(v)) for k, v in groups.items()]
     order = sorted(rows, key=lambda kv: kv[1]["mean_pcrb_trace"])
+    by_median = sorted(rows, key=lambda kv: kv[1]["median_of_seeds"])
     finals = _final_returns(groups)
     return "\n\n".join(
         [
             score_table(rows + list(refs.items()), PAPER_ABLATION),
             "Ordering by held-out trace(PCRB), best first: "
             + " < ".join(k for k, _ in order)
+            + "; by the median of the seeds: "
+            + " < ".join(k for k, _ in by_median)
             + ". The paper: c-happo best, ncl / nkr / nqr between, happo worst.",
             "Training return over episodes 221-240 (mean over seeds): "
             + ", ".join(f"{k}: {_fmt(v)}" for k, v in finals.items())
