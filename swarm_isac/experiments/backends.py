@@ -108,8 +108,9 @@ def _run_ray(specs, jobs, cache, work, ray_address):
         kwargs = {"address": address} if address else {"num_cpus": jobs}
         try:
             ray.init(**kwargs, include_dashboard=False, log_to_driver=False)
-        except ConnectionError as err:
-            raise BackendError(f"backend ray: cannot connect to {address}: {err}") from None
+        except Exception as err:  # Ray raises ConnectionError, RuntimeError, TimeoutError...
+            where = address or "a local instance"
+            raise BackendError(f"backend ray: cannot start on {where}: {err}") from None
     try:
         task = ray.remote(num_cpus=1)(execute)
         refs = [task.remote(spec, cache.resolve(), work.resolve()) for spec in specs]

@@ -76,12 +76,15 @@ def _trajectory_specs(seeds: int) -> list[RunSpec]:
 
 
 ALTERNATIVE_LR = ("lr=3e-4",)
+ALTERNATIVE_R_MIN = ("curriculum_r_min=-5000",)
+"""At lambda_c = 5 the level-0 returns lie near -4500, below R_min = -800: never advances."""
 M0_SCALES = (0.01, 100.0)
 SHIPPED_PAPER_METHODS = ("c-happo-n2", "nqr-n2")
 
 
 def _alternative_specs(seeds: int) -> list[RunSpec]:
     learned = [s for m in ("c-happo", "happo") for s in trained(m, seeds, hp=ALTERNATIVE_LR)]
+    learned += trained("c-happo", seeds, hp=ALTERNATIVE_R_MIN)
     m0 = [reference("hover-zf", (f"m0_scale={x}",)) for x in M0_SCALES]
     return learned + m0 + [reference(p) for p in (*SHIPPED_PAPER_METHODS, "hover-zf")]
 
@@ -168,8 +171,8 @@ EXPERIMENTS: dict[str, Experiment] = {
             "alternatives",
             "(REPRODUCTION.md)",
             "the settings behind the differences from the paper: C-HAPPO and HAPPO at "
-            "lr 3e-4, hover-zf at M_0 = 0.01 I and 100 I, the shipped 720-episode c-happo-n2 "
-            "and nqr-n2",
+            "lr 3e-4, C-HAPPO with R_min = -5000, hover-zf at M_0 = 0.01 I and 100 I, the "
+            "shipped 720-episode c-happo-n2 and nqr-n2",
             3,
             _alternative_specs,
         ),

@@ -556,7 +556,7 @@ def report_alternatives(results: list[RunResult], out: Path) -> str:
     write_rows(out / "curves.csv", curve_rows(trained, ["return", "pcrb_trace"]))
     plot_panels(
         trained,
-        [return_panel("lr 3e-4: training return"), pcrb_panel("lr 3e-4: training trace(PCRB)")],
+        [return_panel("alternatives: training return"), pcrb_panel("alternatives: trace(PCRB)")],
         out / "alternatives.png",
     )
     rows = [(k, score(v)) for k, v in groups.items()]
