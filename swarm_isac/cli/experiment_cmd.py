@@ -110,5 +110,5 @@ def run(args: argparse.Namespace) -> int:
     for name in names:  # every run is cached now: the reports only read
         e = EXPERIMENTS[name]
         out = run_experiment(name, seeds, args.out, **backend)
-        print(f"{name} ({e.figure}): wrote {out}/summary.md")
+        print(f"{name}{f' ({e.figure})' if e.figure else ''}: wrote {out}/summary.md")
     return 0

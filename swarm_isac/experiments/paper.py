@@ -98,13 +98,16 @@ def _uav_count_specs(seeds: int) -> list[RunSpec]:
     for n in UAV_COUNTS:
         sets, evals = (f"n_uavs={n}",), uav_count_evals(n)
         out += trained("c-happo", seeds, sets=sets, evals=evals)
+        # the paper's no-fusion strategy as a strategy: c-happo trained without UAV fusion
+        out += trained("c-happo", seeds, sets=sets + bs_only(n), evals=(("bs-only", ()),))
         out += [reference(p, sets, evals) for p in ("hover-zf", "approach-zf")]
     return out
 
 
 @dataclass(frozen=True)
 class Experiment:
-    """A named experiment: ``specs(seeds)`` lists its runs (``reports.REPORTS[name]`` turns
+    """A named experiment (``figure``: the paper's figure it redraws, empty for none):
+    ``specs(seeds)`` lists its runs (``reports.REPORTS[name]`` turns
     their results into its data, figure and summary)."""
 
     name: str
@@ -169,7 +172,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         ),
         Experiment(
             "alternatives",
-            "(REPRODUCTION.md)",
+            "",
             "the settings behind the differences from the paper: C-HAPPO and HAPPO at "
             "lr 3e-4, C-HAPPO with R_min = -5000, hover-zf at M_0 = 0.01 I and 100 I, the "
             "shipped 720-episode c-happo-n2 and nqr-n2",
@@ -220,7 +223,13 @@ def run_experiment(
     header = [
         f"# Experiment `{name}`: {experiment.description}",
         "",
-        f"The paper's {experiment.figure}. Regenerate: `swarm-isac experiment {name} "
+        (
+            f"The paper's {experiment.figure}."
+            if experiment.figure
+            else "Beyond the paper's "
+            "figures: the settings behind docs/REPRODUCTION.md, 'Why the numbers differ'."
+        )
+        + f" Regenerate: `swarm-isac experiment {name} "
         f"--seeds {k}` (cached runs are read from `{backend.get('cache', DEFAULT_CACHE)}`, "
         "the rest trained). Paper-faithful presets (Table CHAPPOParameters), paper scenario, "
         f"{EPISODES} training episodes per run, seeds 0..{k - 1}; scored on the held-out "

@@ -491,21 +491,27 @@ def report_ablation(results: list[RunResult], out: Path) -> str:
 
 
 def report_uav_count(results: list[RunResult], out: Path) -> str:
-    groups = group(results, lambda r: f"{r.spec.method}|{setting('n_uavs')(r)}")
+    def method(r: RunResult) -> str:  # c-happo trained without fusion is its own strategy
+        fused = setting("fusion_weights")(r) == "default"
+        return r.spec.method if fused else f"{r.spec.method} trained without fusion"
+
+    groups = group(results, lambda r: f"{method(r)}|{setting('n_uavs')(r)}")
     rows, table = [], []
     for label, runs in groups.items():
-        method, n = label.split("|")
+        name_of, n = label.split("|")
         for name, shown in (("heldout", "fusion"), ("bs-only", "no UAV fusion")):
+            if name not in runs[0].evals:
+                continue
             s = score(runs, name)
             rows.append(
                 {
-                    "method": method,
+                    "method": name_of,
                     "n_uavs": int(n),
                     "sensing": shown,
                     **{k: v for k, v in s.items() if k != "per_seed"},
                 }
             )
-            table.append((f"{method}, N = {n}, {shown}", s))
+            table.append((f"{name_of}, N = {n}, {shown}", s))
     write_rows(out / "uav-count.csv", rows)
     methods = list(dict.fromkeys(r["method"] for r in rows))
     untrained = {r.spec.method for r in results if not r.spec.trains}
@@ -519,6 +525,8 @@ def report_uav_count(results: list[RunResult], out: Path) -> str:
             color = f"C{methods.index(method)}"
             for shown, style in (("fusion", "-o"), ("no UAV fusion", "--s")):
                 sel = [r for r in rows if r["method"] == method and r["sensing"] == shown]
+                if not sel:
+                    continue
                 y = np.array([r["mean_pcrb_trace"] for r in sel])
                 err = np.array([y - [r["ci_low"] for r in sel], [r["ci_high"] for r in sel] - y])
                 ax.errorbar(
@@ -542,7 +550,8 @@ def report_uav_count(results: list[RunResult], out: Path) -> str:
             score_table(table),
             "'no UAV fusion' scores with the BS's CRB alone (CI weight 1 on the BS, 0 on each "
             "UAV). c-happo flies the same policy (trained with fusion), so the difference is "
-            "what the UAVs' echoes add along the same trajectories and beams. The model-based "
+            "what the UAVs' echoes add along the same trajectories and beams; 'c-happo trained "
+            "without fusion' is trained and scored without them. The model-based "
             "policies plan for the configuration they are scored in (without fusion approach-zf "
             "has no reason to approach and flies as hover-zf). The paper: 2.5 with against 9.0 "
             "without at N = 8.",
