@@ -265,9 +265,15 @@ LEVEL_NOTE = (
 )
 
 
+def swept(results: list[RunResult], name: str, default: str, prefix: str) -> dict:
+    """The trained runs grouped by the value of setting ``name`` (``default`` where a spec
+    leaves it unset), labelled ``prefix`` + value."""
+    groups = group([r for r in results if r.spec.trains], setting(name))
+    return {f"{prefix}{default if k == 'default' else k}": v for k, v in groups.items()}
+
+
 def report_rank(results: list[RunResult], out: Path) -> str:
-    groups = group([r for r in results if r.spec.trains], setting("kronecker_rank"))
-    groups = {f"r = {'2' if k == 'default' else k}": v for k, v in groups.items()}
+    groups = swept(results, "kronecker_rank", "2", "r = ")
     write_rows(out / "curves.csv", curve_rows(groups, ["return", "pcrb_trace"]))
     plot_panels(
         groups,
@@ -295,8 +301,7 @@ def _final_returns(groups: dict[str, list[RunResult]], column: str = "return") -
 
 
 def report_lambda_c(results: list[RunResult], out: Path) -> str:
-    groups = group([r for r in results if r.spec.trains], setting("lambda_c"))
-    groups = {f"lambda_c = {'5.0' if k == 'default' else k}": v for k, v in groups.items()}
+    groups = swept(results, "lambda_c", "5.0", "lambda_c = ")
     write_rows(out / "curves.csv", curve_rows(groups, ["return", "violation_rate"]))
     plot_panels(
         groups,
