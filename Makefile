@@ -3,13 +3,15 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# The tested versions of every package (pip constraints): both targets install through it.
+LOCK   := requirements-lock.txt
 
-.PHONY: demo test lint bench clean chromium postgresql
+.PHONY: demo test test-fast test-perturbed lint bench clean lock chromium postgresql
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -c $(LOCK) pip
+	$(BIN)/python -m pip install --quiet -c $(LOCK) -e '.[dev]'
 	touch $(STAMP)
 
 # The mission service with a live mission on 2 stub vehicles; prints the dashboard URL and
@@ -17,8 +19,37 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/swarm-isac serve --demo --data-dir runs/demo-service
 
+# The whole suite, two workers (pytest-xdist); tests marked slow and ray_cluster included.
 test: $(STAMP) chromium postgresql
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2
+
+# The inner loop: everything but the tests marked slow (wheel, fuzzer, browser, demo,
+# learning) and ray_cluster.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -n 2 -m "not slow and not ray_cluster"
+
+# The tests that train, under every perturbation that moves a run's last bits: OMP threads
+# 1 and 2, torch threads 1 and 2, training seeds shifted by 0..4. All must pass; each run's
+# measured values (record_property) land in runs/perturbed/NAME.xml.
+test-perturbed: $(STAMP)
+	mkdir -p runs/perturbed
+	for omp in 1 2; do OMP_NUM_THREADS=$$omp $(BIN)/python -m pytest -m learning \
+	  --junitxml=runs/perturbed/omp$$omp.xml || exit 1; done
+	for t in 1 2; do SWARM_ISAC_TEST_TORCH_THREADS=$$t $(BIN)/python -m pytest -m learning \
+	  --junitxml=runs/perturbed/torch$$t.xml || exit 1; done
+	for k in 0 1 2 3 4; do SWARM_ISAC_TEST_SEED_OFFSET=$$k $(BIN)/python -m pytest -m learning \
+	  --junitxml=runs/perturbed/offset$$k.xml || exit 1; done
+
+# Refresh the lock deliberately (its own commit): resolve pyproject.toml's ranges afresh in a
+# scratch venv and record what got installed.
+lock:
+	rm -rf .venv-lock && $(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet --upgrade pip
+	.venv-lock/bin/python -m pip install --quiet -e '.[dev]'
+	{ echo "# pip constraints: the versions make demo and make test install and were tested"; \
+	  echo "# with. Refresh with make lock, in a commit of its own."; \
+	  .venv-lock/bin/python -m pip freeze --all --exclude-editable; } > $(LOCK)
+	rm -rf .venv-lock
 
 # The dashboard's browser test drives /usr/bin/chromium (Debian's package). Where it cannot
 # be installed that test fails and says so.

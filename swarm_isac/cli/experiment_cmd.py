@@ -8,7 +8,7 @@ from pathlib import Path
 
 from swarm_isac.cli.common import UserError, add_command
 from swarm_isac.experiments.backends import BACKENDS
-from swarm_isac.experiments.paper import DEFAULT_RESULTS, EXPERIMENTS
+from swarm_isac.experiments.paper import DEFAULT_RESULTS, EXPERIMENTS, PAPER_EXPERIMENTS
 from swarm_isac.experiments.runs import DEFAULT_CACHE, DEFAULT_WORK
 
 
@@ -19,20 +19,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         "experiment",
         run,
         help="reproduce a figure of the paper's Section V over seeds (rank, lambda-c, main, "
-        "tracking, trajectories, ablation, uav-count, alternatives, or all)",
+        "tracking, trajectories, ablation, uav-count, alternatives, or all; smoke checks a "
+        "backend)",
         description="Run a named experiment of the paper's Section V and write "
         "OUT/NAME/: its data (CSV), figure (PNG), summary.md and runs.csv. Every run "
         "(training plus held-out evaluation) is cached under --cache by the hash of its "
         "full configuration, so a rerun trains only what is missing; an interrupted "
         "training resumes from its checkpoint in --work. Several names (or all) share one "
-        f"pool of runs. The experiments: {listing}.",
+        f"pool of runs (all: every experiment but smoke). The experiments: {listing}.",
     )
     parser.add_argument("names", nargs="+", metavar="NAME", help="experiment(s), or all")
     parser.add_argument(
         "--seeds",
         metavar="K",
-        help="seeds 0..K-1 per configuration, K >= 1 (default: 5 for main and ablation, "
-        "3 otherwise)",
+        help="seeds 0..K-1 per configuration, K >= 1 (default: 10 for main and ablation, "
+        "3 otherwise, 2 for smoke)",
     )
     parser.add_argument(
         "--jobs", metavar="J", default="2", help="runs at a time (2; one core each)"
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm_isac.experiments.backends import BackendError, run_specs
     from swarm_isac.experiments.paper import run_experiment
 
-    names = list(EXPERIMENTS) if args.names == ["all"] else args.names
+    names = list(PAPER_EXPERIMENTS) if args.names == ["all"] else args.names
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise UserError(

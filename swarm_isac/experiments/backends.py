@@ -1,12 +1,12 @@
 """Where an experiment's runs execute: a local process pool, or Ray tasks on a cluster.
 
-Both backends call the same ``runs.execute`` on each spec that the cache lacks, so they give
-the same cached results bit for bit. Ray is an optional extra (``pip install
-'swarm-isac[ray]'``); it connects to ``ray_address`` (or the ``RAY_ADDRESS`` environment
-variable: ``ray.init(address=...)``) and otherwise starts a local Ray instance. On a cluster
-every node needs swarm-isac installed and the cache folder on a shared file system (the
-tasks write their results there), or the driver's working folder shipped as the runtime
-environment's ``working_dir``.
+Both backends call the same ``runs.execute`` on each spec that the cache lacks, so on one
+machine they give the same cached results bit for bit. Ray is an optional extra (``pip
+install 'swarm-isac[ray]'``); it connects to ``ray_address`` (or the ``RAY_ADDRESS``
+environment variable: ``ray.init(address=...)``) and otherwise starts a local Ray instance.
+On a cluster every node needs swarm-isac installed at the lock's versions, and the cache and
+work folders on a file system that every node mounts at the same absolute path (the tasks
+write their results there; the driver reads them).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import os
+import socket
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -95,6 +96,39 @@ def _run_local(specs, jobs, cache, work, ray_address):
             raise
 
 
+CONNECT_TIMEOUT_S = 10.0
+"""How long a cluster address may take to accept a TCP connection, and Ray's GCS client to
+answer (``RAY_py_gcs_connect_timeout_s``): an address that does not answer fails within
+this instead of Ray's minutes of retries."""
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """(host, port) of a cluster address ``HOST:PORT`` or ``ray://HOST:PORT``; None for
+    Ray's ``auto`` and ``local`` and for anything without a port."""
+    text = address.removeprefix("ray://")
+    host, sep, port = text.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        return None
+    return host.strip("[]"), int(port)
+
+
+def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """Raise ``BackendError`` unless something at ``address`` accepts a TCP connection
+    within ``timeout_s``."""
+    target = _host_port(address)
+    if target is None:
+        return
+    try:
+        socket.create_connection(target, timeout=timeout_s).close()
+    except OSError as err:
+        reason = "no answer" if isinstance(err, TimeoutError) else err.strerror or str(err)
+        raise BackendError(
+            f"backend ray: no Ray cluster answers at {address} ({reason} within "
+            f"{timeout_s:g} s); start one with `ray start --head --port PORT` or check "
+            "--ray-address"
+        ) from None
+
+
 def _run_ray(specs, jobs, cache, work, ray_address):
     try:
         import ray
@@ -105,12 +139,16 @@ def _run_ray(specs, jobs, cache, work, ray_address):
     address = ray_address or os.environ.get("RAY_ADDRESS")
     started = not ray.is_initialized()
     if started:
+        if address:
+            check_reachable(address)
+            os.environ.setdefault("RAY_py_gcs_connect_timeout_s", f"{CONNECT_TIMEOUT_S:g}")
         kwargs = {"address": address} if address else {"num_cpus": jobs}
         try:
             ray.init(**kwargs, include_dashboard=False, log_to_driver=False)
         except Exception as err:  # Ray raises ConnectionError, RuntimeError, TimeoutError...
             where = address or "a local instance"
-            raise BackendError(f"backend ray: cannot start on {where}: {err}") from None
+            reason = " ".join(str(err).split()) or type(err).__name__  # one line
+            raise BackendError(f"backend ray: cannot start on {where}: {reason}") from None
     try:
         task = ray.remote(num_cpus=1)(execute)
         refs = [task.remote(spec, cache.resolve(), work.resolve()) for spec in specs]

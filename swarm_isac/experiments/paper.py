@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from swarm_isac.experiments.backends import Report, run_specs
-from swarm_isac.experiments.reports import REPORTS, write_rows
+from swarm_isac.experiments.reports import INTERVALS, REPORTS, write_rows
 from swarm_isac.experiments.runs import DEFAULT_CACHE, RunSpec
 
 EPISODES = 240
@@ -104,17 +104,34 @@ def _uav_count_specs(seeds: int) -> list[RunSpec]:
     return out
 
 
+SMOKE_SETS = ("slots=5",)
+SMOKE_HP = ("n_envs=2", "hidden_sizes=[16]", "ppo_epochs=2")
+SMOKE_EPISODES = 3
+SMOKE_METHODS = ("c-happo", "nqr")
+
+
+def smoke_spec(method: str, seed: int) -> RunSpec:
+    """A run of seconds: 3 episodes of 5 slots, 2 environments, one 16-unit hidden layer."""
+    return RunSpec(method, sets=SMOKE_SETS, hp=SMOKE_HP, episodes=SMOKE_EPISODES, seed=seed)
+
+
+def _smoke_specs(seeds: int) -> list[RunSpec]:
+    return [smoke_spec(m, s) for m in SMOKE_METHODS for s in range(seeds)]
+
+
 @dataclass(frozen=True)
 class Experiment:
     """A named experiment (``figure``: the paper's figure it redraws, empty for none):
     ``specs(seeds)`` lists its runs (``reports.REPORTS[name]`` turns
-    their results into its data, figure and summary)."""
+    their results into its data, figure and summary). ``paper``: False for a check that is
+    no result (``smoke``), which ``all`` leaves out."""
 
     name: str
     figure: str
     description: str
     default_seeds: int
     specs: Callable[[int], list[RunSpec]]
+    paper: bool = True
 
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -139,7 +156,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Figs. RewardCurve, PCRBCurve",
             "reward and trace(PCRB) of C-HAPPO, HAPPO, GA and RANDOM; hover-mrt, hover-zf, "
             f"approach-zf and {BEST_LEARNED} as references",
-            5,
+            10,
             _main_specs,
         ),
         Experiment(
@@ -160,7 +177,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "ablation",
             "Figs. AblationRewardCurve, AblationPCRBCurve",
             "C-HAPPO, NCL, NKR, NQR and HAPPO over 240 episodes",
-            5,
+            10,
             _ablation_specs,
         ),
         Experiment(
@@ -179,8 +196,19 @@ EXPERIMENTS: dict[str, Experiment] = {
             3,
             _alternative_specs,
         ),
+        Experiment(
+            "smoke",
+            "",
+            "not a result: a sweep of seconds (c-happo and nqr, 3 episodes of 5 slots, a "
+            "16-unit network) that checks a backend or a Ray cluster before a real sweep",
+            2,
+            _smoke_specs,
+            paper=False,
+        ),
     )
 }
+PAPER_EXPERIMENTS = tuple(e.name for e in EXPERIMENTS.values() if e.paper)
+"""What ``all`` runs."""
 
 
 def run_experiment(
@@ -220,23 +248,31 @@ def run_experiment(
         for r in results
     ]
     write_rows(out / "runs.csv", runs)
+    regenerate = (
+        f" Regenerate: `swarm-isac experiment {name} --seeds {k}` (cached runs are read from "
+        f"`{backend.get('cache', DEFAULT_CACHE)}`, the rest trained)."
+    )
+    if not experiment.paper:
+        protocol = regenerate + f" Seeds 0..{k - 1}; scored on the held-out protocol."
+    else:
+        protocol = (
+            (
+                f"The paper's {experiment.figure}."
+                if experiment.figure
+                else "Beyond the paper's figures: the settings behind docs/REPRODUCTION.md, "
+                "'Why the numbers differ'."
+            )
+            + regenerate
+            + " Paper-faithful presets (Table CHAPPOParameters), paper scenario, "
+            f"{EPISODES} training episodes per run, seeds 0..{k - 1}; scored on the held-out "
+            "protocol (20 episodes, seeds 10000..10019, deterministic actions, last "
+            "checkpoint). Curves: mean over seeds of a trailing 10-episode mean, 95 % "
+            "Student-t band over seeds. " + INTERVALS
+        )
     header = [
         f"# Experiment `{name}`: {experiment.description}",
         "",
-        (
-            f"The paper's {experiment.figure}."
-            if experiment.figure
-            else "Beyond the paper's "
-            "figures: the settings behind docs/REPRODUCTION.md, 'Why the numbers differ'."
-        )
-        + f" Regenerate: `swarm-isac experiment {name} "
-        f"--seeds {k}` (cached runs are read from `{backend.get('cache', DEFAULT_CACHE)}`, "
-        "the rest trained). Paper-faithful presets (Table CHAPPOParameters), paper scenario, "
-        f"{EPISODES} training episodes per run, seeds 0..{k - 1}; scored on the held-out "
-        "protocol (20 episodes, seeds 10000..10019, deterministic actions, last checkpoint). "
-        "Curves: mean over seeds of a trailing 10-episode mean, 95 % Student-t band over "
-        "seeds. Intervals of learned methods: 95 % Student t over the per-seed means (clipped at "
-        "0); of policies without training: 95 % BCa bootstrap over the 20 episodes.",
+        protocol.strip(),
         "",
         f"{len(results)} runs ({len(trained)} trained; their training wall time adds up to "
         f"{train_s / 60:.1f} min, measured with two runs sharing the 2 cores).",

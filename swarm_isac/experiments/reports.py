@@ -2,10 +2,15 @@
 
 Learning curves are the mean over seeds with a 95 % band (Student t over seeds) of each run's
 training metric, smoothed by a trailing mean over ``SMOOTH`` episodes. Final scores are each
-run's held-out evaluation (20 episodes, seeds 10000..10019); a learned method's score is the
-mean over its seeds, with a 95 % Student-t interval over the per-seed means (its lower end
-clipped at 0); a policy that
-needs no training is one run, with the 95 % BCa bootstrap interval over its 20 episodes.
+run's held-out evaluation (20 episodes, seeds 10000..10019). Seeds are the unit of every
+statistic of a learned method, since a run is bit-exact only on the machine that made it and
+another machine draws other seeds' worth of outcomes: its mean over seeds comes with a 95 %
+cluster-bootstrap interval (seeds resampled whole, each with its 20 episodes: BCa over the
+per-seed means), its median over seeds with the distribution-free order-statistic interval,
+and an ordering of two methods with a one-sided Mann-Whitney U test over their seeds and the
+bootstrap probability that a fresh draw of as many seeds keeps the order of the medians. A
+policy that needs no training is one run, with the 95 % BCa bootstrap interval over its 20
+episodes.
 """
 
 from __future__ import annotations
@@ -73,16 +78,84 @@ def curve_band(smoothed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return mean, np.maximum(lo, smoothed.min(axis=0)), np.minimum(hi, smoothed.max(axis=0))
 
 
+INTERVALS = (
+    "Intervals of learned methods treat seeds as the unit: the mean's is a 95 % cluster "
+    "bootstrap (seeds resampled whole; BCa), the median's the distribution-free "
+    "order-statistic interval (its coverage in the table); of policies without training: "
+    "95 % BCa bootstrap over the 20 episodes."
+)
+BOOTSTRAP = 10_000
+"""Resamples of every bootstrap; seeded, so a report is the same on every run."""
+
+
+def seed_mean_interval(per_seed: np.ndarray) -> tuple[float, float]:
+    """95 % cluster-bootstrap interval of the mean over seeds (S,): each seed's held-out
+    episodes are resampled together, so the statistic is the mean of resampled per-seed
+    means (BCa). One seed, or all equal: the value itself."""
+    if per_seed.size < 2 or np.ptp(per_seed) == 0:
+        return float(per_seed.mean()), float(per_seed.mean())
+    res = stats.bootstrap((per_seed,), np.mean, n_resamples=BOOTSTRAP, method="BCa", random_state=0)
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def median_interval(per_seed: np.ndarray) -> tuple[float, float, float]:
+    """Distribution-free interval of the median over seeds (S,): (x_(j), x_(S+1-j)) for the
+    largest j whose coverage 1 - 2 P(Binomial(S, 1/2) < j) is at least 95 % (j = 1 below
+    6 seeds, where even the range covers less). Returns (low, high, coverage)."""
+    n = per_seed.size
+    x = np.sort(per_seed)
+    j = max(1, int(np.sum(stats.binom.cdf(np.arange(n + 1), n, 0.5) <= 0.025)))
+    coverage = 1.0 - 2.0 * float(stats.binom.cdf(j - 1, n, 0.5))
+    return float(x[j - 1]), float(x[n - j]), coverage
+
+
+def order_holds(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Is ``a`` (S_a,) lower than ``b`` (S_b,) over seeds? (p, kept): the one-sided
+    Mann-Whitney U p-value of a < b, and the bootstrap probability that fresh draws of
+    S_a and S_b seeds give median(a) < median(b) again (1/2 for a tie)."""
+    p = float(stats.mannwhitneyu(a, b, alternative="less").pvalue)
+    rng = np.random.default_rng(0)
+    ma = np.median(rng.choice(a, size=(BOOTSTRAP, a.size)), axis=1)
+    mb = np.median(rng.choice(b, size=(BOOTSTRAP, b.size)), axis=1)
+    kept = float(np.mean(ma < mb) + 0.5 * np.mean(ma == mb))
+    return p, kept
+
+
+def ordering_table(groups: dict[str, np.ndarray], claims: Sequence[tuple[str, str]]) -> str:
+    """Markdown table of ``claims`` (a, b): "a has a lower trace(PCRB) than b", judged over
+    the seeds of ``groups`` (label -> per-seed traces)."""
+    lines = [
+        "| claim | medians | Mann-Whitney p (one-sided) | P(order kept on a fresh draw) | "
+        "verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for a, b in claims:
+        p, kept = order_holds(groups[a], groups[b])
+        reverse_p, _ = order_holds(groups[b], groups[a])
+        if p < 0.05 and kept >= 0.95:
+            verdict = "holds"
+        elif reverse_p < 0.05 and kept <= 0.05:
+            verdict = "the reverse holds"
+        else:
+            verdict = "unsettled: another machine's draw could give either order"
+        lines.append(
+            f"| {a} < {b} | {_fmt(float(np.median(groups[a])))} vs "
+            f"{_fmt(float(np.median(groups[b])))} | {p:.3g} | {kept:.2f} | {verdict} |"
+        )
+    return "\n".join(lines)
+
+
 def score(results: Sequence[RunResult], name: str = "heldout") -> dict[str, float | list]:
-    """Held-out scores of one configuration's runs: mean trace(PCRB) with its 95 % CI,
-    violation rate, return, and the per-seed traces."""
+    """Held-out scores of one configuration's runs: mean trace(PCRB) with its 95 % CI
+    (cluster bootstrap over seeds; one run: its episodes' BCa interval), the median over
+    seeds with its order-statistic interval, violation rate, return, the per-seed traces."""
     evals = [r.evals[name] for r in results]
     traces = np.array([e["mean_pcrb_trace"] for e in evals])
     if len(evals) == 1:
         lo, hi = evals[0]["mean_pcrb_trace_ci95"]
     else:
-        _, lo, hi = (float(x[0]) for x in t_band(traces[:, None]))
-        lo = max(lo, 0.0)  # a mean of positive values; Student t knows no such bound
+        lo, hi = seed_mean_interval(traces)
+    m_lo, m_hi, coverage = median_interval(traces)
     return {
         "mean_pcrb_trace": float(traces.mean()),
         "ci_low": float(lo),
@@ -91,8 +164,16 @@ def score(results: Sequence[RunResult], name: str = "heldout") -> dict[str, floa
         "mean_return": float(np.mean([e["mean_return"] for e in evals])),
         "seeds": len(evals),
         "median_of_seeds": float(np.median(traces)),
+        "median_ci_low": m_lo,
+        "median_ci_high": m_hi,
+        "median_ci_coverage": coverage,
         "per_seed": [float(t) for t in traces],
     }
+
+
+def seed_traces(rows: Sequence[tuple[str, dict]]) -> dict[str, np.ndarray]:
+    """Label -> per-seed held-out traces, for the rows of ``score`` dicts with several seeds."""
+    return {k: np.array(s["per_seed"]) for k, s in rows if s["seeds"] > 1}
 
 
 def group(results: Sequence[RunResult], key: Callable[[RunResult], str]) -> dict[str, list]:
@@ -132,17 +213,23 @@ def _fmt(x: float) -> str:
 def score_table(rows: Sequence[tuple[str, dict]], paper: dict[str, str] | None = None) -> str:
     """Markdown table of ``score`` dicts; ``paper``: the paper's number per row label."""
     head = (
-        "| configuration | mean trace(PCRB) [95 % CI] | median of seeds | per seed | violations "
-        "| mean return |"
+        "| configuration | seeds | mean trace(PCRB) [95 % CI] | median of seeds [CI, coverage] "
+        "| per seed | violations | mean return |"
     )
-    sep = "|---|---|---|---|---|---|"
+    sep = "|---|---|---|---|---|---|---|"
     if paper is not None:
         head, sep = head + " paper |", sep + "---|"
     lines = [head, sep]
     for label, s in rows:
+        median = _fmt(s["median_of_seeds"])
+        if s["seeds"] > 1:
+            median += (
+                f" [{_fmt(s['median_ci_low'])}, {_fmt(s['median_ci_high'])}, "
+                f"{s['median_ci_coverage']:.0%}]"
+            )
         line = (
-            f"| {label} | {_fmt(s['mean_pcrb_trace'])} [{_fmt(s['ci_low'])}, "
-            f"{_fmt(s['ci_high'])}] | {_fmt(s['median_of_seeds'])} | "
+            f"| {label} | {s['seeds']} | {_fmt(s['mean_pcrb_trace'])} [{_fmt(s['ci_low'])}, "
+            f"{_fmt(s['ci_high'])}] | {median} | "
             f"{', '.join(_fmt(t) for t in s['per_seed'])} | "
             f"{s['violation_rate']:.2%} | {_fmt(s['mean_return'])} |"
         )
@@ -355,6 +442,10 @@ def report_main(results: list[RunResult], out: Path) -> str:
     return "\n\n".join(
         [
             score_table(rows, PAPER_MAIN),
+            "The paper's ordering, judged over the seeds (a claim holds when its rank test "
+            "gives p < 0.05 and a fresh draw of as many seeds keeps the order of the medians "
+            "with probability 0.95 or more):",
+            ordering_table(seed_traces(rows), [("c-happo", "happo")]),
             "Convergence episode (first episode from which the smoothed training return stays "
             f"within {CONVERGED:.0%} of its final level, the mean of the last 20 episodes; none: "
             "it does not settle before them; the paper: c-happo about 50, happo about 90): "
@@ -477,16 +568,24 @@ def report_ablation(results: list[RunResult], out: Path) -> str:
     )
     rows = [(k, score(v)) for k, v in groups.items()]
     order = sorted(rows, key=lambda kv: kv[1]["mean_pcrb_trace"])
-    by_median = sorted(rows, key=lambda kv: kv[1]["median_of_seeds"])
+    by_median = [k for k, _ in sorted(rows, key=lambda kv: kv[1]["median_of_seeds"])]
     finals = _final_returns(groups)
+    paper_claims = [("c-happo", m) for m in ("ncl", "nkr", "nqr", "happo")]
+    paper_claims += [(m, "happo") for m in ("ncl", "nkr", "nqr")]
+    neighbours = zip(by_median, by_median[1:], strict=False)
+    observed = [pair for pair in neighbours if pair not in paper_claims]
     return "\n\n".join(
         [
             score_table(rows + list(refs.items()), PAPER_ABLATION),
             "Ordering by held-out trace(PCRB), best first: "
             + " < ".join(k for k, _ in order)
             + "; by the median of the seeds: "
-            + " < ".join(k for k, _ in by_median)
+            + " < ".join(by_median)
             + ". The paper: c-happo best, ncl / nkr / nqr between, happo worst.",
+            "The paper's orderings and the neighbours of the observed median order, judged "
+            "over the seeds (a claim holds when its rank test gives p < 0.05 and a fresh draw "
+            "of as many seeds keeps the order of the medians with probability 0.95 or more):",
+            ordering_table(seed_traces(rows), paper_claims + observed),
             "Training return over episodes 221-240 (mean over seeds): "
             + ", ".join(f"{k}: {_fmt(v)}" for k, v in finals.items())
             + ". "
@@ -578,6 +677,13 @@ def report_alternatives(results: list[RunResult], out: Path) -> str:
     return score_table(rows) + "\n\n" + LEVEL_NOTE
 
 
+def report_smoke(results: list[RunResult], out: Path) -> str:
+    """The check's scores, so that two backends' summaries can be compared."""
+    rows = [(k, score(v)) for k, v in group(results, by_method).items()]
+    write_scores(out / "scores.csv", rows)
+    return score_table(rows)
+
+
 REPORTS: dict[str, Callable[[list[RunResult], Path], str]] = {
     "rank": report_rank,
     "lambda-c": report_lambda_c,
@@ -587,4 +693,5 @@ REPORTS: dict[str, Callable[[list[RunResult], Path], str]] = {
     "ablation": report_ablation,
     "uav-count": report_uav_count,
     "alternatives": report_alternatives,
+    "smoke": report_smoke,
 }

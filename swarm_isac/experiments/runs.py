@@ -9,8 +9,10 @@ the run's configuration: the held-out protocol, 20 episodes on seeds 10000..1001
 
 The cache (``DEFAULT_CACHE``, committed) holds per run ``CACHE/KEY/``:
 ``spec.json`` (the spec and the full resolved configurations), ``metrics.csv`` (one row per
-training episode) and ``eval-NAME.json`` (a held-out summary each, with the first held-out
-episode's target track, EKF estimate and UAV paths). KEY is the SHA-256 of
+training episode), ``eval-NAME.json`` (a held-out summary each, with the first held-out
+episode's target track, EKF estimate and UAV paths) and ``machine.json`` (the CPU, thread
+counts and package versions that made the training and each evaluation:
+``provenance.machine``; a run is bit-exact only there). KEY is the SHA-256 of
 the resolved system and training configurations, the episodes and the seed, so a spec that
 spells the same configuration differently shares the run. Checkpoints stay in
 ``WORK/KEY/`` (``DEFAULT_WORK``, not committed), where training resumes after an interrupt.
@@ -35,6 +37,7 @@ from swarm_isac.config import (
     build_training_config,
     load_config,
 )
+from swarm_isac.provenance import machine
 
 DEFAULT_CACHE = Path("docs/results/cache")
 DEFAULT_WORK = Path("runs/experiments")
@@ -162,6 +165,7 @@ def execute(spec: RunSpec, cache: Path = DEFAULT_CACHE, work: Path = DEFAULT_WOR
         if not done or (missing_evals and not checkpoint.is_file()):
             _train(spec, scratch)
             shutil.copy(scratch / "metrics.csv", folder / "metrics.csv")
+            _record_machine(folder, "training")
             trained = True
         policy = str(checkpoint)
     for name, extra in spec.evals:
@@ -171,10 +175,20 @@ def execute(spec: RunSpec, cache: Path = DEFAULT_CACHE, work: Path = DEFAULT_WOR
                 policy, spec.system_config(extra), label=spec.method, first_episode=True
             )
             path.write_text(json.dumps(summary, sort_keys=True) + "\n")
+            _record_machine(folder, f"eval-{name}")
     result = load_cached(spec, cache)
     assert result is not None, f"run {key} left an incomplete cache"
     result.trained, result.seconds = trained, time.perf_counter() - t0
     return result
+
+
+def _record_machine(folder: Path, what: str) -> None:
+    """Note in ``folder/machine.json`` which machine and packages made ``what`` (``training``
+    or ``eval-NAME``), keeping the entries of the run's other parts."""
+    path = folder / "machine.json"
+    made = json.loads(path.read_text()) if path.is_file() else {}
+    made[what] = machine()
+    path.write_text(json.dumps(made, indent=1, sort_keys=True) + "\n")
 
 
 def _train(spec: RunSpec, out: Path) -> None:

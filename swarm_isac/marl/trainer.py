@@ -31,6 +31,7 @@ from swarm_isac.marl.happo import happo_update
 from swarm_isac.marl.learner import Learner, VecMultiAgentEnv
 from swarm_isac.policies.checkpoint import load_checkpoint, save_checkpoint
 from swarm_isac.policies.learned import action_decoder
+from swarm_isac.provenance import machine
 
 TIMING_KEYS = ("steps_per_s", "env_share", "wall_s")
 VALIDATION_SCORES = ("pcrb_trace", "violation_rate", "return")
@@ -197,9 +198,12 @@ def train(
     log = None if out is None else RunLog(out, rows)
     timed = _Timed(env)
 
+    made_on = machine()  # a run is bit-exact only on this CPU with these packages
+
     def snapshot() -> dict[str, Any]:
         return {
             "kind": "isac" if system_cfg is not None else "external",
+            "machine": made_on,
             "system_config": None if system_cfg is None else system_cfg.model_dump(),
             "training_config": tcfg.model_dump(),
             "seed": seed,

@@ -22,6 +22,7 @@ from swarm_isac.env.features import observation_vector
 from swarm_isac.env.vector import ActionDecoder, beam_decoder, decode_actions
 from swarm_isac.policies.actor import Actor
 from swarm_isac.policies.checkpoint import load_checkpoint, save_checkpoint
+from swarm_isac.provenance import machine
 
 POLICY_FILE = "policy.pt"
 
@@ -115,7 +116,9 @@ def export_policy(
 ) -> Path:
     """Ship a checkpoint: ``folder/policy.pt`` (actors and dimensions only, no critic or
     optimiser) and ``folder/manifest.json`` (method, scenario, N, seed, episodes, configs,
-    evaluation, plus ``extra`` entries such as the training command and wall time)."""
+    evaluation, the machines and package versions it was trained and exported on
+    (``trained_on``, ``exported_on``: ``provenance.machine``), plus ``extra`` entries such
+    as the training command and wall time)."""
     data = load_checkpoint(checkpoint)
     folder.mkdir(parents=True, exist_ok=True)
     keep = ("kind", "system_config", "training_config", "seed", "episode", "level")
@@ -135,6 +138,8 @@ def export_policy(
         "system_config": data["system_config"],
         "training_config": data["training_config"],
         "file": POLICY_FILE,
+        "trained_on": data.get("machine", "not recorded (the checkpoint predates it)"),
+        "exported_on": machine(),
         **(extra or {}),
     }
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")

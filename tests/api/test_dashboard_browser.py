@@ -9,9 +9,12 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
 from playwright.sync_api import sync_playwright
 
 from tests.api.live_service import TOKEN
+
+pytestmark = pytest.mark.slow  # headless Chromium
 
 CHROMIUM = os.environ.get("SWARM_ISAC_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [

@@ -7,10 +7,13 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
+import pytest
 from playwright.sync_api import sync_playwright
 
 from tests.api.live_service import TOKEN, watch
 from tests.api.test_dashboard_browser import CHROMIUM, CHROMIUM_ARGS
+
+pytestmark = pytest.mark.slow  # headless Chromium
 
 WAIT_MS = 60_000
 

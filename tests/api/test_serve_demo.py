@@ -6,8 +6,12 @@ from __future__ import annotations
 import subprocess
 import time
 
+import pytest
+
 from swarm_isac.policies import default_policy
 from tests.api.live_service import ServiceProcess, wait_for_mission
+
+pytestmark = pytest.mark.slow  # a real service with stub vehicles, for a minute
 
 
 def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):

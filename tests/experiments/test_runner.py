@@ -15,17 +15,22 @@ import pytest
 from swarm_isac.cli import main
 from swarm_isac.experiments import backends, runs
 from swarm_isac.experiments.backends import run_specs
-from swarm_isac.experiments.paper import EXPERIMENTS
-from swarm_isac.experiments.reports import convergence_episode, trailing_mean
+from swarm_isac.experiments.paper import EXPERIMENTS, PAPER_EXPERIMENTS, smoke_spec
+from swarm_isac.experiments.reports import (
+    convergence_episode,
+    median_interval,
+    order_holds,
+    ordering_table,
+    seed_mean_interval,
+    trailing_mean,
+)
 from swarm_isac.experiments.runs import RunSpec, load_cached
-
-# Two quick trainings: 5-slot episodes, 2 envs, a tiny network.
-TINY_SETS = ("slots=5",)
-TINY_HP = ("n_envs=2", "hidden_sizes=[16]", "ppo_epochs=2")
+from tests.perturbation import train_seed
 
 
 def tiny(seed: int, method: str = "c-happo") -> RunSpec:
-    return RunSpec(method, sets=TINY_SETS, hp=TINY_HP, episodes=3, seed=seed)
+    """A quick training (the smoke experiment's: 3 episodes of 5 slots, a tiny network)."""
+    return smoke_spec(method, train_seed(seed))
 
 
 def test_key_hashes_the_resolved_configuration():
@@ -48,22 +53,26 @@ def test_runner_trains_nothing_that_is_cached(tmp_path, monkeypatch):
         real_train(spec, out)
 
     monkeypatch.setattr(runs, "_train", counting)
+    s0, s1 = train_seed(0), train_seed(1)
     first = run_specs([tiny(0), tiny(0)], cache=cache, work=work)  # one key, trained once
-    assert trainings == [0]
+    assert trainings == [s0]
     assert len(first[0].metrics) == 3 and first[0].trained
     assert (cache / first[0].key / "metrics.csv").is_file()
+    made = json.loads((cache / first[0].key / "machine.json").read_text())
+    assert set(made) == {"training", "eval-heldout"}  # which machine made each part
+    assert made["training"]["cpu"] and made["training"]["packages"]["numpy"] == np.__version__
     again = run_specs([tiny(0), tiny(1)], cache=cache, work=work)
-    assert trainings == [0, 1]  # only the new seed
+    assert trainings == [s0, s1]  # only the new seed
     assert not again[0].trained and again[0].comparable() == first[0].comparable()
     # a missing evaluation is added from the kept checkpoint, without training again
     (cache / first[0].key / "eval-heldout.json").unlink()
     assert load_cached(tiny(0), cache) is None
     redone = run_specs([tiny(0)], cache=cache, work=work)[0]
-    assert trainings == [0, 1] and redone.comparable() == first[0].comparable()
+    assert trainings == [s0, s1] and redone.comparable() == first[0].comparable()
     # two specs of one key are one run, evaluated as both ask
     fused = dataclasses.replace(tiny(0), evals=(("bs-only", ("fusion_weights=[1, 0, 0]",)),))
     both = run_specs([tiny(0), fused], cache=cache, work=work)
-    assert trainings == [0, 1] and set(both[1].evals) == {"heldout", "bs-only"}
+    assert trainings == [s0, s1] and set(both[1].evals) == {"heldout", "bs-only"}
     assert (
         both[1].evals["bs-only"]["mean_pcrb_trace"] != both[1].evals["heldout"]["mean_pcrb_trace"]
     )
@@ -116,7 +125,7 @@ def test_every_experiment_reports_from_a_synthetic_cache(tmp_path, monkeypatch, 
     cache, out = tmp_path / "cache", tmp_path / "results"
     rng = np.random.default_rng(0)
     merged: dict[str, RunSpec] = {}  # a run that two experiments share has both's evals
-    for experiment in EXPERIMENTS.values():
+    for experiment in EXPERIMENTS.values():  # smoke's runs too: it is not in all
         for spec in experiment.specs(2):
             evals = dict(merged.get(spec.key(), spec).evals) | dict(spec.evals)
             merged[spec.key()] = dataclasses.replace(spec, evals=tuple(evals.items()))
@@ -129,7 +138,8 @@ def test_every_experiment_reports_from_a_synthetic_cache(tmp_path, monkeypatch, 
     monkeypatch.setattr(backends, "execute", no_training)
     argv = ["experiment", "all", "--seeds", "2", "--cache", str(cache), "--out", str(out)]
     assert main([*argv, "--work", str(tmp_path / "work"), "--no-progress"]) == 0
-    for name in EXPERIMENTS:
+    assert not (out / "smoke").exists()
+    for name in PAPER_EXPERIMENTS:
         folder = out / name
         summary = (folder / "summary.md").read_text()
         assert summary.startswith(f"# Experiment `{name}`")
@@ -174,3 +184,24 @@ def test_curve_helpers():
     assert convergence_episode(crash) is None  # settles only inside the final 20
     spikes = np.concatenate([np.full(50, -10.0), [-50.0], np.full(30, -10.0)])
     assert convergence_episode(spikes) == 52
+
+
+def test_seed_statistics_treat_seeds_as_the_unit():
+    ten = np.arange(1.0, 11.0)
+    assert median_interval(ten) == (2.0, 9.0, pytest.approx(1 - 2 * 11 / 1024))  # x(2), x(9)
+    assert median_interval(ten[:5]) == (1.0, 5.0, pytest.approx(1 - 2 / 32))  # below 95 %
+    lo, hi = seed_mean_interval(ten)
+    assert 1.0 < lo < ten.mean() < hi < 10.0
+    assert seed_mean_interval(np.full(3, 2.0)) == (2.0, 2.0)
+    p, kept = order_holds(ten[:5], ten[5:] + 100)  # every seed of a below every seed of b
+    assert p == pytest.approx(1 / 252) and kept == 1.0  # 1 / C(10, 5)
+    p, kept = order_holds(ten, ten)
+    assert p > 0.4 and 0.4 < kept < 0.6
+    # one diverging seed of eight does not upset a rank test and the medians
+    a = np.array([1.0, 2, 3, 900, 4, 5, 6, 7])
+    heavy = {"a": a, "b": np.array([30.0, 20, 40, 10, 50, 60, 70, 80])}
+    table = ordering_table(heavy, [("a", "b"), ("b", "a")])
+    assert "| a < b | 4.5 vs 45 | 0.00521 | 0.99 | holds |" in table
+    assert "| b < a | 45 vs 4.5 | 0.997 | 0.01 | the reverse holds |" in table
+    few = ordering_table({"a": a[:5], "b": heavy["b"][:5]}, [("a", "b")])
+    assert "unsettled" in few  # the same seeds, five of each

@@ -9,6 +9,7 @@ from swarm_isac.config import SystemConfig, build_training_config
 from swarm_isac.marl.curriculum import Curriculum, grading_parameters
 from swarm_isac.marl.trainer import TIMING_KEYS, isac_curriculum, isac_env, train
 from swarm_isac.policies.checkpoint import load_checkpoint
+from tests.perturbation import train_seed
 
 SMALL = ["hidden_sizes=[32, 32]", "n_envs=2", "checkpoint_every=2"]
 
@@ -21,7 +22,7 @@ def _run(tmp_path, episodes, resume=False, method="c-happo", extra=(), validate=
         isac_env(cfg, tcfg),
         tcfg,
         episodes,
-        seed=3,
+        seed=train_seed(3),
         out=tmp_path,
         resume=resume,
         curriculum=isac_curriculum(cfg, tcfg),

@@ -10,6 +10,7 @@ from swarm_isac.experiments.rollout import rollout
 from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
 from swarm_isac.policies import GeneticPolicy, HoverPolicy, UnknownPolicyError, load
 from swarm_isac.policies.learned import LearnedPolicy, export_policy
+from tests.perturbation import train_seed
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def checkpoint(tmp_path_factory):
         isac_env(cfg, tcfg),
         tcfg,
         2,
-        0,
+        train_seed(0),
         out=out,
         curriculum=isac_curriculum(cfg, tcfg),
         system_cfg=cfg,
@@ -46,6 +47,9 @@ def test_learned_policy_is_deterministic_and_matches_export(checkpoint, tmp_path
     folder = export_policy(checkpoint, tmp_path / "shipped", {"note": "test"})
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["method"] == "nkr" and manifest["episodes"] == 2
+    made = manifest["trained_on"]  # where the run is bit-exact
+    assert made["cpu"] and made["packages"]["torch"].startswith("2.13.0")
+    assert manifest["exported_on"]["packages"]["numpy"] == np.__version__
     c = rollout(load(str(folder)), policy.cfg, 3, seed=4)
     np.testing.assert_array_equal(a.pcrb_trace, c.pcrb_trace)
 
