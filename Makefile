@@ -19,14 +19,16 @@ $(STAMP): pyproject.toml $(LOCK)
 demo: $(STAMP)
 	$(BIN)/swarm-isac serve --demo --data-dir runs/demo-service
 
-# The whole suite, two workers (pytest-xdist); tests marked slow and ray_cluster included.
+# The whole suite on 4 pytest-xdist workers (most tests wait on sockets and stub vehicles);
+# the CPU-bound ones share one worker (tests/markers.py). slow and ray_cluster included.
+XDIST := -n 4 --dist loadgroup
 test: $(STAMP) chromium postgresql
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest $(XDIST)
 
 # The inner loop: everything but the tests marked slow (wheel, fuzzer, browser, demo,
 # learning) and ray_cluster.
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -n 2 -m "not slow and not ray_cluster"
+	$(BIN)/python -m pytest $(XDIST) -m "not slow and not ray_cluster"
 
 # The tests that train, under every perturbation that moves a run's last bits: OMP threads
 # 1 and 2, torch threads 1 and 2, training seeds shifted by 0..4. All must pass; each run's

@@ -10,7 +10,6 @@ breach.
 
 from __future__ import annotations
 
-import time
 from typing import TYPE_CHECKING
 
 import pymap3d
@@ -70,7 +69,7 @@ def send(v: StubVehicle, name: str) -> None:
     """Send message ``name`` now (nothing for a position message before the origin)."""
     if name in NEED_ORIGIN and not v.origin_ready:
         return
-    mav, b, ms = v.mav, v.body, int((time.monotonic() - v.boot) * 1e3)
+    mav, b, ms = v.mav, v.body, int(v.sim_s * 1e3)
     lat, lon, alt = v.home
     if name == "HEARTBEAT":
         armed = v.armed

@@ -4,7 +4,8 @@ It streams HEARTBEAT, SYS_STATUS, GPS_GLOBAL_ORIGIN, HOME_POSITION, GLOBAL_POSIT
 LOCAL_POSITION_NED and ATTITUDE (``sim.telemetry``) at rates set by REQUEST_DATA_STREAM or
 MAV_CMD_SET_MESSAGE_INTERVAL (wall-clock), answers MAV_CMD_REQUEST_MESSAGE, the parameter
 and mission protocols and MAVFTP (``sim.params``), sends STATUSTEXT, and flies
-(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock.
+(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock; its
+time_boot_ms counts that simulated time, as SITL's does under SIM_SPEEDUP.
 
 Boot: the EKF origin (and home) is set ``origin_delay_s`` (wall) after start; before that
 there is no position, arming fails its pre-arm check and the modes that need a position are
@@ -108,6 +109,7 @@ class StubVehicle(FlightModes):
         self.intervals = dict(DEFAULT_INTERVALS_S)
         self.next_send = dict.fromkeys(self.intervals, 0.0)
         self.boot = time.monotonic()
+        self.sim_s = 0.0  # simulated seconds since boot: time_boot_ms, as SITL reports it
         self.origin_ready = origin_delay_s <= 0
         self.last_gcs: float | None = None
         self.last_setpoint = -math.inf
@@ -144,7 +146,9 @@ class StubVehicle(FlightModes):
                 self.io.new_peer = False
                 self.next_send["HEARTBEAT"] = now
             self._boot(now)
-            self.fly(min(now - last, 0.2) * self.speedup, now)
+            dt_s = min(now - last, 0.2) * self.speedup  # a stall beyond 0.2 s slows the sim
+            self.sim_s += dt_s
+            self.fly(dt_s, now)
             last = now
             self.stream(now)
             self.io.flush()

@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.slow  # builds and installs the wheel
+from tests.markers import CPU_BOUND
+
+pytestmark = [pytest.mark.slow, CPU_BOUND]  # builds and installs the wheel
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "swarm_isac", "sim", "api", "policies")  # Dockerfile's

@@ -142,7 +142,9 @@ def _run_ray(specs, jobs, cache, work, ray_address):
         if address:
             check_reachable(address)
             os.environ.setdefault("RAY_py_gcs_connect_timeout_s", f"{CONNECT_TIMEOUT_S:g}")
-        kwargs = {"address": address} if address else {"num_cpus": jobs}
+        # "local": a new instance even where `ray start` left a cluster on this machine,
+        # which a bare ray.init() would join
+        kwargs = {"address": address} if address else {"address": "local", "num_cpus": jobs}
         try:
             ray.init(**kwargs, include_dashboard=False, log_to_driver=False)
         except Exception as err:  # Ray raises ConnectionError, RuntimeError, TimeoutError...

@@ -12,6 +12,9 @@ import pytest
 import yaml
 
 from swarm_isac.cli import main
+from tests.markers import CPU_BOUND
+
+pytestmark = CPU_BOUND
 
 ROOT = Path(__file__).resolve().parents[2]
 

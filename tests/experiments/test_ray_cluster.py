@@ -8,23 +8,51 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import pytest
-from ray.util.state import list_nodes, list_tasks  # ray: a dev dependency
 
 from swarm_isac.experiments.paper import EXPERIMENTS
 from swarm_isac.experiments.runs import load_cached
+from tests.markers import CPU_BOUND
 
-pytestmark = pytest.mark.ray_cluster
+pytestmark = [pytest.mark.ray_cluster, CPU_BOUND]
 
 RAY = str(Path(sys.executable).with_name("ray"))
+ONE_CPU_ON_LOOPBACK = ("--num-cpus=1", "--node-ip-address=127.0.0.1")
 SEEDS = 2  # smoke: c-happo and nqr, 2 seeds each: 4 tasks for 2 one-CPU nodes
+
+
+# Ray's state API, asked from a process of its own: Ray keeps the first authentication
+# token it reads for the life of a process, and this one's later tests start other instances
+STATE = """
+import json, sys
+from ray.util.state import list_nodes, list_tasks
+nodes = [n.node_id for n in list_nodes(address=sys.argv[1]) if n.state == "ALIVE"]
+execute = [("func_or_class_name", "=", "execute")]
+tasks = [[t.node_id, t.state] for t in list_tasks(address=sys.argv[1], filters=execute)]
+print(json.dumps({"nodes": nodes, "tasks": tasks}))
+"""
+
+
+def _state(dashboard: str, env: dict[str, str]) -> dict:
+    """The cluster's live node ids and its ``execute`` tasks' (node id, state)."""
+    out = subprocess.run(
+        [sys.executable, "-c", STATE, dashboard],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _free_port() -> int:
@@ -33,9 +61,10 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _ray_start(args: list[str], env: dict[str, str]) -> int:
-    """``ray start ARGS`` in a new session (process group); returns that group's id, which
-    the node's daemons (gcs, raylet, workers) keep."""
+def _ray_start(args: list[str], env: dict[str, str], groups: list[int]) -> None:
+    """``ray start ARGS`` in a new session (process group), whose id joins ``groups`` at
+    once (the node's daemons, gcs, raylet and workers, keep it; a start that fails half-way
+    leaves some to stop)."""
     proc = subprocess.Popen(
         [RAY, "start", "--disable-usage-stats", *args],
         env=env,
@@ -44,9 +73,9 @@ def _ray_start(args: list[str], env: dict[str, str]) -> int:
         text=True,
         start_new_session=True,
     )
+    groups.append(proc.pid)
     out, _ = proc.communicate(timeout=180)
     assert proc.returncode == 0, out
-    return proc.pid
 
 
 def _stop(pgid: int) -> None:
@@ -59,9 +88,10 @@ def _stop(pgid: int) -> None:
 
 
 @pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
+def cluster():
     """(gcs address, dashboard URL, env for drivers) of a head plus one more node."""
-    root = tmp_path_factory.mktemp("ray")
+    # Ray's sockets live in its temp dir, and AF_UNIX paths end at 107 bytes: a short root
+    root = Path(tempfile.mkdtemp(prefix="swarm-isac-ray-"))
     port, dashboard = _free_port(), _free_port()
     env = {
         **os.environ,
@@ -71,40 +101,17 @@ def cluster(tmp_path_factory):
     # the clusters' own token: what `ray get-auth-token` on a head would print
     (root / "auth_token").write_text("swarm-isac-test-cluster-" + os.urandom(8).hex())
     groups = []
-    patch = pytest.MonkeyPatch()
-    patch.setenv("RAY_AUTH_TOKEN_PATH", env["RAY_AUTH_TOKEN_PATH"])  # this process's state API
     try:
-        groups.append(
-            _ray_start(
-                [
-                    "--head",
-                    f"--port={port}",
-                    "--num-cpus=1",
-                    "--node-ip-address=127.0.0.1",
-                    f"--temp-dir={root / 'head'}",
-                    "--include-dashboard=true",
-                    "--dashboard-host=127.0.0.1",
-                    f"--dashboard-port={dashboard}",
-                ],
-                env,
-            )
-        )
-        groups.append(
-            _ray_start(
-                [
-                    f"--address=127.0.0.1:{port}",
-                    "--num-cpus=1",
-                    "--node-ip-address=127.0.0.1",
-                    f"--temp-dir={root / 'node'}",
-                ],
-                env,
-            )
-        )
+        head = [f"--port={port}", f"--temp-dir={root / 'head'}", "--include-dashboard=true"]
+        head += ["--dashboard-host=127.0.0.1", f"--dashboard-port={dashboard}"]
+        _ray_start(["--head", *head, *ONE_CPU_ON_LOOPBACK], env, groups)
+        node = [f"--address=127.0.0.1:{port}", f"--temp-dir={root / 'node'}"]
+        _ray_start([*node, *ONE_CPU_ON_LOOPBACK], env, groups)
         yield f"127.0.0.1:{port}", f"http://127.0.0.1:{dashboard}", env
     finally:
-        patch.undo()
         for pgid in reversed(groups):
             _stop(pgid)
+        shutil.rmtree(root, ignore_errors=True)
 
 
 def _experiment(args: list[str], env: dict[str, str], timeout: float = 300):
@@ -119,7 +126,7 @@ def _experiment(args: list[str], env: dict[str, str], timeout: float = 300):
 
 def test_a_sweep_runs_on_both_nodes_and_equals_the_local_backend(cluster, tmp_path):
     address, dashboard, env = cluster
-    alive = [n for n in list_nodes(address=dashboard) if n.state == "ALIVE"]
+    alive = _state(dashboard, env)["nodes"]
     assert len(alive) == 2, alive
     common = ["--seeds", str(SEEDS), "--out", str(tmp_path / "out")]
     remote = _experiment(
@@ -133,10 +140,10 @@ def test_a_sweep_runs_on_both_nodes_and_equals_the_local_backend(cluster, tmp_pa
         env,
     )
     assert remote.returncode == 0, remote.stderr
-    tasks = list_tasks(address=dashboard, filters=[("func_or_class_name", "=", "execute")])
-    finished = [t for t in tasks if t.state == "FINISHED"]
+    tasks = _state(dashboard, env)["tasks"]
+    finished = [node for node, state in tasks if state == "FINISHED"]
     assert len(finished) == 2 * SEEDS, tasks
-    assert {t.node_id for t in finished} == {n.node_id for n in alive}  # both nodes worked
+    assert set(finished) == set(alive)  # both nodes worked
     local = _experiment([*common, "--jobs=2", f"--cache={tmp_path / 'loc'}"], env)
     assert local.returncode == 0, local.stderr
     specs = EXPERIMENTS["smoke"].specs(SEEDS)

@@ -25,7 +25,10 @@ from swarm_isac.experiments.reports import (
     trailing_mean,
 )
 from swarm_isac.experiments.runs import RunSpec, load_cached
+from tests.markers import CPU_BOUND
 from tests.perturbation import train_seed
+
+pytestmark = CPU_BOUND
 
 
 def tiny(seed: int, method: str = "c-happo") -> RunSpec:

@@ -10,8 +10,6 @@ shifted by 0..4: ``tests/perturbation.py``), with its margins given in its docst
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
@@ -21,9 +19,10 @@ from swarm_isac.config import build_training_config, load_config
 from swarm_isac.experiments.rollout import rollout
 from swarm_isac.marl.trainer import isac_curriculum, isac_env, train
 from swarm_isac.policies import load
+from tests.markers import CPU_BOUND
 from tests.perturbation import thread_hp, train_seed
 
-pytestmark = pytest.mark.learning
+pytestmark = [pytest.mark.learning, CPU_BOUND]
 
 # c-happo, shortened to fit the suite: 30-slot episodes of the paper's system, a smaller and
 # faster learner than the paper's (2 x 128, lr 1e-3), and R_min lowered so that the
@@ -66,10 +65,7 @@ def test_c_happo_the_best_of_three_seeds_beats_random_by_4x(record_property):
     near 1, about one in eight near random, so neither one seed nor the median of three is a
     property of the learner; the best of three fails only when all three land in the bad
     mode. Its best-of-three over the seed windows of the offsets 0..4 is 0.85 at most."""
-    context = multiprocessing.get_context("spawn")  # torch and forked threads do not mix
-    seeds = [train_seed(s) for s in range(C_HAPPO_SEEDS)]
-    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-        traces = list(pool.map(_c_happo_trace, seeds))
+    traces = [_c_happo_trace(train_seed(s)) for s in range(C_HAPPO_SEEDS)]
     cfg = load_config(None, C_HAPPO_SETS)
     rnd = rollout(load("random", cfg, seed=0), cfg, EVAL_EPISODES, seed=0).pcrb_trace.mean()
     record_property("traces", traces)  # in --junitxml: the margins across perturbations

@@ -9,7 +9,10 @@ from swarm_isac.config import SystemConfig, build_training_config
 from swarm_isac.marl.curriculum import Curriculum, grading_parameters
 from swarm_isac.marl.trainer import TIMING_KEYS, isac_curriculum, isac_env, train
 from swarm_isac.policies.checkpoint import load_checkpoint
+from tests.markers import CPU_BOUND
 from tests.perturbation import train_seed
+
+pytestmark = CPU_BOUND
 
 SMALL = ["hidden_sizes=[32, 32]", "n_envs=2", "checkpoint_every=2"]
 

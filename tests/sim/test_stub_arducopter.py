@@ -193,7 +193,7 @@ def test_rtl_climbs_to_rtl_alt_hovers_over_home_and_lands(gcs_for):
     path = _track(g, lambda m: m.z > -0.01, timeout=15.0)
     assert min(m.z for m in path) == pytest.approx(-6.0, abs=0.1)  # up to RTL_ALT first
     hover = [m for m in path if abs(m.x) < 0.01 and abs(m.z + 6.0) < 0.05]
-    hover_s = (hover[-1].time_boot_ms - hover[0].time_boot_ms) * 1e-3 * 5.0  # sim s
+    hover_s = (hover[-1].time_boot_ms - hover[0].time_boot_ms) * 1e-3  # simulated time
     assert hover_s == pytest.approx(2.0, abs=0.6)  # RTL_LOIT_TIME over home, then down
     assert disarmed(g, timeout=5.0) is not None
 

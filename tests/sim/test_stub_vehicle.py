@@ -90,11 +90,11 @@ def test_speed_and_acceleration_limits(gcs_for):
         v = np.array([m.vx, m.vy, m.vz])
         speeds.append(np.hypot(m.vx, m.vy))
         if last_v is not None and m.time_boot_ms > t_last:
-            dt_sim = (m.time_boot_ms - t_last) * 1e-3 * 10.0
+            dt_sim = (m.time_boot_ms - t_last) * 1e-3  # simulated time, as SITL reports it
             accels.append(np.linalg.norm(v - last_v) / dt_sim)
         last_v, t_last = v, m.time_boot_ms
     assert max(speeds) <= 10.0 + 1e-3 and max(speeds) > 9.0
-    assert max(accels) <= 5.0 * 1.5  # sampled at wall-clock times: a loose bound
+    assert max(accels) <= 5.0 * 1.5  # sampled once per loop tick: a loose bound
 
 
 def test_gcs_heartbeat_loss_triggers_rtl_and_landing_disarms(gcs_for):
