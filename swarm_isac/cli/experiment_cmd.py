@@ -56,6 +56,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--out", type=Path, default=DEFAULT_RESULTS, help=f"results root ({DEFAULT_RESULTS})"
     )
+    parser.add_argument(
+        "--cached-only",
+        action="store_true",
+        help="train nothing: report the runs the cache holds and name the missing ones in "
+        "summary.md (a sweep that is still under way, or one cut short)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -103,13 +109,14 @@ def run(args: argparse.Namespace) -> int:
 
     backend = {"jobs": jobs, "backend": args.backend, "cache": args.cache, "work": args.work}
     try:
-        run_specs(specs, report=progress, ray_address=args.ray_address, **backend)
+        if not args.cached_only:
+            run_specs(specs, report=progress, ray_address=args.ray_address, **backend)
     except BackendError as err:
         raise UserError(str(err)) from None
     finally:
         bar.close()
-    for name in names:  # every run is cached now: the reports only read
+    for name in names:  # every run is cached now (or --cached-only): the reports only read
         e = EXPERIMENTS[name]
-        out = run_experiment(name, seeds, args.out, **backend)
+        out = run_experiment(name, seeds, args.out, cached_only=args.cached_only, **backend)
         print(f"{name}{f' ({e.figure})' if e.figure else ''}: wrote {out}/summary.md")
     return 0

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from swarm_isac.experiments.backends import Report, run_specs
 from swarm_isac.experiments.reports import INTERVALS, REPORTS, write_rows
-from swarm_isac.experiments.runs import DEFAULT_CACHE, RunSpec
+from swarm_isac.experiments.runs import DEFAULT_CACHE, RunSpec, load_cached
 
 EPISODES = 240
 HELDOUT = (("heldout", ()),)
@@ -216,15 +216,26 @@ def run_experiment(
     seeds: int | None = None,
     out_root: Path = DEFAULT_RESULTS,
     report: Report | None = None,
+    cached_only: bool = False,
     **backend,
 ) -> Path:
     """Run (what the cache lacks of) experiment ``name`` with ``seeds`` seeds per
     configuration (default: the experiment's), then write OUT_ROOT/NAME/ (data CSV, figure
-    PNG, summary.md, runs.csv: each run's cache key and held-out scores). ``backend``:
-    ``backends.run_specs``' jobs, backend, cache, work, ray_address. Returns the folder."""
+    PNG, summary.md, runs.csv: each run's cache key and held-out scores). ``cached_only``:
+    train nothing, report the cached runs, and name the missing ones in summary.md.
+    ``backend``: ``backends.run_specs``' jobs, backend, cache, work, ray_address. Returns
+    the folder."""
     experiment = EXPERIMENTS[name]
     k = experiment.default_seeds if seeds is None else seeds
-    results = run_specs(experiment.specs(k), report=report, **backend)
+    specs = experiment.specs(k)
+    missing: list[RunSpec] = []
+    if cached_only:
+        cache = backend.get("cache", DEFAULT_CACHE)
+        found = [(s, load_cached(s, cache)) for s in specs]
+        results = [r for _, r in found if r is not None]
+        missing = [s for s, r in found if r is None]
+    else:
+        results = run_specs(specs, report=report, **backend)
     out = out_root / name
     out.mkdir(parents=True, exist_ok=True)
     body = REPORTS[name](results, out)
@@ -277,7 +288,15 @@ def run_experiment(
         f"{len(results)} runs ({len(trained)} trained; their training wall time adds up to "
         f"{train_s / 60:.1f} min, measured with two runs sharing the 2 cores).",
         "",
-        "",
     ]
+    if missing:
+        header += [
+            f"Reported from the cache alone (`--cached-only`): {len(missing)} of its "
+            f"{len(specs)} runs are not cached yet and are left out: "
+            + "; ".join(s.label() for s in missing)
+            + ".",
+            "",
+        ]
+    header.append("")
     (out / "summary.md").write_text("\n".join(header) + body + "\n")
     return out

@@ -123,13 +123,17 @@ def order_holds(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 
 def ordering_table(groups: dict[str, np.ndarray], claims: Sequence[tuple[str, str]]) -> str:
     """Markdown table of ``claims`` (a, b): "a has a lower trace(PCRB) than b", judged over
-    the seeds of ``groups`` (label -> per-seed traces)."""
+    the seeds of ``groups`` (label -> per-seed traces; a method with fewer than 2 seeds is
+    absent, and its claims are not judged)."""
     lines = [
         "| claim | medians | Mann-Whitney p (one-sided) | P(order kept on a fresh draw) | "
         "verdict |",
         "|---|---|---|---|---|",
     ]
     for a, b in claims:
+        if a not in groups or b not in groups:
+            lines.append(f"| {a} < {b} | | | | not judged: fewer than 2 seeds of one |")
+            continue
         p, kept = order_holds(groups[a], groups[b])
         reverse_p, _ = order_holds(groups[b], groups[a])
         if p < 0.05 and kept >= 0.95:

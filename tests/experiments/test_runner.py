@@ -155,6 +155,15 @@ def test_every_experiment_reports_from_a_synthetic_cache(tmp_path, monkeypatch, 
     assert "c-happo" in (out / "main" / "summary.md").read_text()
     assert "no UAV fusion" in (out / "uav-count" / "summary.md").read_text()
     assert "wrote" in capsys.readouterr().out
+    # a sweep under way: --cached-only reports what is there and names what is not
+    gone = EXPERIMENTS["main"].specs(2)[1]
+    for path in (cache / gone.key()).iterdir():
+        path.unlink()
+    argv = ["experiment", "main", "--seeds", "2", "--cache", str(cache), "--out", str(out)]
+    assert main([*argv, "--cached-only", "--no-progress"]) == 0
+    summary = (out / "main" / "summary.md").read_text()
+    assert f"1 of its {len(EXPERIMENTS['main'].specs(2))} runs are not cached" in summary
+    assert gone.label() in summary
 
 
 @pytest.mark.parametrize(
