@@ -60,11 +60,14 @@ def test_c_happo_the_best_of_three_seeds_beats_random_by_4x(record_property):
     the best of 3 training seeds has an evaluated mean trace(PCRB) at most a quarter of the
     random policy's, on the same 20 episodes.
 
-    Measured on an Intel Xeon (random 8.75, the limit 2.19): single seeds 0..8 gave 1.11,
-    0.85, 9.80, 1.80, 0.59, 0.96, 0.70, 1.06 and 0.93. Outcomes are bimodal: most seeds end
-    near 1, about one in eight near random, so neither one seed nor the median of three is a
-    property of the learner; the best of three fails only when all three land in the bad
-    mode. Its best-of-three over the seed windows of the offsets 0..4 is 0.85 at most."""
+    Measured on an Intel Xeon (random 8.75, the limit 2.19): single seeds 0..9 gave 1.11,
+    0.85, 9.80, 1.80, 0.59, 0.96, 0.70, 1.06, 0.93 and 1.73. Outcomes are bimodal: most
+    seeds end near 1, about one in ten near random, so neither one seed nor the median of
+    three is a property of the learner; the best of three fails only when all three land in
+    the bad mode. Under make test-perturbed the best of three was 0.85 (OMP_NUM_THREADS 1
+    and 2, torch threads 1: the same bits), 1.33 (torch threads 2: other bits, traces 1.84,
+    5.37, 1.33), and 0.85, 0.85, 0.59, 0.59, 0.59 (seed offsets 0..4): a margin of 1.65x
+    at worst."""
     traces = [_c_happo_trace(train_seed(s)) for s in range(C_HAPPO_SEEDS)]
     cfg = load_config(None, C_HAPPO_SETS)
     rnd = rollout(load("random", cfg, seed=0), cfg, EVAL_EPISODES, seed=0).pcrb_trace.mean()
@@ -78,8 +81,9 @@ def test_res_happo_improves_on_its_own_starting_point(tmp_path, record_property)
     a mean trace(PCRB) below 0.8x that of the same learner after one update (which is
     approach-zf up to the actors' small initial means), on 4 held-out episodes.
 
-    Measured on an Intel Xeon: the ratio trained / start was 0.47 to 0.59 over seeds 0..6
-    (torch threads 1)."""
+    Measured on an Intel Xeon: the ratio trained / start was 0.47 to 0.59 over seeds 0..6;
+    under make test-perturbed 0.47 (OMP 1 and 2, torch threads 1 and 2) and 0.47, 0.55,
+    0.52, 0.49, 0.52 (seed offsets 0..4): a margin of 1.45x at worst."""
     cfg = load_config(scenario="far-target")
     hp = ["hidden_sizes=[64, 64]", "lr=3e-4", "n_envs=8", *thread_hp()]
     tcfg = build_training_config("res-happo", hp)
