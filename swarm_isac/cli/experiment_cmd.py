@@ -46,7 +46,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "'swarm-isac[ray]'), on the cluster at --ray-address or $RAY_ADDRESS, else on a "
         "local Ray instance",
     )
-    parser.add_argument("--ray-address", metavar="ADDR", help="Ray cluster, e.g. ray://head:10001")
+    parser.add_argument(
+        "--ray-address",
+        metavar="ADDR",
+        help="Ray cluster: HEAD:PORT of `ray start --head` (or ray://HEAD:10001, Ray Client); "
+        "one that does not answer within 10 s is an error",
+    )
     parser.add_argument(
         "--cache", type=Path, default=DEFAULT_CACHE, help=f"run cache ({DEFAULT_CACHE})"
     )
