@@ -82,19 +82,12 @@ def _count(option: str, text: str | None) -> int | None:
     return value
 
 
-def run(args: argparse.Namespace) -> int:
+def _run_missing(names: list[str], seeds: int | None, args, backend: dict) -> None:
+    """Train and evaluate, in one pool, the runs of ``names`` that the cache lacks."""
     from tqdm import tqdm
 
     from swarm_isac.experiments.backends import BackendError, run_specs
-    from swarm_isac.experiments.paper import run_experiment
 
-    names = list(PAPER_EXPERIMENTS) if args.names == ["all"] else args.names
-    unknown = [n for n in names if n not in EXPERIMENTS]
-    if unknown:
-        raise UserError(
-            f"experiment: unknown name {unknown[0]!r}; known: {', '.join(EXPERIMENTS)}, all"
-        )
-    seeds, jobs = _count("--seeds", args.seeds), _count("--jobs", args.jobs)
     specs = []
     for name in names:
         e = EXPERIMENTS[name]
@@ -112,14 +105,27 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
 
-    backend = {"jobs": jobs, "backend": args.backend, "cache": args.cache, "work": args.work}
     try:
-        if not args.cached_only:
-            run_specs(specs, report=progress, ray_address=args.ray_address, **backend)
+        run_specs(specs, report=progress, ray_address=args.ray_address, **backend)
     except BackendError as err:
         raise UserError(str(err)) from None
     finally:
         bar.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm_isac.experiments.paper import run_experiment
+
+    names = list(PAPER_EXPERIMENTS) if args.names == ["all"] else args.names
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise UserError(
+            f"experiment: unknown name {unknown[0]!r}; known: {', '.join(EXPERIMENTS)}, all"
+        )
+    seeds, jobs = _count("--seeds", args.seeds), _count("--jobs", args.jobs)
+    backend = {"jobs": jobs, "backend": args.backend, "cache": args.cache, "work": args.work}
+    if not args.cached_only:
+        _run_missing(names, seeds, args, backend)
     for name in names:  # every run is cached now (or --cached-only): the reports only read
         e = EXPERIMENTS[name]
         out = run_experiment(name, seeds, args.out, cached_only=args.cached_only, **backend)

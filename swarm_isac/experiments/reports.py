@@ -121,6 +121,12 @@ def order_holds(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return p, kept
 
 
+ORDERING_RULE = (
+    "(a claim holds when its rank test gives p < 0.05 and a fresh draw of as many seeds "
+    "keeps the order of the medians with probability 0.95 or more):"
+)
+
+
 def ordering_table(groups: dict[str, np.ndarray], claims: Sequence[tuple[str, str]]) -> str:
     """Markdown table of ``claims`` (a, b): "a has a lower trace(PCRB) than b", judged over
     the seeds of ``groups`` (label -> per-seed traces; a method with fewer than 2 seeds is
@@ -134,8 +140,8 @@ def ordering_table(groups: dict[str, np.ndarray], claims: Sequence[tuple[str, st
         if a not in groups or b not in groups:
             lines.append(f"| {a} < {b} | | | | not judged: fewer than 2 seeds of one |")
             continue
-        p, kept = order_holds(groups[a], groups[b])
-        reverse_p, _ = order_holds(groups[b], groups[a])
+        p, kept = order_holds(groups[a], groups[b])  # the reverse is kept 1 - kept
+        reverse_p = float(stats.mannwhitneyu(groups[b], groups[a], alternative="less").pvalue)
         if p < 0.05 and kept >= 0.95:
             verdict = "holds"
         elif reverse_p < 0.05 and kept <= 0.05:
@@ -446,9 +452,7 @@ def report_main(results: list[RunResult], out: Path) -> str:
     return "\n\n".join(
         [
             score_table(rows, PAPER_MAIN),
-            "The paper's ordering, judged over the seeds (a claim holds when its rank test "
-            "gives p < 0.05 and a fresh draw of as many seeds keeps the order of the medians "
-            "with probability 0.95 or more):",
+            "The paper's ordering, judged over the seeds " + ORDERING_RULE,
             ordering_table(seed_traces(rows), [("c-happo", "happo")]),
             "Convergence episode (first episode from which the smoothed training return stays "
             f"within {CONVERGED:.0%} of its final level, the mean of the last 20 episodes; none: "
@@ -587,8 +591,7 @@ def report_ablation(results: list[RunResult], out: Path) -> str:
             + " < ".join(by_median)
             + ". The paper: c-happo best, ncl / nkr / nqr between, happo worst.",
             "The paper's orderings and the neighbours of the observed median order, judged "
-            "over the seeds (a claim holds when its rank test gives p < 0.05 and a fresh draw "
-            "of as many seeds keeps the order of the medians with probability 0.95 or more):",
+            "over the seeds " + ORDERING_RULE,
             ordering_table(seed_traces(rows), paper_claims + observed),
             "Training return over episodes 221-240 (mean over seeds): "
             + ", ".join(f"{k}: {_fmt(v)}" for k, v in finals.items())
