@@ -19,6 +19,8 @@ import numpy as np
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from swarm_isac.config.family import TargetFamily
+
 Vec3 = tuple[float, float, float]
 
 
@@ -54,6 +56,7 @@ def default_uav_positions(n_uavs: int) -> list[Vec3]:
 # --- named scenarios: one YAML file of SystemConfig keys each, on top of the defaults ---
 
 DEFAULT_SCENARIO = "paper"
+TARGET_START_KEYS = frozenset({"target_start_position_m", "target_start_velocity_mps"})
 SCENARIOS_DIR = resources.files("swarm_isac") / "data" / "scenarios"
 
 
@@ -112,8 +115,16 @@ class SystemConfig(BaseModel):
     max_speed_mps: float = Field(5.0, gt=0, description="Delta u_max per slot duration")
     min_separation_m: float = Field(5.0, ge=0, description="Delta d_min between any two UAVs")
     altitude_floor_m: float = Field(10.0, description="lowest altitude a UAV may be sent to")
-    target_start_position_m: Vec3 = (60.0, 0.0, 60.0)
-    target_start_velocity_mps: Vec3 = (-1.0, 1.0, -1.0)
+    target_start_position_m: Vec3 = Field(
+        (60.0, 0.0, 60.0), description="the target's start; not used while target_family is set"
+    )
+    target_start_velocity_mps: Vec3 = Field(
+        (-1.0, 1.0, -1.0), description="the target's velocity; not used while target_family is set"
+    )
+    target_family: TargetFamily | None = Field(
+        None, description="draw each episode's target start from this family; null = the fixed "
+        "start above"
+    )  # fmt: skip
     target_acceleration_mps2: Vec3 = (0.02, -0.02, 0.02)
     process_noise_intensity: float = Field(0.1, ge=0, description="sigma_zeta^2 in m^2/s^3")
 
@@ -260,7 +271,9 @@ class SystemConfig(BaseModel):
 
     # YAML and overrides
     def to_yaml(self) -> str:
-        return yaml.safe_dump(_plain(self.model_dump()), sort_keys=False)
+        """All keys, less the fixed target start when a family draws it instead."""
+        unused = TARGET_START_KEYS if self.target_family is not None else set()
+        return yaml.safe_dump(_plain(self.model_dump(exclude=unused)), sort_keys=False)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(self.to_yaml())
@@ -302,6 +315,13 @@ def build_config(
     overrides, into a SystemConfig, or raise ConfigError."""
     merged = {**(data or {}), **(overrides or {})}
     merged = {**load_scenario(merged.get("scenario", DEFAULT_SCENARIO)), **merged}
+    fixed = sorted(TARGET_START_KEYS & {*(data or {}), *(overrides or {})})
+    if fixed and merged.get("target_family") is not None:
+        raise ConfigError(
+            f"{fixed[0]}: scenario {merged.get('scenario')!r} draws the target's start per "
+            "episode (target_family); fix one geometry on scenario 'paper', or set "
+            "target_family=null"
+        )
     try:
         return SystemConfig.model_validate(merged)
     except ValidationError as err:

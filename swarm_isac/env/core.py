@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.env.family import target_starts
 from swarm_isac.env.safety import SafetyLimits
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
@@ -120,19 +121,28 @@ class IsacCore:
     def reset(self, seed: Seeds = None, uav_positions: np.ndarray | None = None) -> Observation:
         """Start B new episodes; returns the observation for slot 1.
 
-        seed: an int (one stream for the batch), B ints (one stream per environment:
-        environment b then plays the same episode in any batch), or None (the next episode
-        of the seeds given last: what an auto-reset does; fresh entropy before any seed).
+        A configuration with a ``target_family`` draws each environment's target start
+        (``env.family``). seed: an int (one stream for the batch), B ints (one stream per
+        environment: environment b then plays the same episode in any batch), or None (the
+        next episode of the seeds given last: what an auto-reset does; fresh entropy before
+        any seed).
         uav_positions: optional (B, N, 3) or (N, 3) start positions (default: the config's).
         """
         cfg, b = self.cfg, self.batch
         if seed is not None or self._seeds is None:
             self._seeds = BatchSeeds(seed, b)
-        fading_rng, self.measurement_rng, init_rng = self._seeds.spawn(3)
+        family = cfg.target_family
+        streams = self._seeds.spawn(3 if family is None else 4)
+        fading_rng, self.measurement_rng, init_rng = streams[:3]
         self.fading_rng = fading_rng if cfg.fading else None
+        if family is None:
+            start = np.broadcast_to(cfg.target_state0, (b, 6))
+            acceleration = np.broadcast_to(cfg.target_acceleration_mps2, (b, 3))
+        else:
+            start, acceleration = target_starts(family, cfg, streams[3])
         self.truth_path = ground_truth(
-            cfg.target_state0,
-            np.asarray(cfg.target_acceleration_mps2),
+            start,
+            acceleration,
             cfg.slots,
             cfg.slot_duration_s,
             batch=b,
@@ -142,7 +152,7 @@ class IsacCore:
         starts = cfg.uav_positions0 if uav_positions is None else np.asarray(uav_positions, float)
         self.uav_positions = np.broadcast_to(starts, (b, cfg.n_uavs, 3)).copy()
         m0 = cfg.m0_scale * np.eye(6)
-        state = np.broadcast_to(cfg.target_state0, (b, 6)).copy()
+        state = start.copy()
         if cfg.initial_estimate_error:
             state = state + init_rng.standard_normal((b, 6)) @ np.linalg.cholesky(m0).T
         self.estimate = state

@@ -5,8 +5,8 @@ draw of shape (B, ...) is a single numpy call, the fastest), a sequence of B int
 per environment: row b of every draw comes from environment b's seed alone, so environment b
 plays the same episode whatever else is in the batch), or None (fresh OS entropy). Every
 stream is a ``numpy.random.SeedSequence``; each episode spawns its fading, measurement and
-initial-condition streams from it, and the next ``spawn`` (an auto-reset) gives the next
-episode, deterministically.
+initial-condition streams (and, for a scenario family, its geometry stream) from it, and the
+next ``spawn`` (an auto-reset) gives the next episode, deterministically.
 """
 
 from __future__ import annotations
@@ -27,16 +27,23 @@ class BatchRng:
         self.generators = list(generators)
         self.batch = batch
 
-    def standard_normal(self, size: tuple[int, ...]) -> np.ndarray:
-        """N(0, 1) draws of shape ``size``; size[0] must be the batch B."""
+    def _draw(self, method: str, size: tuple[int, ...]) -> np.ndarray:
         if size[0] != self.batch:
             raise ValueError(f"BatchRng: first axis must be the batch {self.batch}, got {size}")
         if len(self.generators) == 1:
-            return self.generators[0].standard_normal(size)
+            return getattr(self.generators[0], method)(size)
         out = np.empty(size)
         for b, gen in enumerate(self.generators):
-            out[b] = gen.standard_normal(size[1:])
+            out[b] = getattr(gen, method)(size[1:])
         return out
+
+    def standard_normal(self, size: tuple[int, ...]) -> np.ndarray:
+        """N(0, 1) draws of shape ``size``; size[0] must be the batch B."""
+        return self._draw("standard_normal", size)
+
+    def random(self, size: tuple[int, ...]) -> np.ndarray:
+        """U[0, 1) draws of shape ``size``; size[0] must be the batch B."""
+        return self._draw("random", size)
 
 
 class BatchSeeds:

@@ -30,11 +30,12 @@ def ground_truth(
 ) -> np.ndarray:
     """Target states zeta_0..zeta_T, shape (B, T+1, 6).
 
-    Deterministic constant acceleration from ``state0`` (6,) with ``acceleration`` (3,) m/s^2;
+    Deterministic constant acceleration from ``state0`` (6,) or (B, 6) with ``acceleration``
+    (3,) or (B, 3) m/s^2;
     with ``noise_cov`` (6, 6) and ``rng`` also NCV process noise per slot (SPEC.md option).
     """
     f = transition_matrix(dt_s)
-    drive = np.concatenate([0.5 * acceleration * dt_s**2, acceleration * dt_s])
+    drive = np.concatenate([0.5 * acceleration * dt_s**2, acceleration * dt_s], axis=-1)
     states = np.empty((batch, slots + 1, 6))
     states[:, 0] = state0
     chol = None if noise_cov is None or rng is None else np.linalg.cholesky(noise_cov)

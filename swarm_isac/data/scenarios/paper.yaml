@@ -12,6 +12,7 @@ min_separation_m: 5.0
 altitude_floor_m: 10.0
 target_start_position_m: [60.0, 0.0, 60.0]
 target_start_velocity_mps: [-1.0, 1.0, -1.0]
+target_family: null  # one fixed start (any-target.yaml: a family of them)
 target_acceleration_mps2: [0.02, -0.02, 0.02]
 process_noise_intensity: 0.1
 
