@@ -9,9 +9,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm_isac.config import DEFAULT_SCENARIO
+from swarm_isac.config import SystemConfig
 from swarm_isac.policies import BASELINES, default_policy
-from swarm_isac.policies.shipped import manifest_n_uavs, manifest_scenario, shipped_manifests
+from swarm_isac.policies.shipped import (
+    manifest_n_uavs,
+    manifest_scenario,
+    shipped_manifests,
+    trained_geometry,
+)
 
 
 @dataclass(frozen=True)
@@ -21,6 +26,7 @@ class PolicyEntry:
     n_uavs: int | None  # None: flies any N
     manifest: dict[str, Any] | None = None
     scenario: str | None = None  # None: any scenario
+    trained_geometry: dict[str, Any] | None = None  # None: a baseline, made for none
 
 
 def list_policies(policies_dir: Path) -> list[PolicyEntry]:
@@ -29,7 +35,12 @@ def list_policies(policies_dir: Path) -> list[PolicyEntry]:
     for name, manifest in shipped_manifests(policies_dir).items():
         entries.append(
             PolicyEntry(
-                name, "trained", manifest_n_uavs(manifest), manifest, manifest_scenario(manifest)
+                name,
+                "trained",
+                manifest_n_uavs(manifest),
+                manifest,
+                manifest_scenario(manifest),
+                trained_geometry(manifest),
             )
         )
     return entries
@@ -39,7 +50,8 @@ def find_policy(policies_dir: Path, name: str) -> PolicyEntry | None:
     return next((p for p in list_policies(policies_dir) if p.name == name), None)
 
 
-def best_shipped_policy(policies_dir: Path, n_uavs: int, scenario: str = DEFAULT_SCENARIO) -> str:
-    """What a mission that names no policy flies: the best trained policy in ``policies_dir``
-    for ``n_uavs`` and ``scenario`` (``swarm_isac.policies.best_shipped``), else hover-zf."""
-    return default_policy(n_uavs, scenario, policies_dir)
+def best_shipped_policy(policies_dir: Path, cfg: SystemConfig) -> str:
+    """What a mission flying ``cfg`` that names no policy flies: the best trained policy in
+    ``policies_dir`` for its N and geometry (``swarm_isac.policies.best_shipped``), else
+    hover-zf."""
+    return default_policy(cfg, policies_dir)

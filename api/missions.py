@@ -27,6 +27,7 @@ from sim import StubSwarm
 from swarm_isac.config import ConfigError, SystemConfig, build_config
 from swarm_isac.mission import MissionRunner
 from swarm_isac.mission.telemetry import vehicle_reports
+from swarm_isac.policies import FALLBACK_POLICY
 
 log = logging.getLogger("swarm_isac.api")
 
@@ -158,12 +159,18 @@ class MissionManager:
     # checks
     def with_defaults(self, request: MissionCreate) -> MissionCreate:
         """The request with its policy filled in: a request that names none flies the best
-        shipped policy for its N and scenario, else hover-zf."""
+        shipped policy for its N and its geometry (``best_shipped_policy``); one whose
+        configuration is invalid gets the fallback, and ``check`` refuses its configuration."""
         if request.policy is not None:
             return request
-        policy = best_shipped_policy(
-            self.settings.policies_dir, request.vehicle_count, request.scenario
-        )
+        try:
+            cfg = build_config(
+                {"scenario": request.scenario, **request.config},
+                {"n_uavs": request.vehicle_count, "slots": request.slots},
+            )
+        except ConfigError:
+            return request.model_copy(update={"policy": FALLBACK_POLICY})
+        policy = best_shipped_policy(self.settings.policies_dir, cfg)
         return request.model_copy(update={"policy": policy})
 
     def check(self, request: MissionCreate) -> SystemConfig:

@@ -79,7 +79,12 @@ def policies(request: Request) -> list[PolicyOut]:
     entries = list_policies(service(request).settings.policies_dir)
     return [
         PolicyOut(
-            name=p.name, kind=p.kind, n_uavs=p.n_uavs, scenario=p.scenario, manifest=p.manifest
+            name=p.name,
+            kind=p.kind,
+            n_uavs=p.n_uavs,
+            scenario=p.scenario,
+            trained_geometry=p.trained_geometry,
+            manifest=p.manifest,
         )
         for p in entries
     ]

@@ -95,9 +95,10 @@ def _mission_create_fields() -> dict[str, Any]:
             None,
             min_length=1,
             description="a baseline or trained policy (GET /api/v1/policies); left out or null: "
-            "the best shipped policy for N and the scenario (the lowest evaluated mean "
-            "trace(PCRB) with <= 1 % SINR violations that no baseline of its evaluation beats), "
-            f"else {FALLBACK_POLICY}",
+            "the shipped policy for N trained for the mission's own geometry (target start, BS, "
+            "UAV starts) with the lowest evaluated mean trace(PCRB) among those with <= 1 % SINR "
+            "violations that no baseline of its evaluation beats, else the best one trained for "
+            f"a family of geometries (any-target), else {FALLBACK_POLICY}",
         ),
     )
     fields["vehicles"] = (
@@ -203,6 +204,12 @@ class PolicyOut(BaseModel):
     kind: Literal["baseline", "trained"]
     n_uavs: int | None = Field(description="the N the policy flies; null = any N")
     scenario: str | None = Field(None, description="the scenario it was made for; null = any")
+    trained_geometry: dict[str, Any] | None = Field(
+        None,
+        description="where its training episodes started: scenario, target_family (the "
+        "ranges of a family, or null), the fixed target start (null under a family), BS and "
+        "UAV starts, and a one-line description; null for a baseline (made for any geometry)",
+    )
     manifest: dict[str, Any] | None = None
 
 

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+import yaml
 
 from swarm_isac.cli.common import POLICY_HELP, add_command, config_from_args
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
-from swarm_isac.config import build_config, parse_sets
+from swarm_isac.config import SystemConfig, build_config, parse_sets
 from swarm_isac.policies import BASELINES, load, resolve_learned
+from swarm_isac.policies.shipped import geometry
+
+SHAPE_KEYS = ("n_uavs", "mx", "my")  # what a policy's networks are sized for
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,7 +27,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "learned actor) and write what simulate writes: OUT/slots.csv, OUT/summary.json "
         "(mean trace(PCRB) with a 95% CI, violation rate, mean return) and the plots. "
         "A learned policy acts in the system it was trained for unless --scenario or "
-        "--config is given; --set overrides either.",
+        "--config is given; --set overrides either. Under another --scenario or --config it "
+        "keeps its own N, array and UAV starts unless these are set. It says which geometry "
+        "it was trained for. On a family (--scenario any-target) the summary adds the spread "
+        "over geometries, the worst decile of trace(PCRB) and the per-episode violations.",
     )
     parser.add_argument(
         "--policy",
@@ -31,15 +40,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_rollout_options(parser, "evaluate-NAME")
 
 
+def _file_keys(path: Path | None) -> set[str]:
+    """The keys a --config file sets (none if it cannot be read: load_config says why)."""
+    try:
+        data = yaml.safe_load(path.read_text()) if path is not None else None
+    except (OSError, yaml.YAMLError):
+        return set()
+    return set(data) if isinstance(data, dict) else set()
+
+
 def run(args: argparse.Namespace) -> int:
     learned = None if args.policy in BASELINES else resolve_learned(args.policy)
-    if learned is not None and args.config is None and args.scenario is None:
+    extra = {}
+    if learned is None:
+        cfg = config_from_args(args)
+    else:
         from swarm_isac.policies.learned import trained_config
 
-        cfg = build_config(trained_config(learned).model_dump(), parse_sets(args.sets))
-    else:
-        cfg = config_from_args(args)
+        trained = trained_config(learned)
+        if args.config is None and args.scenario is None:
+            cfg = build_config(trained.model_dump(), parse_sets(args.sets))
+        else:  # another system, flown by the policy's own UAVs and array unless told
+            given = set(parse_sets(args.sets)) | _file_keys(args.config)
+            adopt = [f"{k}={getattr(trained, k)}" for k in SHAPE_KEYS if k not in given]
+            adopt += [] if "uav_start_positions_m" in given else _starts(trained)
+            cfg = config_from_args(args, adopt)
+        print(
+            f"{args.policy} was trained for {geometry(trained)['description']}, N = "
+            f"{trained.n_uavs}; evaluating on {geometry(cfg)['description']}, N = {cfg.n_uavs}",
+            file=sys.stderr,
+        )
+        extra["trained_geometry"] = geometry(trained)
     policy = load(args.policy, cfg, args.seed)
     label = Path(args.policy).stem if learned is not None and learned.is_file() else args.policy
     out = args.out or Path("runs") / f"evaluate-{Path(label).name}"
-    return run_and_report(policy, args.policy, cfg, args, out)
+    return run_and_report(policy, args.policy, cfg, args, out, extra)
+
+
+def _starts(trained: SystemConfig) -> list[str]:
+    rows = trained.uav_start_positions_m
+    return [] if rows is None else [f"uav_start_positions_m={[list(r) for r in rows]}"]

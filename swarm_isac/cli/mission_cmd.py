@@ -48,9 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--policy",
-        help=f"{POLICY_HELP}; default: the best shipped policy for N and the scenario (the "
-        "lowest evaluated trace(PCRB) with <= 1%% SINR violations that no baseline of its "
-        f"evaluation beats), else {FALLBACK_POLICY}",
+        help=f"{POLICY_HELP}; default: the shipped policy for N trained for the mission's own "
+        "geometry (target start, BS, UAV starts) with the lowest evaluated trace(PCRB) among "
+        "those with <= 1%% SINR violations that no baseline of its evaluation beats, else the "
+        f"best one trained for a family of geometries (any-target), else {FALLBACK_POLICY}",
     )
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
     parser.add_argument(
@@ -131,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
 
     n = len(args.vehicles)
     cfg = config_from_args(args, [f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else []))
-    policy = args.policy or default_policy(n, cfg.scenario)
+    policy = args.policy or default_policy(cfg)
     spec = MissionSpec.parse(
         {
             "policy": policy,

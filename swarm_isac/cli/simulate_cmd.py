@@ -51,10 +51,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_and_report(
-    policy: Policy, label: str, cfg: SystemConfig, args: argparse.Namespace, out: Path
+    policy: Policy,
+    label: str,
+    cfg: SystemConfig,
+    args: argparse.Namespace,
+    out: Path,
+    extra: dict | None = None,
 ) -> int:
-    """Roll ``policy`` out for ``args.episodes`` episodes and write CSV, summary and plots
-    into ``out`` (shared by ``simulate`` and ``evaluate``)."""
+    """Roll ``policy`` out for ``args.episodes`` episodes and write CSV, summary (plus
+    ``extra``'s entries) and plots into ``out`` (shared by ``simulate`` and ``evaluate``)."""
     out.mkdir(parents=True, exist_ok=True)
     with tqdm(
         total=cfg.slots,
@@ -64,7 +69,7 @@ def run_and_report(
         disable=None,
     ) as bar:
         records = rollout(policy, cfg, args.episodes, args.seed, on_slot=lambda _: bar.update())
-    summary = summarise(records, cfg, label, args.seed)
+    summary = {**summarise(records, cfg, label, args.seed), **(extra or {})}
     write_slots_csv(records, out / "slots.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cfg.save(out / "config.yaml")
@@ -75,6 +80,15 @@ def run_and_report(
         f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
         f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
     )
+    if "family" in summary:
+        fam = summary["family"]
+        p10, p50, p90 = fam["pcrb_trace_p10_p50_p90"]
+        print(
+            f"over the {cfg.scenario} geometries: trace(PCRB) p10 {p10:.4g}, median {p50:.4g}, "
+            f"p90 {p90:.4g}, worst decile {fam['worst_decile_pcrb_trace']:.4g}; violations "
+            f"per episode: worst {fam['max_episode_violation_rate']:.1%}, "
+            f"{fam['share_of_episodes_over_1pct']:.0%} of episodes over 1 %"
+        )
     print(f"wrote {out / 'slots.csv'}, {out / 'summary.json'}")
     for path in plots:
         print(f"plot: {path}")

@@ -315,7 +315,10 @@ def build_config(
     overrides, into a SystemConfig, or raise ConfigError."""
     merged = {**(data or {}), **(overrides or {})}
     merged = {**load_scenario(merged.get("scenario", DEFAULT_SCENARIO)), **merged}
-    fixed = sorted(TARGET_START_KEYS & {*(data or {}), *(overrides or {})})
+    # a target start given on a preset whose family draws it (a full dump such as a run's
+    # config.yaml names target_family itself, and its unused start is no request)
+    given = {*(overrides or {}), *({} if "target_family" in (data or {}) else data or {})}
+    fixed = sorted(TARGET_START_KEYS & given)
     if fixed and merged.get("target_family") is not None:
         raise ConfigError(
             f"{fixed[0]}: scenario {merged.get('scenario')!r} draws the target's start per "

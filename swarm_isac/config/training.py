@@ -31,7 +31,7 @@ from swarm_isac.config.system import ConfigError, format_validation_error, parse
 # reference's beams, waypoint offsets on its trajectory (``env.decoders.ResidualDecoder``),
 # observing the array geometry as well (``observation``: geometry). No curriculum: its zero
 # action already meets gamma_min. Its ablations are ``--hp`` overrides: observation=paper,
-# reference=hover-zf.
+# reference=hover-zf, reference=mpc-zf (the receding-horizon planner: slower per step).
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
 
@@ -95,7 +95,7 @@ class TrainingConfig(BaseModel):
         description="actor/critic inputs: paper (eq. Observation) or geometry (plus direction "
         "cosines and UAV-target offsets); null = geometry for res-happo, paper otherwise",
     )
-    reference: Literal["approach-zf", "hover-zf"] = Field(
+    reference: Literal["approach-zf", "hover-zf", "mpc-zf"] = Field(
         "approach-zf", description="res-happo: the model-based policy the actions correct"
     )
     beam_offset_scale: float = Field(

@@ -127,9 +127,11 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
     """The summary JSON of ``simulate``/``evaluate``: mean trace(PCRB) over episodes with its
     95 % CI, the EKF's achieved mean squared state error ||zeta_hat - zeta||^2 (to compare
     with the bound), violation rate = share of UAV-slots with communication SINR under
-    gamma_min, mean return (sum of eq. Reward over the episode)."""
+    gamma_min, mean return (sum of eq. Reward over the episode). A scenario family adds
+    ``family``: ``family_spread``."""
     per_episode = records.pcrb_trace.mean(axis=1)
     mean, lo, hi = mean_ci95(per_episode)
+    family = {"family": family_spread(records, cfg)} if cfg.target_family is not None else {}
     return {
         "policy": policy,
         "scenario": cfg.scenario,
@@ -146,6 +148,32 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "mean_return": records.mean_return,
         "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),
         "safety_interventions": records.safety_interventions,
+        **family,
+    }
+
+
+def family_spread(records: EpisodeRecords, cfg: SystemConfig) -> dict:
+    """How a policy fares across a family's geometries, one per episode: the spread of the
+    per-episode mean trace(PCRB) (10th, 50th and 90th percentiles, geometric mean), its
+    worst decile (the mean of the highest tenth of episodes, at least one), and the
+    per-episode violation rate (worst episode, 90th percentile, share of episodes above
+    1 %). Each episode's start distance from the BS and speed are listed beside its trace."""
+    per_episode = records.pcrb_trace.mean(axis=1)
+    worst = np.sort(per_episode)[-max(1, per_episode.size // 10) :]
+    violations = (records.sinr_comm < cfg.gamma_min).mean(axis=(1, 2))
+    start = records.truth[:, 0]
+    return {
+        "pcrb_trace_p10_p50_p90": np.percentile(per_episode, [10, 50, 90]).tolist(),
+        "pcrb_trace_geometric_mean": float(np.exp(np.mean(np.log(per_episode)))),
+        "worst_decile_pcrb_trace": float(worst.mean()),
+        "max_episode_violation_rate": float(violations.max()),
+        "p90_episode_violation_rate": float(np.percentile(violations, 90)),
+        "share_of_episodes_over_1pct": float(np.mean(violations > 0.01)),
+        "per_episode_violation_rate": violations.tolist(),
+        "per_episode_start_distance_m": np.linalg.norm(
+            start[:, :3] - np.asarray(cfg.bs_position_m), axis=1
+        ).tolist(),
+        "per_episode_start_speed_mps": np.linalg.norm(start[:, 3:], axis=1).tolist(),
     }
 
 

@@ -9,6 +9,7 @@ from swarm_isac.config import SystemConfig
 from swarm_isac.policies.base import Policy
 from swarm_isac.policies.ga import GeneticPolicy
 from swarm_isac.policies.model_based import ApproachPolicy, HoverPolicy, RandomPolicy
+from swarm_isac.policies.planner import PlannerPolicy
 from swarm_isac.policies.shipped import (
     FALLBACK_POLICY,
     SHIPPED_DIR,
@@ -21,6 +22,7 @@ BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-mrt": lambda cfg, seed: HoverPolicy(cfg, "mrt"),
     "hover-zf": lambda cfg, seed: HoverPolicy(cfg, "zf"),
     "approach-zf": lambda cfg, seed: ApproachPolicy(cfg),
+    "mpc-zf": lambda cfg, seed: PlannerPolicy(cfg, seed),
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
     "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }
@@ -86,6 +88,7 @@ __all__ = [
     "ApproachPolicy",
     "GeneticPolicy",
     "HoverPolicy",
+    "PlannerPolicy",
     "Policy",
     "RandomPolicy",
     "UnknownPolicyError",

@@ -22,7 +22,7 @@ from swarm_isac.config import SystemConfig
 from swarm_isac.env.core import Action, Observation, safety_limits, slot_reward
 from swarm_isac.env.decoders import decode_waypoints
 from swarm_isac.isac import Fading, evaluate_links, steering_vector
-from swarm_isac.tracking import measurement_jacobian, pcrb_step, process_noise, transition_matrix
+from swarm_isac.tracking import modelled_pcrb_step, process_noise, transition_matrix
 
 OFFSET_SCALE_M = 5.0
 
@@ -85,10 +85,9 @@ class GeneticPolicy:
         links = evaluate_links(
             self.cfg, waypoints, zeta[:, :3], beams, Fading.draw(None, b * p, self.cfg.n_uavs)
         )
-        psi = np.zeros((b * p, 4, 4))
-        psi[:, np.arange(4), np.arange(4)] = links.crb_fused
-        jac = measurement_jacobian(zeta, self.bs)
-        pcrb = pcrb_step(np.repeat(self.pcrb, p, axis=0), self.f, self.q, jac, psi)
+        pcrb = modelled_pcrb_step(
+            np.repeat(self.pcrb, p, axis=0), self.f, self.q, zeta, self.bs, links.crb_fused
+        )
         rho = np.trace(pcrb, axis1=-2, axis2=-1)
         reward = slot_reward(rho, links.sinr_comm, self.cfg)
         return reward.reshape(b, p), pcrb.reshape(b, p, 6, 6)

@@ -37,9 +37,21 @@ def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"]) -> np.ndar
     mrt = a / np.linalg.norm(a, axis=-2, keepdims=True)
     if kind == "mrt":
         return mrt
-    zf = np.linalg.pinv(np.swapaxes(a.conj(), -1, -2))  # (B, M, N+1) = A (A^H A)^-1
+    zf = _zero_forcing(a)
     zf = zf / np.maximum(np.linalg.norm(zf, axis=-2, keepdims=True), 1e-30)
     return np.concatenate([zf[..., :-1], mrt[..., -1:]], axis=-1)
+
+
+def _zero_forcing(a: np.ndarray) -> np.ndarray:
+    """A (A^H A)^-1 for A (B, M, K): through the K x K Gram matrix (ten times faster than an
+    SVD of A), or the pseudo-inverse where a Gram matrix is singular or K > M."""
+    a_h = np.swapaxes(a.conj(), -1, -2)
+    if a.shape[-1] <= a.shape[-2]:
+        try:
+            return a @ np.linalg.inv(a_h @ a)
+        except np.linalg.LinAlgError:
+            pass
+    return np.linalg.pinv(a_h)
 
 
 def min_power_allocation(
@@ -129,6 +141,16 @@ class ModelBasedPolicy:
         )
         return beams
 
+    def modelled_links(
+        self, waypoints: np.ndarray, target: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The fused CRB (B, 4) on line of sight with the model's beams for UAVs at
+        ``waypoints`` (B, N, 3) m and the target at (B, 3) m, and whether the communication
+        constraint (gamma_min plus the margin) can be met there, (B,) bool."""
+        beams, feasible = model_beams(self.cfg, waypoints, target, self.kind, self.sinr_target)
+        los = Fading.draw(None, *waypoints.shape[:2])
+        return evaluate_links(self.cfg, waypoints, target, beams, los).crb_fused, feasible
+
     def act(self, obs: Observation) -> Action:
         waypoints = self.waypoints(obs)
         return Action(waypoints, self.beams(obs, waypoints))
@@ -186,10 +208,8 @@ class ApproachPolicy(ModelBasedPolicy):
     def _modelled_crb(self, waypoints: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Fused range CRB (B,) m^2 on line of sight at the waypoints, inf where the
         communication constraint cannot be met (the other entries scale with it)."""
-        beams, feasible = model_beams(self.cfg, waypoints, target, self.kind, self.sinr_target)
-        los = Fading.draw(None, *waypoints.shape[:2])
-        crb = evaluate_links(self.cfg, waypoints, target, beams, los).crb_fused[:, 0]
-        return np.where(feasible, crb, np.inf)
+        crb, feasible = self.modelled_links(waypoints, target)
+        return np.where(feasible, crb[:, 0], np.inf)
 
     def waypoints(self, obs: Observation) -> np.ndarray:
         uav = obs.uav_positions

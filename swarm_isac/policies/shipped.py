@@ -6,6 +6,11 @@ wheel find them the same way, through importlib.resources. Each ``NAME/manifest.
 hold ``scenario`` (default ``paper``), ``n_uavs`` (default ``system_config.n_uavs``) and
 ``evaluation``: ``policy`` (the policy's ``summary.json``) and ``baselines`` (older
 manifests: ``baselines_same_protocol``), name -> summary, under the same protocol.
+
+A policy is trained for one geometry (the target start, the BS and the UAV starts of its
+``system_config``) or for a family of them (its ``target_family``, the ``any-target``
+preset). What flies when a mission names no policy (``best_shipped``): a policy trained for
+the mission's own geometry, else one trained for a family, else ``FALLBACK_POLICY``.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from swarm_isac.config import DEFAULT_SCENARIO
+from swarm_isac.config import DEFAULT_SCENARIO, ConfigError, SystemConfig, build_config
 
 FALLBACK_POLICY = "hover-zf"
 MAX_VIOLATION_RATE = 0.01
@@ -82,22 +87,93 @@ def qualifying_trace(manifest: dict[str, Any]) -> float | None:
     return trace
 
 
-def best_shipped(n_uavs: int, scenario: str, root: Path | None = None) -> str | None:
-    """The shipped policy for ``n_uavs`` UAVs and ``scenario`` with the lowest evaluated mean
-    trace(PCRB) among those that qualify (``qualifying_trace``), or None.
+GEOMETRY_KEYS = (
+    "bs_position_m",
+    "uav_start_positions_m",
+    "target_start_position_m",
+    "target_start_velocity_mps",
+    "target_acceleration_mps2",
+)
+
+
+def _plain(value: Any) -> Any:
+    return json.loads(json.dumps(value))
+
+
+def geometry(cfg: SystemConfig) -> dict[str, Any]:
+    """Where a configuration's episodes start: ``scenario``, ``target_family`` (its ranges,
+    or None), the ``GEOMETRY_KEYS`` (the target start keys None under a family) and a
+    one-line ``description``."""
+    family = cfg.target_family
+    out: dict[str, Any] = {"scenario": cfg.scenario}
+    out["target_family"] = None if family is None else _plain(family.model_dump())
+    for key in GEOMETRY_KEYS:
+        unused = family is not None and key.startswith("target_start")
+        out[key] = None if unused else _plain(getattr(cfg, key))
+    if family is None:
+        pos, vel = out["target_start_position_m"], out["target_start_velocity_mps"]
+        out["description"] = (
+            f"one geometry: the target from {pos} m at {vel} m/s (scenario {cfg.scenario})"
+        )
+    else:
+        (d0, d1), (z0, z1) = family.horizontal_distance_m, family.altitude_m
+        v0, v1 = family.speed_mps
+        out["description"] = (
+            f"a family: the target from {d0:g}-{d1:g} m of the BS at any azimuth, {z0:g}-{z1:g} "
+            f"m up, at {v0:g}-{v1:g} m/s in any direction (scenario {cfg.scenario})"
+        )
+    return out
+
+
+def manifest_config(manifest: dict[str, Any]) -> SystemConfig | None:
+    """The system a manifest's policy was trained in (its ``system_config`` on its scenario's
+    preset), or None where that no longer validates."""
+    data = {**(manifest.get("system_config") or {}), "scenario": manifest_scenario(manifest)}
+    try:
+        return build_config(data)
+    except (ConfigError, TypeError):
+        return None
+
+
+def trained_geometry(manifest: dict[str, Any]) -> dict[str, Any] | None:
+    """``geometry`` of the system a manifest's policy was trained in (None: unknown)."""
+    cfg = manifest_config(manifest)
+    return None if cfg is None else geometry(cfg)
+
+
+def flies_geometry(manifest: dict[str, Any], cfg: SystemConfig) -> str | None:
+    """``own`` if the manifest's policy was trained for exactly ``cfg``'s geometry (the same
+    fixed start, or the same family), ``family`` if it was trained for a family (so for any
+    geometry), else None."""
+    trained = trained_geometry(manifest)
+    if trained is None:
+        return None
+    own = geometry(cfg)
+    if all(trained[k] == own[k] for k in ("target_family", *GEOMETRY_KEYS)):
+        return "own"
+    return "family" if trained["target_family"] is not None else None
+
+
+def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:
+    """The shipped policy for ``cfg`` (its N and its geometry) with the lowest evaluated mean
+    trace(PCRB) among those that qualify (``qualifying_trace``): one trained for ``cfg``'s own
+    geometry if any qualifies, else one trained for a family; else None.
 
     root: the folder of policies (default: the shipped ones).
     """
-    scored = [
-        (trace, name)
-        for name, manifest in shipped_manifests(root).items()
-        if manifest_n_uavs(manifest) == n_uavs
-        and manifest_scenario(manifest) == scenario
-        and (trace := qualifying_trace(manifest)) is not None
-    ]
-    return min(scored)[1] if scored else None
+    scored: dict[str, list[tuple[float, str]]] = {"own": [], "family": []}
+    for name, manifest in shipped_manifests(root).items():
+        if manifest_n_uavs(manifest) != cfg.n_uavs:
+            continue
+        fit = flies_geometry(manifest, cfg)
+        if fit is not None and (trace := qualifying_trace(manifest)) is not None:
+            scored[fit].append((trace, name))
+    for fit in ("own", "family"):
+        if scored[fit]:
+            return min(scored[fit])[1]
+    return None
 
 
-def default_policy(n_uavs: int, scenario: str, root: Path | None = None) -> str:
+def default_policy(cfg: SystemConfig, root: Path | None = None) -> str:
     """What flies when no policy is named: ``best_shipped``, else the model-based hover-zf."""
-    return best_shipped(n_uavs, scenario, root) or FALLBACK_POLICY
+    return best_shipped(cfg, root) or FALLBACK_POLICY

@@ -3,6 +3,7 @@
 from swarm_isac.tracking.ekf import (
     covariance_update,
     ekf_update,
+    modelled_pcrb_step,
     pcrb_step,
     predict_covariance,
     predict_state,
@@ -16,6 +17,7 @@ __all__ = [
     "ground_truth",
     "measure",
     "measurement_jacobian",
+    "modelled_pcrb_step",
     "pcrb_step",
     "predict_covariance",
     "predict_state",

@@ -70,3 +70,19 @@ def pcrb_step(
     the FIM. pcrb_prev: (B, 6, 6); jac: (B, 4, 6); meas_cov: (B, 4, 4). Returns (B, 6, 6).
     """
     return covariance_update(predict_covariance(pcrb_prev, f, q), jac, meas_cov)[0]
+
+
+def modelled_pcrb_step(
+    pcrb_prev: np.ndarray,
+    f: np.ndarray,
+    q: np.ndarray,
+    state: np.ndarray,
+    bs_position: np.ndarray,
+    crb: np.ndarray,
+) -> np.ndarray:
+    """``pcrb_step`` with the Jacobian at ``state`` (B, 6) and Psi = diag(``crb``) (B, 4), the
+    fused CRB a planner predicts for its action. Returns (B, 6, 6)."""
+    psi = np.zeros((*crb.shape, crb.shape[-1]))
+    idx = np.arange(crb.shape[-1])
+    psi[..., idx, idx] = crb
+    return pcrb_step(pcrb_prev, f, q, measurement_jacobian(state, bs_position), psi)

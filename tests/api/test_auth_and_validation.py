@@ -80,9 +80,9 @@ BAD_FIELDS = [
     ({"config": {"slot_duration_s": 0}}, "config.slot_duration_s", "greater than 0"),
     ({"geofence_max_m": [10, 10, 5]}, "geofence_max_m", "altitude_floor_m"),
     ({"surprise": 1}, "surprise", "Extra inputs are not permitted"),
-    ({"scenario": "nowhere"}, "scenario", "unknown name 'nowhere' (known: far-target, paper)"),
+    ({"scenario": "nowhere"}, "scenario", "unknown name 'nowhere' (known: any-target, far-target, paper)"),
     ({"scenario": 3}, "scenario", "valid string"),
-    ({"config": {"scenario": "nowhere"}}, "config.scenario", "known: far-target, paper"),
+    ({"config": {"scenario": "nowhere"}}, "config.scenario", "known: any-target, far-target, paper"),
     ({"config": {"scenario": "far-target"}}, "config.scenario", "differs from scenario"),
 ]
 
@@ -144,9 +144,9 @@ def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
     assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
     request = schema["components"]["schemas"]["MissionCreate"]["properties"]
-    assert request["scenario"]["enum"] == ["far-target", "paper"]
+    assert request["scenario"]["enum"] == ["any-target", "far-target", "paper"]
     assert request["scenario"]["default"] == "paper"
-    assert "the best shipped policy for N and the scenario" in request["policy"]["description"]
+    assert "trained for the mission's own geometry" in request["policy"]["description"]
     dashboard = httpx.get(f"{base}/").text
     assert "app.js" in dashboard and "http" not in dashboard.split("<body>")[1].replace(
         'href="docs"', ""

@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from swarm_isac.config import load_config
 from swarm_isac.policies import default_policy
 from tests.api.live_service import wait_for_mission, watch
 
@@ -73,7 +74,7 @@ def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_s
     response = client.post("/missions", json=body)
     assert response.status_code == 201, response.text
     mission = response.json()
-    best = default_policy(2, "far-target")
+    best = default_policy(load_config(scenario="far-target"))
     assert best != "hover-zf"  # a shipped far-target policy beats every baseline
     assert (mission["scenario"], mission["policy"]) == ("far-target", best)
     assert mission["request"]["scenario"] == "far-target"

@@ -14,6 +14,7 @@ import numpy as np
 from api.catalogue import best_shipped_policy, list_policies
 from api.missions import jsonable
 from api.stream import CLOSED, Hub
+from swarm_isac.config import load_config
 
 
 def drain(queue: asyncio.Queue) -> list:
@@ -74,9 +75,13 @@ def test_jsonable_turns_numpy_and_non_finite_values_into_json():
     assert jsonable(value) == {"a": [0, 1, 2], "b": None, "c": [2, None]}
 
 
+def system(n: int, scenario: str = "paper"):
+    return load_config(None, [f"n_uavs={n}"], scenario=scenario)
+
+
 def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp_path):
     """The rules themselves: tests/policies/test_shipped.py; here the service's view."""
-    assert best_shipped_policy(tmp_path, 2) == "hover-zf"
+    assert best_shipped_policy(tmp_path, system(2)) == "hover-zf"
     for name, n, scenario, score, violations, zf in [
         ("good-n2", 2, "paper", 0.05, 0.0, 0.07),
         ("better-n4", 4, "paper", 0.01, 0.0, 0.07),
@@ -99,10 +104,10 @@ def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp
         )
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "manifest.json").write_text("{not json")
-    assert best_shipped_policy(tmp_path, 2) == "best-n2"  # loses-n2 is lower but loses to zf
-    assert best_shipped_policy(tmp_path, 2, "far-target") == "far-n2"
-    assert best_shipped_policy(tmp_path, 4) == "better-n4"
-    assert best_shipped_policy(tmp_path, 3) == "hover-zf"
+    assert best_shipped_policy(tmp_path, system(2)) == "best-n2"  # loses-n2: lower, loses to zf
+    assert best_shipped_policy(tmp_path, system(2, "far-target")) == "far-n2"
+    assert best_shipped_policy(tmp_path, system(4)) == "better-n4"
+    assert best_shipped_policy(tmp_path, system(3)) == "hover-zf"
     assert "broken" not in {p.name for p in list_policies(tmp_path)}
     entries = {p.name: p for p in list_policies(tmp_path)}
     assert (entries["good-n2"].n_uavs, entries["good-n2"].scenario) == (2, "paper")

@@ -96,7 +96,7 @@ def test_unknown_scenario_exits_2_with_one_line_naming_the_known_ones(tmp_path, 
     out = cli(*command.split(), *extra, "--scenario", "nowhere", cwd=tmp_path)
     assert out.returncode == 2
     assert out.stderr.splitlines() == [
-        "swarm-isac: error: scenario: unknown name 'nowhere' (known: far-target, paper)"
+        "swarm-isac: error: scenario: unknown name 'nowhere' (known: any-target, far-target, paper)"
     ]
     assert list(tmp_path.iterdir()) == []  # nothing was run or written
 
@@ -106,7 +106,7 @@ def test_help_names_the_scenarios(command):
     out = cli(*command.split(), "--help")
     assert out.returncode == 0
     text = " ".join(out.stdout.split()).replace("- ", "-")  # argparse wraps at hyphens
-    assert "--scenario NAME" in text and "far-target, paper" in text
+    assert "--scenario NAME" in text and "any-target, far-target, paper" in text
 
 
 def replay_input(slots=5, n=2, fading="los", evaluate_at="true", seed=0):

@@ -10,6 +10,7 @@ import yaml
 
 from swarm_isac import policies
 from swarm_isac.cli import main
+from swarm_isac.config import load_config
 from swarm_isac.policies import shipped as shipped_module
 from swarm_isac.policies.shipped import SHIPPED_DIR, default_policy
 
@@ -55,7 +56,7 @@ KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k
 def test_without_a_policy_the_mission_flies_the_shipped_default_of_its_scenario(tmp_path, capsys):
     assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    best = default_policy(2, "far-target")
+    best = default_policy(load_config(scenario="far-target"))
     assert best == "res-happo-far-target-n2"  # shipped, and it beats every baseline
     assert (summary["policy"], summary["scenario"]) == (best, "far-target")
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())

@@ -1,0 +1,131 @@
+"""``mpc-zf``: a receding-horizon planner over the UAV waypoints, with hover-zf's beams.
+
+Each slot it plans ``horizon`` slots ahead and flies the first. A candidate gives every UAV a
+straight leg: one displacement (N, 3) in the Delta u_max ball, repeated each slot of the
+horizon through the safety filter (speed, separation, altitude floor). The target is taken
+to move as the EKF predicts (constant velocity from zeta_{t|t-1}). At each planned slot the
+UAVs get the model's zero-forcing beams with the power control of hover-zf (gamma_min plus
+``margin_db`` on line of sight), and the fused CRB these give on line of sight drives the
+PCRB recursion (eq. PCRB, started from the planner's own PCRB, as the GA keeps it). The
+cost is the sum of trace(PCRB) over the horizon; a candidate whose first slot cannot meet
+the communication constraint is out, and each later slot where it cannot adds
+``INFEASIBLE_COST``. The candidates come from a cross-entropy search (``iterations`` rounds
+of ``candidates`` legs per environment, refitted to the best ``elites``) that always holds
+hovering and approach-zf's step. Where no first slot is feasible, the UAVs back off toward
+their start positions, as approach-zf's do. Everything is batched over environments and
+candidates: the model is ``isac.evaluate_links`` and ``tracking.pcrb_step``, the same code
+the environment steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.env.core import Observation
+from swarm_isac.env.safety import safe_waypoints
+from swarm_isac.policies.model_based import ApproachPolicy
+from swarm_isac.tracking import (
+    modelled_pcrb_step,
+    predict_state,
+    process_noise,
+    transition_matrix,
+)
+
+INFEASIBLE_COST = 1e6
+
+
+def _into_ball(legs: np.ndarray, radius: float) -> np.ndarray:
+    """Displacements (..., 3) radially clipped to length <= radius."""
+    norm = np.linalg.norm(legs, axis=-1, keepdims=True)
+    return legs * np.minimum(1.0, radius / np.maximum(norm, 1e-12))
+
+
+class PlannerPolicy(ApproachPolicy):
+    """Receding-horizon waypoints (see module doc), hover-zf's beams at the waypoints flown.
+
+    horizon: slots planned; candidates: legs per environment and round; iterations: rounds
+    of the cross-entropy search; elites: legs each round refits to. Cost per slot grows as
+    horizon x candidates x iterations model evaluations (``benchmarks/planner.py``).
+    """
+
+    def __init__(
+        self,
+        cfg: SystemConfig,
+        seed: int | None = None,
+        horizon: int = 4,
+        candidates: int = 32,
+        iterations: int = 2,
+        elites: int = 4,
+        margin_db: float = 10.0,
+    ) -> None:
+        if horizon < 1 or candidates < 3 or iterations < 1 or not 1 <= elites <= candidates:
+            raise ValueError(
+                "mpc-zf: needs horizon >= 1, candidates >= 3, iterations >= 1 and "
+                f"1 <= elites <= candidates, got {horizon}, {candidates}, {iterations}, {elites}"
+            )
+        super().__init__(cfg, kind="zf", margin_db=margin_db)
+        self.name = "mpc-zf"
+        self.horizon, self.candidates = horizon, candidates
+        self.iterations, self.elites = iterations, elites
+        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
+        self.f = transition_matrix(cfg.slot_duration_s)
+        self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self.reset(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        """The search's draws restart from ``seed`` (None: 0, so that a planner used as a
+        learned policy's reference plans alike in every run); the planner's PCRB restarts."""
+        self.rng = np.random.default_rng(0 if seed is None else seed)
+        self.pcrb: np.ndarray | None = None
+
+    def _plan_cost(self, obs: Observation, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cost (B, K) of legs (B, K, N, 3) m per slot, and their first waypoints (B, K, N, 3)."""
+        b, k, n, _ = legs.shape
+        flat_legs = legs.reshape(b * k, n, 3)
+        positions = np.repeat(obs.uav_positions, k, axis=0)
+        zeta = np.repeat(obs.target_estimate, k, axis=0)
+        pcrb = np.repeat(self.pcrb, k, axis=0)
+        cost = np.zeros(b * k)
+        first = positions
+        for h in range(self.horizon):
+            positions = safe_waypoints(positions, positions + flat_legs, self.limits)
+            crb, feasible = self.modelled_links(positions, zeta[:, :3])
+            if h == 0:
+                first = positions
+                cost = np.where(feasible, cost, np.inf)
+            else:
+                cost = cost + np.where(feasible, 0.0, INFEASIBLE_COST)
+            pcrb = modelled_pcrb_step(pcrb, self.f, self.q, zeta, self.bs, crb)
+            cost = cost + np.trace(pcrb, axis1=-2, axis2=-1)
+            zeta = predict_state(zeta, self.f)
+        return cost.reshape(b, k), first.reshape(b, k, n, 3)
+
+    def waypoints(self, obs: Observation) -> np.ndarray:
+        uav, target = obs.uav_positions, obs.target_estimate[:, :3]
+        b, n, _ = uav.shape
+        step = self.limits.max_step_m
+        if self.pcrb is None or obs.slot == 1 or self.pcrb.shape[0] != b:
+            self.pcrb = np.broadcast_to(self.cfg.m0_scale * np.eye(6), (b, 6, 6)).copy()
+        mean = _into_ball(self.standoff_points(uav, target) - uav, step)  # approach-zf's step
+        std = np.full_like(mean, step)
+        best_cost, best_first = np.full(b, np.inf), uav.copy()
+        rows = np.arange(b)
+        for it in range(self.iterations):
+            noise = self.rng.standard_normal((b, self.candidates, n, 3))
+            legs = _into_ball(mean[:, None] + std[:, None] * noise, step)
+            if it == 0:
+                legs[:, 0], legs[:, 1] = 0.0, mean  # hover and approach are always candidates
+            cost, first = self._plan_cost(obs, legs)
+            pick = np.argmin(cost, axis=1)
+            better = cost[rows, pick] < best_cost
+            best_cost = np.where(better, cost[rows, pick], best_cost)
+            best_first = np.where(better[:, None, None], first[rows, pick], best_first)
+            elite = legs[rows[:, None], np.argsort(cost, axis=1)[:, : self.elites]]
+            mean = elite.mean(axis=1)
+            std = np.maximum(elite.std(axis=1), 0.1 * step)
+        back = safe_waypoints(uav, np.broadcast_to(self.cfg.uav_positions0, uav.shape), self.limits)
+        chosen = np.where(np.isfinite(best_cost)[:, None, None], best_first, back)
+        crb, _ = self.modelled_links(chosen, target)
+        self.pcrb = modelled_pcrb_step(self.pcrb, self.f, self.q, obs.target_estimate, self.bs, crb)
+        return chosen
