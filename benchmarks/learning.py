@@ -6,6 +6,16 @@ and shipping a checkpoint with that evaluation in its manifest.
         --learned runs/learn/res-happo-far-target-n2-s0/checkpoint.pt \\
         [--ship res-happo-far-target-n2 --command "swarm-isac train ..."] [--json out.json]
     python benchmarks/learning.py --scenario paper --n-uavs 2 --learned nqr-n2 --reevaluate
+    python benchmarks/learning.py --geometries --n-uavs 2 \
+        --learned runs/any/res-approach-n2/best.pt [--ship res-happo-any-target-n2 ...] \
+        [--baselines-json docs/results/learning/geometries-n2.json]
+
+With ``--geometries`` every policy plays the held-out geometries of
+``swarm_isac.experiments.geometries`` (the any-target family's 20 held-out draws, the two
+presets, and fixed geometries off the axis, behind, far out and overhead), the table has
+one column per geometry, and each learned policy is judged against the yardstick there (the
+better of approach-zf and mpc-zf that keeps violations <= 1 %): its ratio per geometry and
+their geometric mean. Baseline summaries can be read back from an earlier ``--json``.
 
 Prints a table (mean trace(PCRB) with its 95 % CI, violation rate, mean return) and, for
 each learned policy, its ratio to the best baseline that keeps violations <= 1 %. Numbers
@@ -21,6 +31,7 @@ import sys
 from pathlib import Path
 
 from swarm_isac.config import load_config
+from swarm_isac.experiments.geometries import GEOMETRIES, evaluate_geometries, judge
 from swarm_isac.experiments.heldout import (
     BASELINE_NAMES,
     HELDOUT_SEEDS,
@@ -31,6 +42,7 @@ from swarm_isac.policies.checkpoint import load_checkpoint
 from swarm_isac.policies.learned import export_policy
 
 MAX_VIOLATIONS = 0.01
+GEOMETRY_BASELINES = ("hover-zf", "approach-zf", "mpc-zf")  # GA: --baselines, minutes a geometry
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -54,7 +66,12 @@ def main() -> int:
     parser.add_argument("--scenario", default="paper", help="named scenario (paper)")
     parser.add_argument("--n-uavs", type=int, default=2, help="N (2)")
     parser.add_argument("--learned", nargs="*", default=[], help="checkpoints or shipped names")
-    parser.add_argument("--baselines", nargs="*", default=list(BASELINE_NAMES))
+    parser.add_argument(
+        "--baselines",
+        nargs="*",
+        help=f"default: {' '.join(BASELINE_NAMES)}; with --geometries "
+        f"{' '.join(GEOMETRY_BASELINES)}",
+    )
     parser.add_argument("--ship", help="export the (single) --learned checkpoint as policies/NAME")
     parser.add_argument("--command", help="the training command, recorded in the manifest")
     parser.add_argument(
@@ -64,9 +81,22 @@ def main() -> int:
         "protocol; the earlier one is kept as earlier_evaluation",
     )
     parser.add_argument("--json", type=Path, help="write all summaries here")
+    parser.add_argument(
+        "--geometries",
+        action="store_true",
+        help="play the held-out geometries (the any-target family's draws, the presets and "
+        "fixed geometries of experiments.geometries) instead of --scenario alone",
+    )
+    parser.add_argument(
+        "--baselines-json", type=Path, help="--geometries: baseline summaries of an earlier --json"
+    )
     args = parser.parse_args()
     if (args.ship or args.reevaluate) and len(args.learned) != 1:
         parser.error("--ship and --reevaluate need exactly one --learned policy")
+    if args.geometries:
+        args.baselines = GEOMETRY_BASELINES if args.baselines is None else args.baselines
+        return geometry_benchmark(args, parser)
+    args.baselines = BASELINE_NAMES if args.baselines is None else args.baselines
     cfg = load_config(None, [f"n_uavs={args.n_uavs}"], scenario=args.scenario)
 
     baselines = {}
@@ -105,24 +135,87 @@ def main() -> int:
         path.write_text(json.dumps(manifest, indent=2) + "\n")
         print(f"re-evaluated {path}")
     if args.ship:
-        checkpoint = Path(args.learned[0])
-        data = load_checkpoint(checkpoint)
-        # best.pt: the run's own checkpoint.pt beside it knows the whole run
-        last = checkpoint.parent / "checkpoint.pt"
-        run = load_checkpoint(last) if last.is_file() else data
-        overlap = training_overlap(run["seed"], run["episode"])
-        if overlap:
-            parser.error(f"held-out seeds {sorted(overlap)} were trained on")
-        extra = {
-            "command": args.command,
-            "training_wall_s": run["metrics"][-1]["wall_s"],
-            "training_episodes": run["episode"],
-            "selected_episode": data["episode"],
-            "training_seeds": f"episode k of seed {run['seed']}: episode_seed({run['seed']}, k)"
-            f", k < {run['episode']}, one batch of n_envs environments each",
+        ship(args, parser, evaluation)
+    return 0
+
+
+def ship(args: argparse.Namespace, parser: argparse.ArgumentParser, evaluation: dict) -> None:
+    """Export the single --learned checkpoint as policies/NAME with ``evaluation``."""
+    checkpoint = Path(args.learned[0])
+    data = load_checkpoint(checkpoint)
+    # best.pt: the run's own checkpoint.pt beside it knows the whole run
+    last = checkpoint.parent / "checkpoint.pt"
+    run = load_checkpoint(last) if last.is_file() else data
+    overlap = training_overlap(run["seed"], run["episode"])
+    if overlap:
+        parser.error(f"held-out seeds {sorted(overlap)} were trained on")
+    extra = {
+        "command": args.command,
+        "training_wall_s": run["metrics"][-1]["wall_s"],
+        "training_episodes": run["episode"],
+        "selected_episode": data["episode"],
+        "training_seeds": f"episode k of seed {run['seed']}: episode_seed({run['seed']}, k)"
+        f", k < {run['episode']}, one batch of n_envs environments each",
+    }
+    folder = export_policy(checkpoint, REPO / "policies" / args.ship, evaluation, extra)
+    print(f"shipped {folder}")
+
+
+def cell(s: dict) -> str:
+    return f"{s['mean_pcrb_trace']:.4g} ({s['violation_rate']:.2%})"
+
+
+def geometry_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    """Every policy over the held-out geometries; the learned ones judged on the yardstick."""
+    names, n = list(GEOMETRIES), args.n_uavs
+
+    def progress(policy: str) -> object:
+        return lambda geo, s: print(f"{policy} {geo}: {cell(s)}", file=sys.stderr, flush=True)
+
+    earlier = json.loads(args.baselines_json.read_text()) if args.baselines_json else {}
+    baselines = {  # policy -> geometry -> summary
+        name: earlier.get("baselines", {}).get(name)
+        or evaluate_geometries(name, n, names, on_done=progress(name))
+        for name in args.baselines
+    }
+    learned = {
+        name: evaluate_geometries(name, n, names, on_done=progress(name)) for name in args.learned
+    }
+    by_geometry = {geo: {b: baselines[b][geo] for b in baselines} for geo in names}
+    verdicts = {name: judge(learned[name], by_geometry) for name in learned}
+
+    print(f"\nheld-out geometries, N = {n}, seeds {HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]}: "
+          "mean trace(PCRB) (violations)")  # fmt: skip
+    print("| policy | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for name, per_geo in {**baselines, **learned}.items():
+        print(f"| {name} | " + " | ".join(cell(per_geo[g]) for g in names) + " |")
+    for name, verdict in verdicts.items():
+        ratios = ", ".join(
+            f"{g} {r['ratio']:.3f} ({r['yardstick']})" for g, r in verdict["per_geometry"].items()
+        )
+        print(f"{name}: x the yardstick: {ratios}; geometric mean {verdict['geometric_mean']:.3f}")
+
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        payload = {"baselines": baselines, "learned": learned, "judgement": verdicts}
+        args.json.write_text(json.dumps(payload, indent=2) + "\n")
+    if args.ship:
+        policy = args.learned[0]
+        evaluation = {
+            "protocol": f"swarm_isac.experiments.geometries: one episode per seed "
+            f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds) in each "
+            f"held-out geometry, N = {n}; policy and baselines: the any-target family's "
+            "draws; python benchmarks/learning.py --geometries",
+            "policy": {**learned[policy]["family"], "policy": args.ship},
+            "baselines": by_geometry["family"],
+            "geometries": {
+                geo: {"policy": learned[policy][geo], "baselines": by_geometry[geo]}
+                for geo in names
+            },
+            "judgement": verdicts[policy],
         }
-        folder = export_policy(checkpoint, REPO / "policies" / args.ship, evaluation, extra)
-        print(f"shipped {folder}")
+        ship(args, parser, evaluation)
     return 0
 
 

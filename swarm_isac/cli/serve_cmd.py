@@ -46,7 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help=f"also start a {DEMO_SLOTS}-slot mission on {DEMO_VEHICLES} built-in stub vehicles "
         "with the default policy (the best shipped one for N = 2 on the paper scenario, else "
-        "hover-zf), and print the token",
+        "mpc-zf), and print the token",
     )
 
 

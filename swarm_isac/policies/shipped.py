@@ -22,7 +22,9 @@ from typing import Any
 
 from swarm_isac.config import DEFAULT_SCENARIO, ConfigError, SystemConfig, build_config
 
-FALLBACK_POLICY = "hover-zf"
+# what flies where no shipped policy qualifies: the receding-horizon planner keeps gamma_min
+# and tracks in every held-out geometry (docs/results.md), within 50 ms a slot at N = 8
+FALLBACK_POLICY = "mpc-zf"
 MAX_VIOLATION_RATE = 0.01
 
 
@@ -175,5 +177,5 @@ def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:
 
 
 def default_policy(cfg: SystemConfig, root: Path | None = None) -> str:
-    """What flies when no policy is named: ``best_shipped``, else the model-based hover-zf."""
+    """What flies when no policy is named: ``best_shipped``, else ``FALLBACK_POLICY``."""
     return best_shipped(cfg, root) or FALLBACK_POLICY

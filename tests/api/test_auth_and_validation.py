@@ -80,9 +80,17 @@ BAD_FIELDS = [
     ({"config": {"slot_duration_s": 0}}, "config.slot_duration_s", "greater than 0"),
     ({"geofence_max_m": [10, 10, 5]}, "geofence_max_m", "altitude_floor_m"),
     ({"surprise": 1}, "surprise", "Extra inputs are not permitted"),
-    ({"scenario": "nowhere"}, "scenario", "unknown name 'nowhere' (known: any-target, far-target, paper)"),
+    (
+        {"scenario": "nowhere"},
+        "scenario",
+        "unknown name 'nowhere' (known: any-target, far-target, paper)",
+    ),
     ({"scenario": 3}, "scenario", "valid string"),
-    ({"config": {"scenario": "nowhere"}}, "config.scenario", "known: any-target, far-target, paper"),
+    (
+        {"config": {"scenario": "nowhere"}},
+        "config.scenario",
+        "known: any-target, far-target, paper",
+    ),
     ({"config": {"scenario": "far-target"}}, "config.scenario", "differs from scenario"),
 ]
 

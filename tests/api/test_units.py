@@ -15,6 +15,7 @@ from api.catalogue import best_shipped_policy, list_policies
 from api.missions import jsonable
 from api.stream import CLOSED, Hub
 from swarm_isac.config import load_config
+from swarm_isac.policies import FALLBACK_POLICY
 
 
 def drain(queue: asyncio.Queue) -> list:
@@ -81,7 +82,7 @@ def system(n: int, scenario: str = "paper"):
 
 def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp_path):
     """The rules themselves: tests/policies/test_shipped.py; here the service's view."""
-    assert best_shipped_policy(tmp_path, system(2)) == "hover-zf"
+    assert best_shipped_policy(tmp_path, system(2)) == FALLBACK_POLICY
     for name, n, scenario, score, violations, zf in [
         ("good-n2", 2, "paper", 0.05, 0.0, 0.07),
         ("better-n4", 4, "paper", 0.01, 0.0, 0.07),
@@ -107,7 +108,7 @@ def test_the_default_policy_is_the_best_trained_one_that_beats_its_baselines(tmp
     assert best_shipped_policy(tmp_path, system(2)) == "best-n2"  # loses-n2: lower, loses to zf
     assert best_shipped_policy(tmp_path, system(2, "far-target")) == "far-n2"
     assert best_shipped_policy(tmp_path, system(4)) == "better-n4"
-    assert best_shipped_policy(tmp_path, system(3)) == "hover-zf"
+    assert best_shipped_policy(tmp_path, system(3)) == FALLBACK_POLICY
     assert "broken" not in {p.name for p in list_policies(tmp_path)}
     entries = {p.name: p for p in list_policies(tmp_path)}
     assert (entries["good-n2"].n_uavs, entries["good-n2"].scenario) == (2, "paper")

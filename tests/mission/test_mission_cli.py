@@ -12,7 +12,7 @@ from swarm_isac import policies
 from swarm_isac.cli import main
 from swarm_isac.config import load_config
 from swarm_isac.policies import shipped as shipped_module
-from swarm_isac.policies.shipped import SHIPPED_DIR, default_policy
+from swarm_isac.policies.shipped import FALLBACK_POLICY, SHIPPED_DIR, default_policy
 
 
 def test_kinematic_mission_cli(tmp_path, capsys):
@@ -81,4 +81,4 @@ def test_without_a_policy_the_mission_flies_the_best_shipped_one(tmp_path, capsy
     assert main([*KINEMATIC, "--out", str(tmp_path / "paper")]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == "winner-n2"
     assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path / "far")]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == "hover-zf"
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == FALLBACK_POLICY

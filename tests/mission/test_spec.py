@@ -68,7 +68,10 @@ def test_the_scenario_is_the_base_of_the_config():
 @pytest.mark.parametrize(
     ("change", "needle"),
     [
-        ({"scenario": "nowhere"}, "scenario: unknown name 'nowhere' (known: any-target, far-target, paper)"),
+        (
+            {"scenario": "nowhere"},
+            "scenario: unknown name 'nowhere' (known: any-target, far-target, paper)",
+        ),
         ({"config": {"scenario": "far-target"}}, "config.scenario: 'far-target' differs"),
         ({"config": {"scenario": "nowhere"}}, "config.scenario: 'nowhere' differs"),
     ],

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarm_isac import policies
 from swarm_isac.config import load_config
-from swarm_isac.policies import best_shipped, default_policy
+from swarm_isac.policies import FALLBACK_POLICY, best_shipped, default_policy
 from swarm_isac.policies.shipped import (
     SHIPPED_DIR,
     flies_geometry,
@@ -92,7 +92,7 @@ def test_wrong_n_or_wrong_scenario_never_wins(tmp_path):
     assert best_shipped(system(4, "far-target"), tmp_path) is None
 
 
-def test_none_qualifies_then_hover_zf(tmp_path):
+def test_none_qualifies_then_the_planner(tmp_path):
     assert best_shipped(system(2, "paper"), tmp_path) is None  # nothing shipped
     ship(tmp_path, "slow", 0.5, 0.0)
     ship(tmp_path, "violent", 0.01, 0.2)
@@ -101,7 +101,7 @@ def test_none_qualifies_then_hover_zf(tmp_path):
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "manifest.json").write_text("{not json")
     assert best_shipped(system(2, "paper"), tmp_path) is None
-    assert default_policy(system(2, "paper"), tmp_path) == "hover-zf"
+    assert default_policy(system(2, "paper"), tmp_path) == FALLBACK_POLICY
 
 
 def test_old_manifests_are_paper_with_n_from_their_system_config(tmp_path):
@@ -137,12 +137,12 @@ def test_a_mission_in_its_own_geometry_gets_the_family_policy(tmp_path):
     assert best_shipped(system(2, "paper", "bs_position_m=[0, 0, 5]"), tmp_path) == "any-n2"
     assert best_shipped(system(2, "any-target"), tmp_path) == "any-n2"
     assert best_shipped(system(4, "paper", *OFF_AXIS), tmp_path) == "any-n4"
-    assert default_policy(system(3, "paper", *OFF_AXIS), tmp_path) == "hover-zf"
+    assert default_policy(system(3, "paper", *OFF_AXIS), tmp_path) == FALLBACK_POLICY
 
 
 def test_a_family_policy_that_does_not_qualify_is_not_the_default(tmp_path):
     ship(tmp_path, "any-violent", 0.05, 0.02, scenario="any-target")
-    assert default_policy(system(2, "paper", *OFF_AXIS), tmp_path) == "hover-zf"
+    assert default_policy(system(2, "paper", *OFF_AXIS), tmp_path) == FALLBACK_POLICY
 
 
 def test_trained_geometry_says_fixed_or_family(tmp_path):
