@@ -132,14 +132,13 @@ class IsacCore:
         if seed is not None or self._seeds is None:
             self._seeds = BatchSeeds(seed, b)
         family = cfg.target_family
-        streams = self._seeds.spawn(3 if family is None else 4)
-        fading_rng, self.measurement_rng, init_rng = streams[:3]
+        fading_rng, self.measurement_rng, init_rng = self._seeds.spawn(3)
         self.fading_rng = fading_rng if cfg.fading else None
         if family is None:
             start = np.broadcast_to(cfg.target_state0, (b, 6))
             acceleration = np.broadcast_to(cfg.target_acceleration_mps2, (b, 3))
         else:
-            start, acceleration = target_starts(family, cfg, streams[3])
+            start, acceleration = target_starts(family, cfg, self._seeds.spawn_per_environment())
         self.truth_path = ground_truth(
             start,
             acceleration,

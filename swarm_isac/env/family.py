@@ -2,10 +2,12 @@
 
 ``target_starts`` is what ``IsacCore.reset`` calls when the configuration has a
 ``target_family`` (``swarm_isac.config.family``); without one every environment starts from
-the configuration's fixed target state. The draw uses a stream of its own (spawned from the
-episode's seed after the fading, measurement and initial-condition streams), so a fixed
-preset's episodes are bit for bit what they were before families existed, and a family's
-episode b is the same in ``simulate``, ``evaluate``, training, ``replay`` and a mission.
+the configuration's fixed target state. The draw uses a stream of its own, one generator
+per environment (``BatchSeeds.spawn_per_environment``, spawned after the fading,
+measurement and initial-condition streams), so a fixed preset's episodes are bit for bit
+what they were before families existed, and under one seed S episode b's geometry depends
+on S and b alone: the same in ``simulate`` and ``evaluate --seed S`` whatever the number of
+episodes, in ``replay`` (its ``geometry_seed``: episode 0) and in a mission (its ``seed``).
 """
 
 from __future__ import annotations

@@ -50,7 +50,8 @@ class BatchSeeds:
     """The root SeedSequence(s) of a batch; ``spawn()`` gives the next episode's streams."""
 
     def __init__(self, seeds: Seeds, batch: int) -> None:
-        if seeds is None or isinstance(seeds, int | np.integer):
+        self._one_seed = seeds is None or isinstance(seeds, int | np.integer)
+        if self._one_seed:
             self.roots = [np.random.SeedSequence(seeds)]
         else:
             seeds = [int(s) for s in seeds]
@@ -58,6 +59,17 @@ class BatchSeeds:
                 raise ValueError(f"seed: need one per environment ({batch}), got {len(seeds)}")
             self.roots = [np.random.SeedSequence(s) for s in seeds]
         self.batch = batch
+
+    def spawn_per_environment(self) -> BatchRng:
+        """One more stream for the episode, with a generator per environment even under one
+        seed for the batch: then environment b's comes from that seed and b alone, so the
+        draw of environment b is the same in a batch of any size (what a scenario family's
+        geometry needs: episode b of ``evaluate --seed S`` is the same for any --episodes)."""
+        if self._one_seed:
+            per_env = self.roots[0].spawn(1)[0].spawn(self.batch)
+        else:
+            per_env = [root.spawn(1)[0] for root in self.roots]
+        return BatchRng([np.random.default_rng(s) for s in per_env], self.batch)
 
     def spawn(self, count: int) -> list[BatchRng]:
         """``count`` independent batch streams for the next episode."""

@@ -38,6 +38,11 @@ class ReplayInput(BaseModel):
     fading: Literal["los"] | _FadingSeed = "los"
     evaluate_at: Literal["predicted", "true"] = "predicted"
     measurement_seed: int = 0
+    geometry_seed: int = Field(
+        0,
+        description="beyond SPEC.md: under a scenario family (config scenario any-target), "
+        "the seed of the target's start, the geometry of episode 0 of simulate/evaluate --seed",
+    )
     slots: list[_Slot] = Field(min_length=1)
 
 
@@ -96,7 +101,7 @@ def replay(data: Any) -> dict[str, Any]:
     """Run the replay; returns SPEC.md's output mapping (SINRs linear)."""
     spec, positions, beams = parse_replay(data)
     cfg = _config(spec, positions.shape[1])
-    core = IsacCore(cfg, batch=1, seed=0)
+    core = IsacCore(cfg, batch=1, seed=spec.geometry_seed)
     core.fading_rng = (
         None if spec.fading == "los" else np.random.default_rng(spec.fading.seed)  # type: ignore[union-attr]
     )

@@ -22,7 +22,7 @@ BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-mrt": lambda cfg, seed: HoverPolicy(cfg, "mrt"),
     "hover-zf": lambda cfg, seed: HoverPolicy(cfg, "zf"),
     "approach-zf": lambda cfg, seed: ApproachPolicy(cfg),
-    "mpc-zf": lambda cfg, seed: PlannerPolicy(cfg, seed),
+    "mpc-zf": lambda cfg, seed: PlannerPolicy(cfg),  # deterministic: one table of draws
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
     "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }

@@ -11,10 +11,12 @@ cost is the sum of trace(PCRB) over the horizon; a candidate whose first slot ca
 the communication constraint is out, and each later slot where it cannot adds
 ``INFEASIBLE_COST``. The candidates come from a cross-entropy search (``iterations`` rounds
 of ``candidates`` legs per environment, refitted to the best ``elites``) that always holds
-hovering and approach-zf's step. Where no first slot is feasible, the UAVs back off toward
-their start positions, as approach-zf's do. Everything is batched over environments and
-candidates: the model is ``isac.evaluate_links`` and ``tracking.pcrb_step``, the same code
-the environment steps.
+hovering and approach-zf's step; its standard-normal draws are one fixed table (``seed``),
+the same for every environment and slot, so the planner is deterministic and an environment's
+plan depends on its own observation alone, whatever else is in the batch. Where no first
+slot is feasible, the UAVs back off toward their start positions, as approach-zf's do.
+Everything is batched over environments and candidates: the model is
+``isac.evaluate_links`` and ``tracking.pcrb_step``, the same code the environment steps.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ class PlannerPolicy(ApproachPolicy):
     """Receding-horizon waypoints (see module doc), hover-zf's beams at the waypoints flown.
 
     horizon: slots planned; candidates: legs per environment and round; iterations: rounds
-    of the cross-entropy search; elites: legs each round refits to. Cost per slot grows as
-    horizon x candidates x iterations model evaluations (``benchmarks/planner.py``).
+    of the cross-entropy search; elites: legs each round refits to; seed: of the search's
+    table of draws (None: 0). Cost per slot grows as horizon x candidates x iterations model
+    evaluations (``benchmarks/planner.py``).
     """
 
     def __init__(
@@ -71,13 +74,13 @@ class PlannerPolicy(ApproachPolicy):
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
-        self.reset(seed)
+        shape = (iterations, candidates, cfg.n_uavs, 3)
+        self.draws = np.random.default_rng(0 if seed is None else seed).standard_normal(shape)
+        self.pcrb: np.ndarray | None = None
 
     def reset(self, seed: int | None = None) -> None:
-        """The search's draws restart from ``seed`` (None: 0, so that a planner used as a
-        learned policy's reference plans alike in every run); the planner's PCRB restarts."""
-        self.rng = np.random.default_rng(0 if seed is None else seed)
-        self.pcrb: np.ndarray | None = None
+        """Deterministic: only the planner's PCRB restarts (at the next slot 1)."""
+        self.pcrb = None
 
     def _plan_cost(self, obs: Observation, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cost (B, K) of legs (B, K, N, 3) m per slot, and their first waypoints (B, K, N, 3)."""
@@ -112,8 +115,7 @@ class PlannerPolicy(ApproachPolicy):
         best_cost, best_first = np.full(b, np.inf), uav.copy()
         rows = np.arange(b)
         for it in range(self.iterations):
-            noise = self.rng.standard_normal((b, self.candidates, n, 3))
-            legs = _into_ball(mean[:, None] + std[:, None] * noise, step)
+            legs = _into_ball(mean[:, None] + std[:, None] * self.draws[it], step)
             if it == 0:
                 legs[:, 0], legs[:, 1] = 0.0, mean  # hover and approach are always candidates
             cost, first = self._plan_cost(obs, legs)

@@ -63,8 +63,39 @@ def test_one_seed_for_the_batch_draws_per_environment():
     assert np.array_equal(a.truth_path, b.truth_path)
     starts = a.truth_path[:, 0, :3]
     assert len({tuple(row) for row in starts.round(6)}) == 8
+    # episode b's geometry under seed S is the same whatever the batch size
+    assert np.array_equal(IsacCore(cfg, batch=3, seed=5).truth_path[:, 0], a.truth_path[:3, 0])
     a.reset()  # the next episode of the same seeds draws new geometries
     assert not np.allclose(a.truth_path[:, 0, :3], starts)
+
+
+def test_simulate_evaluate_mission_and_replay_draw_alike():
+    """simulate/evaluate (rollout), a mission (IsacCore, batch 1) and replay under seed S
+    start the target at the same place."""
+    from swarm_isac.experiments.replay import replay
+    from swarm_isac.experiments.rollout import rollout
+    from swarm_isac.policies import make_policy
+
+    cfg = load_config(None, ["slots=2"], scenario="any-target")
+    records = rollout(make_policy("hover-zf", cfg), cfg, 4, 11)
+    mission = IsacCore(cfg, batch=1, seed=11)
+    assert np.array_equal(mission.truth_path[0], records.truth[0])
+    m, n = cfg.n_antennas, cfg.n_uavs
+    slot = {
+        "uav_positions": cfg.uav_positions0.tolist(),
+        "beams": {"re": np.ones((m, n + 1)).tolist(), "im": np.zeros((m, n + 1)).tolist()},
+    }
+    data = {"config": {"scenario": "any-target"}, "evaluate_at": "true", "slots": [slot] * 2}
+    moved = replay({**data, "geometry_seed": 11})["mean_pcrb_trace"]
+    assert moved != replay({**data, "geometry_seed": 12})["mean_pcrb_trace"]
+    fixed = {
+        "scenario": "paper",
+        "target_family": None,
+        "target_start_position_m": records.truth[0, 0, :3].tolist(),
+        "target_start_velocity_mps": records.truth[0, 0, 3:].tolist(),
+        "target_acceleration_mps2": (records.truth[0, 2, 3:] - records.truth[0, 1, 3:]).tolist(),
+    }
+    assert moved == pytest.approx(replay({**data, "config": fixed})["mean_pcrb_trace"], rel=1e-9)
 
 
 def test_fixed_presets_are_untouched_by_the_family_stream():

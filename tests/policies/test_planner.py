@@ -51,21 +51,24 @@ def test_it_tracks_where_approach_zf_collapses():
     assert planner < 0.5 * approach, (planner, approach)
 
 
-def test_waypoints_keep_the_flight_limits_and_plans_repeat_per_seed():
+def fly(cfg, seeds: list[int], policy_seed: int) -> np.ndarray:
+    """The waypoints mpc-zf flies in one episode per seed, (B, T+1, N, 3) m."""
+    core, policy = IsacCore(cfg, batch=len(seeds), seed=seeds), load("mpc-zf", cfg, policy_seed)
+    obs, flown = core.observation(), [core.uav_positions.copy()]
+    for _ in range(cfg.slots):
+        action = policy.act(obs)
+        core.step(action.waypoints, action.beams)
+        flown.append(action.waypoints)
+        obs = core.observation()
+    return np.stack(flown, axis=1)
+
+
+def test_waypoints_keep_the_flight_limits_and_plans_do_not_depend_on_the_batch():
     cfg = load_config(None, ["n_uavs=4", "slots=15"], scenario="any-target")
-    runs = []
-    for _ in range(2):
-        core, policy = IsacCore(cfg, batch=3, seed=[1, 2, 3]), load("mpc-zf", cfg, 7)
-        policy.reset(7)
-        obs, flown = core.observation(), [core.uav_positions.copy()]
-        for _ in range(cfg.slots):
-            action = policy.act(obs)
-            core.step(action.waypoints, action.beams)
-            flown.append(action.waypoints)
-            obs = core.observation()
-        runs.append(np.stack(flown, axis=1))  # (B, T+1, N, 3)
-    path = runs[0]
-    assert np.array_equal(runs[0], runs[1])
+    path = fly(cfg, [1, 2, 3], 7)
+    # deterministic, and an environment's plan is its own: alone or in another batch
+    assert np.array_equal(fly(cfg, [1, 2, 3], 8), path)
+    assert np.allclose(fly(cfg, [2], 7)[0], path[1], rtol=0, atol=1e-9)
     steps = np.linalg.norm(np.diff(path, axis=1), axis=-1)
     assert steps.max() <= cfg.max_step_m + 1e-9
     assert path[..., 2].min() >= cfg.altitude_floor_m
