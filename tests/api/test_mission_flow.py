@@ -8,7 +8,8 @@ import time
 import pytest
 
 from swarm_isac.config import load_config
-from swarm_isac.policies import default_policy
+from swarm_isac.policies import FALLBACK_POLICY, default_policy
+from swarm_isac.policies.shipped import flies_geometry, manifest_scenario, shipped_manifests
 from tests.api.live_service import wait_for_mission, watch
 
 MINIMAL = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
@@ -87,6 +88,33 @@ def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_s
     assert done["scenario"] == "far-target" and done["summary"]["scenario"] == "far-target"
     assert done["latest"]["target_truth"][0] < 200.0  # it flew the far target (vx = -1 m/s)
     assert client.get("/missions").json()["items"][0]["scenario"] == "far-target"
+
+
+def test_a_mission_with_its_own_target_start_never_flies_a_policy_trained_elsewhere(client):
+    """The default-policy rule through the API: a mission that sets the target's start gets
+    a policy trained for that geometry or for a family (any-target), else the planner."""
+    own = {"target_start_position_m": [150.0, 80.0, 80.0], "target_start_velocity_mps": [1, -1, 0]}
+    body = {"vehicles": {"stub": 2}, "link": "kinematic", "slots": 3, "time_scale": 50}
+    for scenario in ("paper", "far-target"):
+        response = client.post("/missions", json={**body, "scenario": scenario, "config": own})
+        assert response.status_code == 201, response.text
+        mission = response.json()
+        sets = ["target_start_position_m=[150, 80, 80]", "target_start_velocity_mps=[1, -1, 0]"]
+        cfg = load_config(None, sets, scenario=scenario)
+        assert mission["policy"] == default_policy(cfg)
+        manifest = shipped_manifests().get(mission["policy"])
+        if manifest is None:
+            assert mission["policy"] == FALLBACK_POLICY
+        else:
+            assert flies_geometry(manifest, cfg) in ("own", "family")
+            assert manifest_scenario(manifest) == "any-target"
+        assert mission["policy"] not in ("res-happo-paper-n2", "res-happo-far-target-n2")
+        assert mission["system_config"]["target_start_position_m"] == [150.0, 80.0, 80.0]
+    listed = {p["name"]: p for p in client.get("/policies").json()}
+    far = listed["res-happo-far-target-n2"]["trained_geometry"]
+    assert far["target_start_position_m"] == [200.0, 0.0, 80.0] and far["target_family"] is None
+    assert far["description"].startswith("one geometry")
+    assert listed["mpc-zf"]["kind"] == "baseline" and listed["mpc-zf"]["trained_geometry"] is None
 
 
 def test_two_missions_at_once_on_separate_vehicles(service, client, stub_swarm):
