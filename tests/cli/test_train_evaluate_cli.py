@@ -93,6 +93,27 @@ def test_evaluate_keeps_a_learned_policys_system_unless_a_scenario_is_given(tmp_
         assert config["target_start_position_m"] == target and config["slots"] == 2
 
 
+def test_evaluate_adopts_the_policys_n_and_says_its_trained_geometry(tmp_path, capsys):
+    base = ["evaluate", "--policy", "res-happo-paper-n4", "--episodes", "2", "--no-plots"]
+    out = tmp_path / "far"
+    assert main([*base, "--scenario", "far-target", "--set", "slots=2", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "was trained for one geometry: the target from [60.0, 0.0, 60.0] m" in err
+    assert "evaluating on one geometry: the target from [200.0, 0.0, 80.0] m" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_uavs"] == 4 and summary["scenario"] == "far-target"
+    assert summary["trained_geometry"]["scenario"] == "paper"
+    # on the family: N adopted, the spread over geometries reported
+    fam = tmp_path / "family"
+    assert main([*base, "--scenario", "any-target", "--set", "slots=3", "--out", str(fam)]) == 0
+    summary = json.loads((fam / "summary.json").read_text())
+    assert summary["n_uavs"] == 4 and len(summary["family"]["per_episode_violation_rate"]) == 2
+    assert "worst decile" in capsys.readouterr().out
+    # an N that is asked for still wins, and the policy then refuses it
+    assert main([*base, "--scenario", "paper", "--set", "n_uavs=2", "--out", str(fam)]) == 2
+    assert "trained for (n_uavs, mx, my) = (4, 8, 8)" in capsys.readouterr().err
+
+
 def test_resume_refuses_a_scenario(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "--episodes", "1", "--out", str(out), *FAST]) == 0
