@@ -80,6 +80,12 @@ def main() -> int:
         help="rewrite the (single, shipped) --learned policy's manifest evaluation under this "
         "protocol; the earlier one is kept as earlier_evaluation",
     )
+    parser.add_argument(
+        "--add-baselines",
+        action="store_true",
+        help="evaluate only --baselines and add them to the (single, shipped) --learned "
+        "policy's manifest evaluation, under its protocol; the rest of it is kept",
+    )
     parser.add_argument("--json", type=Path, help="write all summaries here")
     parser.add_argument(
         "--geometries",
@@ -91,8 +97,10 @@ def main() -> int:
         "--baselines-json", type=Path, help="--geometries: baseline summaries of an earlier --json"
     )
     args = parser.parse_args()
-    if (args.ship or args.reevaluate) and len(args.learned) != 1:
-        parser.error("--ship and --reevaluate need exactly one --learned policy")
+    if (args.ship or args.reevaluate or args.add_baselines) and len(args.learned) != 1:
+        parser.error("--ship, --reevaluate and --add-baselines need exactly one --learned policy")
+    if args.add_baselines:
+        return add_baselines(args)
     if args.geometries:
         args.baselines = GEOMETRY_BASELINES if args.baselines is None else args.baselines
         return geometry_benchmark(args, parser)
@@ -136,6 +144,21 @@ def main() -> int:
         print(f"re-evaluated {path}")
     if args.ship:
         ship(args, parser, evaluation)
+    return 0
+
+
+def add_baselines(args: argparse.Namespace) -> int:
+    """Add the --baselines to a shipped policy's manifest, in its own scenario and N."""
+    path = REPO / "policies" / args.learned[0] / "manifest.json"
+    manifest = json.loads(path.read_text())
+    cfg = load_config(None, [f"n_uavs={manifest['n_uavs']}"], scenario=manifest["scenario"])
+    evaluation = manifest["evaluation"]
+    seeds = evaluation["policy"]["seed"]
+    for name in args.baselines or ():
+        evaluation["baselines"][name] = evaluate_heldout(name, cfg, seeds)
+        print(row(name, evaluation["baselines"][name]))
+    path.write_text(json.dumps(manifest, indent=2) + "\n")
+    print(f"added {', '.join(args.baselines or ())} to {path}")
     return 0
 
 
