@@ -104,6 +104,14 @@ class TrainingConfig(BaseModel):
     log_power_scale: float = Field(
         1.0, gt=0, le=10, description="res-happo: log power weight per unit action"
     )
+    sinr_shield_db: float | None = Field(
+        None,
+        ge=0,
+        le=30,
+        description="res-happo: keep the corrected beams only where every UAV's modelled "
+        "line-of-sight SINR stays >= gamma_min + this many dB, else fly the reference's beams; "
+        "null = no shield",
+    )
     anneal_lr: bool = Field(False, description="lr linearly to 0 over the run's episodes")
     eval_every: int = Field(
         0, ge=0, description="episodes between validation runs kept as best.pt; 0 = none"

@@ -136,6 +136,12 @@ class Reference(Protocol):
         """Beams (B, M, N+1) complex for UAVs at ``waypoints`` (B, N, 3) m."""
         ...
 
+    def keeps_margin(
+        self, obs: Observation, waypoints: np.ndarray, beams: np.ndarray, margin_db: float
+    ) -> np.ndarray:
+        """(B,) whether every UAV's modelled SINR is >= gamma_min + margin_db."""
+        ...
+
 
 def steer_beams(beams: np.ndarray, offsets: np.ndarray, mx: int, my: int) -> np.ndarray:
     """Shift each beam's pattern by (d psi, d phi) in direction-cosine space.
@@ -171,6 +177,9 @@ class ResidualDecoder:
     ``offset_scale`` (direction cosines) and a log-power weight in units of
     ``log_power_scale``; action_dim = 3 (N+1). UAV action: a raw (3,) speed-mapped into the
     Delta u_max ball and added to the reference's waypoint, then the safety filter.
+    shield_db: where the corrected beams would leave some UAV's modelled line-of-sight SINR
+    under gamma_min + shield_db, that environment flies the reference's beams instead (a
+    shield over the communication constraint; None: no shield).
     """
 
     reference: Reference
@@ -180,6 +189,7 @@ class ResidualDecoder:
     power_w: float
     offset_scale: float = 0.02
     log_power_scale: float = 1.0
+    shield_db: float | None = None
 
     @property
     def action_dim(self) -> int:
@@ -200,7 +210,10 @@ class ResidualDecoder:
             obs.uav_positions, nominal + speed_mapping(raw_uav, limits.max_step_m), limits
         )
         raw = np.asarray(raw_bs, dtype=float).reshape(-1, self.n_beams, 3)
-        beams = steer_beams(
-            self.reference.beams(obs, waypoints), self.offset_scale * raw[..., :2], self.mx, self.my
-        )
-        return waypoints, reweight_powers(beams, self.log_power_scale * raw[..., 2], self.power_w)
+        reference = self.reference.beams(obs, waypoints)
+        beams = steer_beams(reference, self.offset_scale * raw[..., :2], self.mx, self.my)
+        beams = reweight_powers(beams, self.log_power_scale * raw[..., 2], self.power_w)
+        if self.shield_db is None:
+            return waypoints, beams
+        keep = self.reference.keeps_margin(obs, waypoints, beams, self.shield_db)
+        return waypoints, np.where(keep[:, None, None], beams, reference)

@@ -43,6 +43,7 @@ def action_decoder(cfg: SystemConfig, tcfg: TrainingConfig) -> ActionDecoder:
         cfg.power_w,
         tcfg.beam_offset_scale,
         tcfg.log_power_scale,
+        tcfg.sinr_shield_db,
     )
 
 

@@ -151,6 +151,17 @@ class ModelBasedPolicy:
         los = Fading.draw(None, *waypoints.shape[:2])
         return evaluate_links(self.cfg, waypoints, target, beams, los).crb_fused, feasible
 
+    def keeps_margin(
+        self, obs: Observation, waypoints: np.ndarray, beams: np.ndarray, margin_db: float
+    ) -> np.ndarray:
+        """Whether every UAV's communication SINR on line of sight, at the predicted target,
+        with UAVs at ``waypoints`` (B, N, 3) m and ``beams`` (B, M, N+1) (||W||_F^2 = P), is at
+        least gamma_min + ``margin_db``: (B,) bool."""
+        los = Fading.draw(None, *waypoints.shape[:2])
+        target = obs.target_estimate[:, :3]
+        sinr = evaluate_links(self.cfg, waypoints, target, beams, los).sinr_comm
+        return np.all(sinr >= db_to_linear(self.cfg.gamma_min_db + margin_db), axis=-1)
+
     def act(self, obs: Observation) -> Action:
         waypoints = self.waypoints(obs)
         return Action(waypoints, self.beams(obs, waypoints))

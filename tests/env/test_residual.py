@@ -111,3 +111,27 @@ def test_every_geometry_feature_reaches_the_actor():
     actor = Actor(geo.shape[1], 9, [32, 32], -1.6)
     actor.mean(x).sum().backward()
     assert torch.all(x.grad.abs() > 0)
+
+
+def test_the_sinr_shield_flies_the_reference_beams_where_a_correction_breaks_the_margin():
+    """A BS action that starves the UAV beams breaks gamma_min + 8 dB on line of sight: with
+    the shield the environment gets the reference's beams, without it the starved ones; a
+    harmless correction passes the shield untouched."""
+    cfg = SystemConfig(n_uavs=2, target_start_position_m=FAR, slots=5)
+    core = IsacCore(cfg, batch=2, seed=0)
+    obs, limits = core.observation(), safety_limits(cfg)
+    starve = np.zeros((2, 9))
+    starve[0, [2, 5]] = -6.0  # env 0: UAV beams' log-power weights (beam j: entries 3j..3j+2)
+    uav = [np.zeros((2, 3))] * 2
+    for shield in (None, 8.0):
+        hp = ["reference=approach-zf"] + ([] if shield is None else [f"sinr_shield_db={shield}"])
+        decoder = action_decoder(cfg, build_training_config("res-happo", hp))
+        waypoints, beams = decode_actions(obs, [*uav, starve], limits, decoder)
+        reference = make_policy("approach-zf", cfg).beams(obs, waypoints)
+        margin = decoder.reference.keeps_margin(obs, waypoints, beams, 8.0)
+        if shield is None:
+            assert not margin[0] and not np.allclose(beams[0], reference[0])
+        else:
+            assert margin.all()
+            np.testing.assert_allclose(beams[0], reference[0], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(beams[1], reference[1], rtol=1e-9, atol=1e-12)
