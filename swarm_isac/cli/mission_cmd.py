@@ -82,7 +82,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="mirror every vehicle's MAVLink to this endpoint (QGroundControl, MAVProxy; "
         "watch-only), repeatable; --link mavlink or mavsdk",
     )
-    parser.add_argument("--seed", type=int, default=0, help="measurement/fading seed (0)")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="measurement, fading and any-target geometry seed (0)"
+    )
     parser.add_argument("--out", type=Path, help="output folder (runs/mission-POLICY)")
     parser.add_argument("--json", action="store_true", help="print the summary as the last line")
     add_config_options(parser)

@@ -29,6 +29,23 @@ def test_kinematic_mission_cli(tmp_path, capsys):
     assert len(rows) == 7 and rows[0].startswith("slot,time_s,pcrb_trace")
 
 
+def test_an_any_target_mission_draws_its_target_from_its_seed(tmp_path, capsys):
+    """scenario any-target: the target's start comes from the mission's seed (as in
+    simulate), and the default policy is one trained for any geometry, else the planner."""
+    from swarm_isac.env import IsacCore
+
+    argv = [*KINEMATIC, "--scenario", "any-target", "--seed", "3"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    cfg = load_config(None, ["n_uavs=2", "slots=3"], scenario="any-target")
+    assert summary["scenario"] == "any-target" and summary["policy"] == default_policy(cfg)
+    header, first = (tmp_path / "telemetry.csv").read_text().splitlines()[:2]
+    row = dict(zip(header.split(","), first.split(","), strict=True))
+    truth = IsacCore(cfg, batch=1, seed=3).truth_path[0, 1]  # slot 1
+    assert float(row["target_x_m"]) == pytest.approx(truth[0], abs=1e-6)
+    assert float(row["target_y_m"]) == pytest.approx(truth[1], abs=1e-6)
+
+
 BASE = ["mission", "--link", "kinematic", "--vehicle", "k", "--policy", "hover-zf"]
 
 
