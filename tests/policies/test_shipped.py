@@ -13,6 +13,7 @@ from swarm_isac.policies.shipped import (
     flies_geometry,
     manifest_n_uavs,
     manifest_scenario,
+    qualifying_trace,
     trained_geometry,
 )
 
@@ -158,3 +159,20 @@ def test_trained_geometry_says_fixed_or_family(tmp_path):
     assert flies_geometry(manifests["any"], system(2, "any-target")) == "own"
     assert flies_geometry(manifests["any"], system(2, "far-target")) == "family"
     assert flies_geometry(manifests["far"], system(2, "paper")) is None
+
+
+def test_one_any_target_policy_ships_per_n_and_off_axis_it_or_the_planner_flies():
+    """The shipped family policies: one per N, trained on any-target, evaluated on the
+    family's held-out draws and both presets; a mission with its own geometry flies it if
+    its evaluation qualifies it, else the planner -- never a per-scenario policy."""
+    manifests = policies.shipped_manifests()
+    for n in (2, 4, 8):
+        name = f"res-happo-any-target-n{n}"
+        manifest = manifests[name]
+        assert manifest_scenario(manifest) == "any-target" and manifest_n_uavs(manifest) == n
+        assert trained_geometry(manifest)["target_family"] is not None
+        geometries = manifest["evaluation"]["geometries"]
+        assert {"family", "paper", "far-target"} <= geometries.keys()
+        assert geometries["family"]["policy"]["episodes"] == 20
+        expected = name if qualifying_trace(manifest) is not None else FALLBACK_POLICY
+        assert default_policy(system(n, "paper", *OFF_AXIS)) == expected
