@@ -23,7 +23,7 @@ from typing import Any
 from swarm_isac.config import DEFAULT_SCENARIO, ConfigError, SystemConfig, build_config
 
 # what flies where no shipped policy qualifies: the receding-horizon planner keeps gamma_min
-# and tracks in every held-out geometry (docs/results.md), within 50 ms a slot at N = 8
+# and tracks in every held-out geometry (docs/results.md), within 31 ms a slot at N = 8
 FALLBACK_POLICY = "mpc-zf"
 MAX_VIOLATION_RATE = 0.01
 
