@@ -40,8 +40,8 @@ from swarm_isac.experiments.heldout import (
 )
 from swarm_isac.policies.checkpoint import load_checkpoint
 from swarm_isac.policies.learned import export_policy
+from swarm_isac.policies.shipped import MAX_VIOLATION_RATE
 
-MAX_VIOLATIONS = 0.01
 GEOMETRY_BASELINES = ("hover-zf", "approach-zf", "mpc-zf")  # GA: --baselines, minutes a geometry
 REPO = Path(__file__).resolve().parents[1]
 
@@ -56,7 +56,7 @@ def row(name: str, s: dict) -> str:
 
 def best_baseline(baselines: dict[str, dict]) -> tuple[str, dict]:
     """The baseline with the lowest mean trace among those with <= 1 % violations."""
-    ok = {k: v for k, v in baselines.items() if v["violation_rate"] <= MAX_VIOLATIONS}
+    ok = {k: v for k, v in baselines.items() if v["violation_rate"] <= MAX_VIOLATION_RATE}
     name = min(ok, key=lambda k: ok[k]["mean_pcrb_trace"])
     return name, ok[name]
 

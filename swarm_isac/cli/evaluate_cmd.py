@@ -10,11 +10,12 @@ import yaml
 
 from swarm_isac.cli.common import POLICY_HELP, add_command, config_from_args
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
-from swarm_isac.config import SystemConfig, build_config, parse_sets
+from swarm_isac.config import build_config, parse_sets
 from swarm_isac.policies import BASELINES, load, resolve_learned
 from swarm_isac.policies.shipped import geometry
 
-SHAPE_KEYS = ("n_uavs", "mx", "my")  # what a policy's networks are sized for
+# what a policy's networks are sized for, and where its UAVs start
+OWN_KEYS = ("n_uavs", "mx", "my", "uav_start_positions_m")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -62,9 +63,8 @@ def run(args: argparse.Namespace) -> int:
             cfg = build_config(trained.model_dump(), parse_sets(args.sets))
         else:  # another system, flown by the policy's own UAVs and array unless told
             given = set(parse_sets(args.sets)) | _file_keys(args.config)
-            adopt = [f"{k}={getattr(trained, k)}" for k in SHAPE_KEYS if k not in given]
-            adopt += [] if "uav_start_positions_m" in given else _starts(trained)
-            cfg = config_from_args(args, adopt)
+            adopt = {k: getattr(trained, k) for k in OWN_KEYS if k not in given}
+            cfg = build_config(config_from_args(args).model_dump(), adopt)
         print(
             f"{args.policy} was trained for {geometry(trained)['description']}, N = "
             f"{trained.n_uavs}; evaluating on {geometry(cfg)['description']}, N = {cfg.n_uavs}",
@@ -75,8 +75,3 @@ def run(args: argparse.Namespace) -> int:
     label = Path(args.policy).stem if learned is not None and learned.is_file() else args.policy
     out = args.out or Path("runs") / f"evaluate-{Path(label).name}"
     return run_and_report(policy, args.policy, cfg, args, out, extra)
-
-
-def _starts(trained: SystemConfig) -> list[str]:
-    rows = trained.uav_start_positions_m
-    return [] if rows is None else [f"uav_start_positions_m={[list(r) for r in rows]}"]

@@ -23,12 +23,15 @@ class SafetyLimits:
     box_max_m: tuple[float, float, float] | None = None
 
 
+def clip_norm(vectors: np.ndarray, max_norm: float) -> np.ndarray:
+    """Vectors (..., 3) radially clipped to length <= max_norm."""
+    norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    return vectors * np.minimum(1.0, max_norm / np.maximum(norm, 1e-12))
+
+
 def clip_step(previous: np.ndarray, candidate: np.ndarray, max_step_m: float) -> np.ndarray:
     """Map waypoints into the ball ||Delta u|| <= max_step_m. Shapes (B, N, 3)."""
-    step = candidate - previous
-    norm = np.linalg.norm(step, axis=-1, keepdims=True)
-    scale = np.minimum(1.0, max_step_m / np.maximum(norm, 1e-12))
-    return previous + step * scale
+    return previous + clip_norm(candidate - previous, max_step_m)
 
 
 def clamp_region(points: np.ndarray, limits: SafetyLimits) -> np.ndarray:

@@ -20,6 +20,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, load_config
 from swarm_isac.experiments.heldout import HELDOUT_SEEDS, evaluate_heldout
+from swarm_isac.policies.shipped import MAX_VIOLATION_RATE
 
 GEOMETRIES: dict[str, tuple[str, tuple[str, ...]]] = {
     "family": ("any-target", ()),
@@ -44,7 +45,6 @@ GEOMETRIES: dict[str, tuple[str, tuple[str, ...]]] = {
     ),
 }
 YARDSTICKS = ("approach-zf", "mpc-zf")
-MAX_VIOLATIONS = 0.01
 
 
 def geometry_config(name: str, n_uavs: int) -> SystemConfig:
@@ -76,7 +76,7 @@ def yardstick(baselines: dict[str, dict]) -> tuple[str, dict] | None:
     keep = {
         k: v
         for k, v in baselines.items()
-        if k in YARDSTICKS and v["violation_rate"] <= MAX_VIOLATIONS
+        if k in YARDSTICKS and v["violation_rate"] <= MAX_VIOLATION_RATE
     }
     if not keep:
         return None

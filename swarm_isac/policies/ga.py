@@ -22,7 +22,7 @@ from swarm_isac.config import SystemConfig
 from swarm_isac.env.core import Action, Observation, safety_limits, slot_reward
 from swarm_isac.env.decoders import decode_waypoints
 from swarm_isac.isac import Fading, evaluate_links, steering_vector
-from swarm_isac.tracking import modelled_pcrb_step, process_noise, transition_matrix
+from swarm_isac.policies.model_based import ModelledPcrb
 
 OFFSET_SCALE_M = 5.0
 
@@ -45,14 +45,12 @@ class GeneticPolicy:
         self.population, self.generations = population, generations
         self.mutation, self.elites = mutation, elites
         self.limits = safety_limits(cfg)
-        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
-        self.f = transition_matrix(cfg.slot_duration_s)
-        self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self.model = ModelledPcrb(cfg)
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
         self.rng = np.random.default_rng(seed)
-        self.pcrb: np.ndarray | None = None
+        self.model.pcrb = None
 
     @property
     def genome_length(self) -> int:
@@ -70,7 +68,7 @@ class GeneticPolicy:
         target = np.repeat(obs.target_estimate[:, None, :3], p, axis=0)
         nominal = np.concatenate([waypoints, target], axis=1)  # (B*P, N+1, 3)
         points = nominal + OFFSET_SCALE_M * beam_genes[..., :3]
-        a = steering_vector(points, self.bs, cfg.mx, cfg.my)  # (B*P, N+1, M)
+        a = steering_vector(points, self.model.bs, cfg.mx, cfg.my)  # (B*P, N+1, M)
         logits = beam_genes[..., 3]
         powers = np.exp(logits - logits.max(axis=-1, keepdims=True))
         powers = cfg.power_w * powers / powers.sum(axis=-1, keepdims=True)
@@ -85,17 +83,14 @@ class GeneticPolicy:
         links = evaluate_links(
             self.cfg, waypoints, zeta[:, :3], beams, Fading.draw(None, b * p, self.cfg.n_uavs)
         )
-        pcrb = modelled_pcrb_step(
-            np.repeat(self.pcrb, p, axis=0), self.f, self.q, zeta, self.bs, links.crb_fused
-        )
+        pcrb = self.model.step(np.repeat(self.model.pcrb, p, axis=0), zeta, links.crb_fused)
         rho = np.trace(pcrb, axis1=-2, axis2=-1)
         reward = slot_reward(rho, links.sinr_comm, self.cfg)
         return reward.reshape(b, p), pcrb.reshape(b, p, 6, 6)
 
     def act(self, obs: Observation) -> Action:
         b = obs.uav_positions.shape[0]
-        if self.pcrb is None or obs.slot == 1:
-            self.pcrb = np.broadcast_to(self.cfg.m0_scale * np.eye(6), (b, 6, 6)).copy()
+        self.model.start(obs)
         pop = self.rng.normal(0.0, 0.5, (b, self.population, self.genome_length))
         pop[:, 0] = 0.0
         fit, _ = self._fitness(obs, pop)
@@ -116,6 +111,6 @@ class GeneticPolicy:
         best = np.argmax(fit, axis=1)
         chosen = pop[np.arange(b), best][:, None, :]
         _, pcrb = self._fitness(obs, chosen)
-        self.pcrb = pcrb[:, 0]
+        self.model.pcrb = pcrb[:, 0]
         waypoints, beams = self._decode(obs, chosen)
         return Action(waypoints, beams)

@@ -22,8 +22,16 @@ import numpy as np
 from swarm_isac.config import SystemConfig, db_to_linear
 from swarm_isac.env.core import Action, Observation, safety_limits
 from swarm_isac.env.safety import safe_waypoints
-from swarm_isac.isac import Fading, LinkGains, array_gains, evaluate_links, link_gains
+from swarm_isac.isac import (
+    Fading,
+    LinkGains,
+    LinkReport,
+    array_gains,
+    evaluate_links,
+    link_gains,
+)
 from swarm_isac.isac.channels import draw_fading
+from swarm_isac.tracking import modelled_pcrb_step, process_noise, transition_matrix
 
 
 def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"]) -> np.ndarray:
@@ -148,8 +156,14 @@ class ModelBasedPolicy:
         ``waypoints`` (B, N, 3) m and the target at (B, 3) m, and whether the communication
         constraint (gamma_min plus the margin) can be met there, (B,) bool."""
         beams, feasible = model_beams(self.cfg, waypoints, target, self.kind, self.sinr_target)
+        return self._line_of_sight(waypoints, target, beams).crb_fused, feasible
+
+    def _line_of_sight(
+        self, waypoints: np.ndarray, target: np.ndarray, beams: np.ndarray
+    ) -> LinkReport:
+        """The radio model without fading (the channel the beams are designed on)."""
         los = Fading.draw(None, *waypoints.shape[:2])
-        return evaluate_links(self.cfg, waypoints, target, beams, los).crb_fused, feasible
+        return evaluate_links(self.cfg, waypoints, target, beams, los)
 
     def keeps_margin(
         self, obs: Observation, waypoints: np.ndarray, beams: np.ndarray, margin_db: float
@@ -157,9 +171,7 @@ class ModelBasedPolicy:
         """Whether every UAV's communication SINR on line of sight, at the predicted target,
         with UAVs at ``waypoints`` (B, N, 3) m and ``beams`` (B, M, N+1) (||W||_F^2 = P), is at
         least gamma_min + ``margin_db``: (B,) bool."""
-        los = Fading.draw(None, *waypoints.shape[:2])
-        target = obs.target_estimate[:, :3]
-        sinr = evaluate_links(self.cfg, waypoints, target, beams, los).sinr_comm
+        sinr = self._line_of_sight(waypoints, obs.target_estimate[:, :3], beams).sinr_comm
         return np.all(sinr >= db_to_linear(self.cfg.gamma_min_db + margin_db), axis=-1)
 
     def act(self, obs: Observation) -> Action:
@@ -232,6 +244,30 @@ class ApproachPolicy(ModelBasedPolicy):
         fallback = np.where(np.isfinite(crb_hover)[:, None, None], uav, back)
         take = np.isfinite(crb_approach) & (crb_approach <= crb_hover)
         return np.where(take[:, None, None], approach, fallback)
+
+
+class ModelledPcrb:
+    """The PCRB a planning policy keeps for itself: eq. PCRB driven by the fused CRB its own
+    actions are modelled to give (the GA and mpc-zf score candidates by it). ``pcrb``: (B, 6,
+    6), M_0 again at each slot 1 (None before the first)."""
+
+    def __init__(self, cfg: SystemConfig) -> None:
+        self.m0 = cfg.m0_scale * np.eye(6)
+        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
+        self.f = transition_matrix(cfg.slot_duration_s)
+        self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self.pcrb: np.ndarray | None = None
+
+    def start(self, obs: Observation) -> None:
+        """Restart at M_0 on an episode's first slot (or for a batch of another size)."""
+        b = obs.uav_positions.shape[0]
+        if self.pcrb is None or obs.slot == 1 or self.pcrb.shape[0] != b:
+            self.pcrb = np.broadcast_to(self.m0, (b, 6, 6)).copy()
+
+    def step(self, pcrb: np.ndarray, state: np.ndarray, crb: np.ndarray) -> np.ndarray:
+        """One recursion step from ``pcrb`` (K, 6, 6) at target states (K, 6) with fused
+        CRBs (K, 4); returns (K, 6, 6)."""
+        return modelled_pcrb_step(pcrb, self.f, self.q, state, self.bs, crb)
 
 
 class RandomPolicy:

@@ -25,22 +25,11 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig
 from swarm_isac.env.core import Observation
-from swarm_isac.env.safety import safe_waypoints
-from swarm_isac.policies.model_based import ApproachPolicy
-from swarm_isac.tracking import (
-    modelled_pcrb_step,
-    predict_state,
-    process_noise,
-    transition_matrix,
-)
+from swarm_isac.env.safety import clip_norm, safe_waypoints
+from swarm_isac.policies.model_based import ApproachPolicy, ModelledPcrb
+from swarm_isac.tracking import predict_state
 
 INFEASIBLE_COST = 1e6
-
-
-def _into_ball(legs: np.ndarray, radius: float) -> np.ndarray:
-    """Displacements (..., 3) radially clipped to length <= radius."""
-    norm = np.linalg.norm(legs, axis=-1, keepdims=True)
-    return legs * np.minimum(1.0, radius / np.maximum(norm, 1e-12))
 
 
 class PlannerPolicy(ApproachPolicy):
@@ -71,16 +60,13 @@ class PlannerPolicy(ApproachPolicy):
         self.name = "mpc-zf"
         self.horizon, self.candidates = horizon, candidates
         self.iterations, self.elites = iterations, elites
-        self.bs = np.asarray(cfg.bs_position_m, dtype=float)
-        self.f = transition_matrix(cfg.slot_duration_s)
-        self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
         shape = (iterations, candidates, cfg.n_uavs, 3)
         self.draws = np.random.default_rng(0 if seed is None else seed).standard_normal(shape)
-        self.pcrb: np.ndarray | None = None
+        self.model = ModelledPcrb(cfg)
 
     def reset(self, seed: int | None = None) -> None:
         """Deterministic: only the planner's PCRB restarts (at the next slot 1)."""
-        self.pcrb = None
+        self.model.pcrb = None
 
     def _plan_cost(self, obs: Observation, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cost (B, K) of legs (B, K, N, 3) m per slot, and their first waypoints (B, K, N, 3)."""
@@ -88,7 +74,7 @@ class PlannerPolicy(ApproachPolicy):
         flat_legs = legs.reshape(b * k, n, 3)
         positions = np.repeat(obs.uav_positions, k, axis=0)
         zeta = np.repeat(obs.target_estimate, k, axis=0)
-        pcrb = np.repeat(self.pcrb, k, axis=0)
+        pcrb = np.repeat(self.model.pcrb, k, axis=0)
         cost = np.zeros(b * k)
         first = positions
         for h in range(self.horizon):
@@ -99,23 +85,22 @@ class PlannerPolicy(ApproachPolicy):
                 cost = np.where(feasible, cost, np.inf)
             else:
                 cost = cost + np.where(feasible, 0.0, INFEASIBLE_COST)
-            pcrb = modelled_pcrb_step(pcrb, self.f, self.q, zeta, self.bs, crb)
+            pcrb = self.model.step(pcrb, zeta, crb)
             cost = cost + np.trace(pcrb, axis1=-2, axis2=-1)
-            zeta = predict_state(zeta, self.f)
+            zeta = predict_state(zeta, self.model.f)
         return cost.reshape(b, k), first.reshape(b, k, n, 3)
 
     def waypoints(self, obs: Observation) -> np.ndarray:
         uav, target = obs.uav_positions, obs.target_estimate[:, :3]
         b, n, _ = uav.shape
         step = self.limits.max_step_m
-        if self.pcrb is None or obs.slot == 1 or self.pcrb.shape[0] != b:
-            self.pcrb = np.broadcast_to(self.cfg.m0_scale * np.eye(6), (b, 6, 6)).copy()
-        mean = _into_ball(self.standoff_points(uav, target) - uav, step)  # approach-zf's step
+        self.model.start(obs)
+        mean = clip_norm(self.standoff_points(uav, target) - uav, step)  # approach-zf's step
         std = np.full_like(mean, step)
         best_cost, best_first = np.full(b, np.inf), uav.copy()
         rows = np.arange(b)
         for it in range(self.iterations):
-            legs = _into_ball(mean[:, None] + std[:, None] * self.draws[it], step)
+            legs = clip_norm(mean[:, None] + std[:, None] * self.draws[it], step)
             if it == 0:
                 legs[:, 0], legs[:, 1] = 0.0, mean  # hover and approach are always candidates
             cost, first = self._plan_cost(obs, legs)
@@ -129,5 +114,5 @@ class PlannerPolicy(ApproachPolicy):
         back = safe_waypoints(uav, np.broadcast_to(self.cfg.uav_positions0, uav.shape), self.limits)
         chosen = np.where(np.isfinite(best_cost)[:, None, None], best_first, back)
         crb, _ = self.modelled_links(chosen, target)
-        self.pcrb = modelled_pcrb_step(self.pcrb, self.f, self.q, obs.target_estimate, self.bs, crb)
+        self.model.pcrb = self.model.step(self.model.pcrb, obs.target_estimate, crb)
         return chosen

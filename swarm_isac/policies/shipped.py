@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm_isac.config import DEFAULT_SCENARIO, ConfigError, SystemConfig, build_config
+from swarm_isac.config.system import TARGET_START_KEYS
 
 # what flies where no shipped policy qualifies: the receding-horizon planner keeps gamma_min
 # and tracks in every held-out geometry (docs/results.md), within 31 ms a slot at N = 8
@@ -98,20 +99,14 @@ GEOMETRY_KEYS = (
 )
 
 
-def _plain(value: Any) -> Any:
-    return json.loads(json.dumps(value))
-
-
 def geometry(cfg: SystemConfig) -> dict[str, Any]:
     """Where a configuration's episodes start: ``scenario``, ``target_family`` (its ranges,
     or None), the ``GEOMETRY_KEYS`` (the target start keys None under a family) and a
     one-line ``description``."""
-    family = cfg.target_family
-    out: dict[str, Any] = {"scenario": cfg.scenario}
-    out["target_family"] = None if family is None else _plain(family.model_dump())
+    family, dump = cfg.target_family, cfg.model_dump(mode="json")
+    out: dict[str, Any] = {"scenario": cfg.scenario, "target_family": dump["target_family"]}
     for key in GEOMETRY_KEYS:
-        unused = family is not None and key.startswith("target_start")
-        out[key] = None if unused else _plain(getattr(cfg, key))
+        out[key] = None if family is not None and key in TARGET_START_KEYS else dump[key]
     if family is None:
         pos, vel = out["target_start_position_m"], out["target_start_velocity_mps"]
         out["description"] = (
