@@ -1,9 +1,11 @@
 """The stub vehicle's kinematics: a point mass in LOCAL_NED, speed- and acceleration-limited.
 
-A position target is approached at the largest speed that still lets the vehicle stop on it
-(sqrt(2 a d)), capped by the horizontal, climb and descent speed limits; a velocity target
-is tracked directly. Velocity changes are limited to ``max_accel_mps2``. The defaults are
-ArduCopter's WPNAV_SPEED, WPNAV_SPEED_UP, WPNAV_SPEED_DN; the acceleration is a brisk 5 m/s^2.
+A position target is approached at the largest speed from which braking at the
+acceleration limit, in the steps the simulation takes, stops exactly on it (sqrt(2 a d) as
+the steps shrink), so coarse steps (a loaded host, a high speedup) do not overshoot. Speeds
+are capped by the horizontal, climb and descent limits; a velocity target is tracked
+directly. Velocity changes are limited to ``max_accel_mps2``. The defaults are ArduCopter's
+WPNAV_SPEED, WPNAV_SPEED_UP, WPNAV_SPEED_DN; the acceleration is a brisk 5 m/s^2.
 """
 
 from __future__ import annotations
@@ -22,6 +24,21 @@ class MotionLimits:
     max_climb_mps: float = 2.5
     max_descent_mps: float = 1.5
     max_accel_mps2: float = 5.0
+
+
+def stopping_speed(dist_m: float, dt_s: float, accel_mps2: float) -> float:
+    """The largest speed (m/s) for the next ``dt_s`` step from which steps braking
+    ``accel_mps2 * dt_s`` each end exactly ``dist_m`` ahead, the last at most that fast.
+
+    m steps of speeds v_m + (m - k) s (s = a dt, 0 < v_m <= s) cover d = dt (m v_m +
+    s m (m - 1) / 2); m is the fewest that reach d. sqrt(2 a d) as dt -> 0."""
+    s = accel_mps2 * dt_s
+    if s <= 0.0:
+        return math.sqrt(2.0 * accel_mps2 * dist_m)
+    reach = dist_m / dt_s  # d / dt, in units of speed
+    m = max(1, math.ceil((math.sqrt(1.0 + 8.0 * reach / s) - 1.0) / 2.0 - 1e-12))
+    last = (reach - s * m * (m - 1) / 2.0) / m
+    return last + (m - 1) * s
 
 
 class PointMass:
@@ -61,8 +78,7 @@ class PointMass:
             if dist < 1e-3:
                 wanted = np.zeros(3)
             else:
-                speed = min(math.sqrt(2.0 * a * dist), dist / max(dt_s, 1e-9))
-                wanted = self._cap(offset / dist * speed)
+                wanted = self._cap(offset / dist * stopping_speed(dist, dt_s, a))
         elif target_velocity_mps is not None:
             wanted = self._cap(np.asarray(target_velocity_mps, dtype=float))
         else:

@@ -4,7 +4,8 @@ It streams HEARTBEAT, SYS_STATUS, GPS_GLOBAL_ORIGIN, HOME_POSITION, GLOBAL_POSIT
 LOCAL_POSITION_NED and ATTITUDE (``sim.telemetry``) at rates set by REQUEST_DATA_STREAM or
 MAV_CMD_SET_MESSAGE_INTERVAL (wall-clock), answers MAV_CMD_REQUEST_MESSAGE, the parameter
 and mission protocols and MAVFTP (``sim.params``), sends STATUSTEXT, and flies
-(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock; its
+(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock (slower when a
+loaded host cannot tick every 40 ms: the sim never jumps, as lockstep SITL); its
 time_boot_ms counts that simulated time, as SITL's does under SIM_SPEEDUP.
 
 Boot: the EKF origin (and home) is set ``origin_delay_s`` (wall) after start; before that
@@ -54,6 +55,7 @@ STREAM_GROUPS = {  # REQUEST_DATA_STREAM id -> message ids
     mavlink.MAV_DATA_STREAM_EXTRA1: ["ATTITUDE"],
 }
 TICK_S, PREARM_REPORT_S = 0.01, 30.0
+MAX_TICK_S = 0.04  # wall time one tick may simulate: a slower host slows the sim, as lockstep SITL
 ARMABLE = {
     "ardupilot": {"STABILIZE", "GUIDED", "LOITER"},
     "px4": {"MANUAL", "POSCTL", "ALTCTL", "AUTO.LOITER", "OFFBOARD", "AUTO.READY"},
@@ -146,7 +148,7 @@ class StubVehicle(FlightModes):
                 self.io.new_peer = False
                 self.next_send["HEARTBEAT"] = now
             self._boot(now)
-            dt_s = min(now - last, 0.2) * self.speedup  # a stall beyond 0.2 s slows the sim
+            dt_s = min(now - last, MAX_TICK_S) * self.speedup
             self.sim_s += dt_s
             self.fly(dt_s, now)
             last = now
