@@ -133,7 +133,13 @@ class VehicleState(BaseModel):
     armed: bool
     mode: str
     position_enu_m: list[float | None] | None = None
-    lost: bool = False
+    lost: bool = Field(False, description="out of the mission, whatever the cause")
+    left_mission: str | None = Field(
+        None,
+        description="why it is out of the mission: a silent heartbeat, or the mode its "
+        "autopilot (a failsafe) or another operator put it in, with its STATUSTEXT; null "
+        "while it flies the mission",
+    )
 
 
 class SlotRecord(BaseModel):

@@ -56,6 +56,13 @@ def main() -> int:
         help="wall s after arming during which a take-off is FAILED (ArduPilot 2, PX4 0)",
     )
     parser.add_argument(
+        "--health-delay",
+        type=float,
+        metavar="S",
+        help="wall s from the origin until the health checks pass, so arming does (PX4 2.6, "
+        "as PX4 SIH; ArduPilot 0)",
+    )
+    parser.add_argument(
         "--param",
         action="append",
         default=[],
@@ -78,6 +85,7 @@ def main() -> int:
         origin_delay_s=args.origin_delay,
         origin_offset_m=args.origin_offset,
         takeoff_refusal_s=args.takeoff_refusal,
+        health_delay_s=args.health_delay,
         params=dict(_param(text) for text in args.param),
     )
     signal.signal(signal.SIGTERM, lambda *_: vehicle.stop())

@@ -1,6 +1,12 @@
 """The stub vehicle's autopilot in flight (a mixin of ``sim.vehicle.StubVehicle``): mode
 changes, the failsafes and automatic disarms, the landing descent, RTL's phases.
 
+Failsafes, ArduPilot flavour, injected as on SITL by PARAM_SET of its simulation parameters:
+SIM_GPS1_ENABLE 0 makes the EKF failsafe fire after EKF_FAILSAFE_S ("EKF variance", then
+LAND); SIM_BATT_VOLTAGE under BATT_LOW_VOLT for BATT_LOW_TIMER s fires the battery failsafe
+("Battery 1 is low ...", then BATT_FS_LOW_ACT's LAND or RTL). A mode change from any ground
+station is obeyed as the autopilot obeys it.
+
 ArduPilot flavour, ArduCopter's parameters (``sim.params``): LAND descends at
 LAND_SPEED_HIGH (0: WPNAV_SPEED_DN) above LAND_ALT_LOW and LAND_SPEED below; RTL climbs to
 RTL_ALT (or stays higher), flies home at RTL_SPEED (0: WPNAV_SPEED), hovers RTL_LOIT_TIME,
@@ -22,6 +28,8 @@ from sim.motion import MotionLimits
 from swarm_isac.mission.modes import ROLES
 
 PX4_RTL_ALTITUDE_M, LAND_DETECT_S = 15.0, 1.0
+EKF_FAILSAFE_S = 1.0  # wall s of bad EKF variance (here: from the GPS loss) before LAND
+BATTERY_ACTIONS = {1: "LAND", 2: "RTL", 3: "RTL", 4: "RTL"}  # BATT_FS_LOW_ACT -> mode
 
 
 class FlightModes:
@@ -57,6 +65,11 @@ class FlightModes:
         sub = max(1, math.ceil(dt_s / 0.05))
         for _ in range(sub):
             b.step(dt_s / sub, self.target, self.target_velocity)
+        at_altitude = self.target is not None and np.allclose(
+            b.position_ned_m, self.target, atol=0.1
+        )
+        if self.mode == "AUTO.TAKEOFF" and at_altitude:
+            self.set_mode("AUTO.LOITER")  # PX4: at the take-off altitude, Hold
         self.airborne = not b.on_ground or (self.target is not None and self.target[2] < -0.05)
         self.flown = self.flown or self.airborne
         if self.airborne:
@@ -80,9 +93,13 @@ class FlightModes:
         if gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
             self.text("GCS Failsafe: RTL", mavlink.MAV_SEVERITY_CRITICAL)
             self.set_mode(roles["return"])
-        if self.mode == "OFFBOARD" and now - self.last_setpoint > self.params["COM_OF_LOSS_T"]:
-            self.text("Offboard lost: Hold", mavlink.MAV_SEVERITY_WARNING)
-            self.set_mode("AUTO.LOITER")
+        offboard = self.mode == "OFFBOARD" and self.armed and self.airborne
+        if offboard and now - self.last_setpoint > self.params["COM_OF_LOSS_T"]:
+            self.text("Failsafe activated", mavlink.MAV_SEVERITY_CRITICAL)  # no RC: RTL
+            self.set_mode("AUTO.RTL")
+        if self.flavour == "ardupilot" and self.armed and self.airborne:
+            self._ekf_failsafe(now)
+            self._battery_failsafe(now)
         if not self.armed or self.airborne or self.ground_since is None:
             return
         if self.flavour == "ardupilot":
@@ -91,6 +108,38 @@ class FlightModes:
             delay = -1.0 if self.flown else self.params["COM_DISARM_PRFLT"]
         if delay > 0 and now - self.ground_since >= delay:
             self.armed, self.armed_at, self.target, self.ground_since = False, None, None, None
+
+    def _ekf_failsafe(self, now: float) -> None:
+        """ArduCopter's EKF check: a GPS that went silent (SIM_GPS1_ENABLE 0) makes the
+        position variance bad; after EKF_FAILSAFE_S "EKF variance" and FS_EKF_ACTION's LAND."""
+        if self.params["SIM_GPS1_ENABLE"] >= 1:
+            self.gps_lost_at = None
+            return
+        if self.gps_lost_at is None:
+            self.gps_lost_at = now
+        if now - self.gps_lost_at >= EKF_FAILSAFE_S and not self.ekf_failsafe:
+            self.ekf_failsafe = True
+            self.text("EKF variance", mavlink.MAV_SEVERITY_CRITICAL)
+            if self.params["FS_EKF_ACTION"] >= 1 and self.mode != "LAND":
+                self.set_mode("LAND")
+
+    def _battery_failsafe(self, now: float) -> None:
+        """AP_BattMonitor's low-voltage failsafe: SIM_BATT_VOLTAGE under BATT_LOW_VOLT for
+        BATT_LOW_TIMER s gives "Battery 1 is low ..." and BATT_FS_LOW_ACT's mode, once."""
+        p = self.params
+        volts = p["SIM_BATT_VOLTAGE"]
+        if not volts < p["BATT_LOW_VOLT"]:
+            self.battery_low_since = None
+            return
+        if self.battery_low_since is None:
+            self.battery_low_since = now
+        if now - self.battery_low_since < p["BATT_LOW_TIMER"] or self.battery_failsafe:
+            return
+        self.battery_failsafe = True
+        self.text(f"Battery 1 is low {volts:.2f}V used 0 mAh", mavlink.MAV_SEVERITY_CRITICAL)
+        mode = BATTERY_ACTIONS.get(int(p["BATT_FS_LOW_ACT"]))
+        if mode is not None and self.mode not in ("LAND", mode):
+            self.set_mode(mode)
 
     def _flight_limits(self, landing: bool) -> MotionLimits:
         """The speed limits now: the descent of a landing follows LAND_SPEED(_HIGH)."""

@@ -6,7 +6,8 @@ geodetic position, so that each has a different LOCAL_NED frame, as real vehicle
 them all. With ``base_port`` None every vehicle binds a free port. ``origin_delay_s`` (wall,
 2 s by default) passes from each start to its EKF origin, which lies ``origin_offset_m``
 (0.09 m) above home; ``takeoff_refusal_s`` (None: the flavour's, ArduPilot 2 s) is how long
-after arming a take-off is refused; ``params`` start every vehicle with these parameter
+after arming a take-off is refused; ``health_delay_s`` (None: the flavour's, PX4 2.6 s) how
+long after the origin arming is refused; ``params`` start every vehicle with these parameter
 values (``sim.params``).
 """
 
@@ -50,6 +51,7 @@ class StubSwarm:
         origin_offset_m: float = DEFAULT_ORIGIN_OFFSET_M,
         takeoff_refusal_s: float | None = None,
         params: dict[str, float] | None = None,
+        health_delay_s: float | None = None,
     ) -> None:
         if not 1 <= n <= 250:
             raise ValueError(f"vehicles: allowed range is 1..250, got {n}")
@@ -92,6 +94,8 @@ class StubSwarm:
                     "--origin-offset", str(origin_offset_m),
                     *(["--takeoff-refusal", str(takeoff_refusal_s)]
                       if takeoff_refusal_s is not None else []),
+                    *(["--health-delay", str(health_delay_s)]
+                      if health_delay_s is not None else []),
                     *(f"--param={name}={value}" for name, value in (params or {}).items()),
                 ]  # fmt: skip
                 log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 -- lives as long as proc

@@ -57,12 +57,16 @@ def sys_status_bits(v: StubVehicle) -> tuple[int, int, int]:
     enabled = SENSORS
     if not (v.flavour == "ardupilot" and v.params["FENCE_ENABLE"] >= 1):
         enabled &= ~mavlink.MAV_SYS_STATUS_GEOFENCE
-    healthy = SENSORS
+    healthy = present = SENSORS
+    if v.flavour == "px4":  # PX4 sets the pre-arm health bit only, never the present bit
+        present &= ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
     if not v.origin_ready:
         healthy &= ~NEEDS_POSITION
+    if v.flavour == "ardupilot" and v.params["SIM_GPS1_ENABLE"] < 1:
+        healthy &= ~mavlink.MAV_SYS_STATUS_SENSOR_GPS
     if v.prearm_failure() is not None:
         healthy &= ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
-    return SENSORS, enabled, healthy
+    return present, enabled, healthy
 
 
 def send(v: StubVehicle, name: str) -> None:
@@ -81,7 +85,8 @@ def send(v: StubVehicle, name: str) -> None:
         autopilot = mavlink.MAV_AUTOPILOT_PX4 if px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
         mav.heartbeat_send(mavlink.MAV_TYPE_QUADROTOR, autopilot, base, v.custom_mode(), state)
     elif name == "SYS_STATUS":
-        mav.sys_status_send(*sys_status_bits(v), 500, 12600, -1, 90, 0, 0, 0, 0, 0, 0)
+        volts = v.params["SIM_BATT_VOLTAGE"] if v.flavour == "ardupilot" else 12.6
+        mav.sys_status_send(*sys_status_bits(v), 500, round(volts * 1e3), -1, 90, 0, 0, 0, 0, 0, 0)
     elif name == "ATTITUDE":
         mav.attitude_send(ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     elif name == "LOCAL_POSITION_NED":  # about the EKF origin, which lies above home

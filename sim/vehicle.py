@@ -21,9 +21,18 @@ disarm in flight FAILED. A resent command (confirmation > 0) is judged again in 
 now. SET_POSITION_TARGET_LOCAL_NED (type_mask honoured; LOCAL_NED and offset frames) is
 acted on in GUIDED once airborne. Speeds, landing, RTL and the auto-disarm: ``sim.flight``.
 
-PX4 flavour (only its documented behaviour follows PX4): PX4 custom-mode encoding, OFFBOARD
-entered only while setpoints stream (left for AUTO.LOITER after COM_OF_LOSS_T without
-them), no take-off command needed; a resent command gets its first answer.
+PX4 flavour, answering as PX4 SIH SITL did (docs/sitl.md): PX4 custom-mode encoding; the
+health checks pass ``health_delay_s`` (wall) after the origin -- before, an ARM gets
+TEMPORARILY_REJECTED "Arming denied: Resolve system health failures first", a GCS hears
+"Preflight Fail: ...", and SYS_STATUS has the pre-arm health bit clear (its present bit is
+never set); it arms in AUTO.LOITER, AUTO.TAKEOFF, OFFBOARD, AUTO.READY (no RC: no manual
+modes). Every DO_SET_MODE is answered twice, ACCEPTED by the MAVLink receiver, then
+commander's ACCEPTED, or TEMPORARILY_REJECTED with "Unsupported main mode" / "Unsupported
+auto mode"; mode switches are not checked while disarmed, and armed OFFBOARD is entered only
+under a setpoint stream. Setpoints that stop for COM_OF_LOSS_T in flight: "Failsafe
+activated" and AUTO.RTL. NAV_TAKEOFF is ACCEPTED even disarmed (the mode becomes
+AUTO.TAKEOFF; no altitude: MIS_TAKEOFF_ALT), Hold at the altitude; a disarm in flight gets
+TEMPORARILY_REJECTED "Disarming denied: not landed"; a resent command gets its first answer.
 
 Both: after a GCS heartbeat has been seen, the GCS failsafe timeout (5 s, wall) without one
 while airborne triggers RTL ("GCS Failsafe: RTL").
@@ -44,10 +53,18 @@ from sim.motion import MotionLimits, PointMass
 from sim.params import ParamStore, answer_housekeeping
 from sim.telemetry import DEFAULT_INTERVALS_S, MESSAGE_IDS
 from sim.transport import StubTransport
-from swarm_isac.mission.modes import ROLES, Flavour, decode_mode, encode_mode, mode_from_set_mode
+from swarm_isac.mission.modes import (
+    PX4_MODES,
+    ROLES,
+    Flavour,
+    decode_mode,
+    encode_mode,
+    mode_from_set_mode,
+)
 
-ACCEPTED, DENIED = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_DENIED
+ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 FAILED, UNSUPPORTED = mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_UNSUPPORTED
+BUSY = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
 IGNORE_POSITION, IGNORE_VELOCITY = 0b000000111, 0b000111000
 STREAM_GROUPS = {  # REQUEST_DATA_STREAM id -> message ids
     mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: ["SYS_STATUS"],
@@ -58,11 +75,14 @@ TICK_S, PREARM_REPORT_S = 0.01, 30.0
 MAX_TICK_S = 0.04  # wall time one tick may simulate: a slower host slows the sim, as lockstep SITL
 ARMABLE = {
     "ardupilot": {"STABILIZE", "GUIDED", "LOITER"},
-    "px4": {"MANUAL", "POSCTL", "ALTCTL", "AUTO.LOITER", "OFFBOARD", "AUTO.READY"},
+    "px4": {"AUTO.LOITER", "AUTO.TAKEOFF", "OFFBOARD", "AUTO.READY"},  # no RC: no manual modes
 }
 NEEDS_POSITION = {"GUIDED", "LOITER", "RTL", "BRAKE"}  # ArduCopter modes refused without one
 DEFAULT_ORIGIN_DELAY_S, DEFAULT_ORIGIN_OFFSET_M = 2.0, 0.09
 DEFAULT_TAKEOFF_REFUSAL_S = {"ardupilot": 2.0, "px4": 0.0}
+# wall s from the origin until the health checks pass: PX4 SIH has its origin at 1.7-1.8 s
+# and first accepts an arm at 4.3-4.8 s (the heading estimate settles); ArduPilot at once
+DEFAULT_HEALTH_DELAY_S = {"ardupilot": 0.0, "px4": 2.6}
 
 
 class StubVehicle(FlightModes):
@@ -82,8 +102,12 @@ class StubVehicle(FlightModes):
         origin_offset_m: float = DEFAULT_ORIGIN_OFFSET_M,
         takeoff_refusal_s: float | None = None,
         params: dict[str, float] | None = None,
+        health_delay_s: float | None = None,
     ) -> None:
         self.io, self.flavour, self.speedup, self.home = transport, flavour, speedup, origin
+        self.health_delay_s = (
+            DEFAULT_HEALTH_DELAY_S[flavour] if health_delay_s is None else health_delay_s
+        )
         self.origin_delay_s, self.origin_offset_m = origin_delay_s, origin_offset_m
         self.takeoff_refusal_s = (
             DEFAULT_TAKEOFF_REFUSAL_S[flavour] if takeoff_refusal_s is None else takeoff_refusal_s
@@ -118,6 +142,9 @@ class StubVehicle(FlightModes):
         self.last_setpoint_msg = None
         self.armed_at: float | None = None
         self.ground_since: float | None = None  # wall time armed on the ground began
+        self.gps_lost_at: float | None = None  # wall time SIM_GPS1_ENABLE went 0 in flight
+        self.battery_low_since: float | None = None  # wall time under BATT_LOW_VOLT began
+        self.ekf_failsafe = self.battery_failsafe = False
         self.next_prearm_text = 0.0
         self.last_command: tuple[tuple, int] = ((), 0)  # PX4: a resend is answered, not redone
         self.ack_lost = False
@@ -174,7 +201,8 @@ class StubVehicle(FlightModes):
         failure = self.prearm_failure()
         heard = self.last_gcs is not None and not self.armed
         if failure and heard and now >= self.next_prearm_text:
-            self.text(f"PreArm: {failure}", mavlink.MAV_SEVERITY_CRITICAL)
+            prefix = "PreArm" if self.flavour == "ardupilot" else "Preflight Fail"
+            self.text(f"{prefix}: {failure}", mavlink.MAV_SEVERITY_CRITICAL)
             self.next_prearm_text = now + PREARM_REPORT_S
 
     def prearm_failure(self) -> str | None:
@@ -183,6 +211,8 @@ class StubVehicle(FlightModes):
             return self.io.faults.refuse_arm
         if not self.origin_ready:
             return "Need Position Estimate"
+        if time.monotonic() - self.boot < self.origin_delay_s + self.health_delay_s:
+            return "heading estimate not stable"
         return None
 
     def custom_mode(self) -> int:
@@ -218,6 +248,8 @@ class StubVehicle(FlightModes):
             if self.io.faults.lose_first_ack == msg.command and not self.ack_lost:
                 self.ack_lost = True  # a fault: this answer never arrives
                 return
+            if self.flavour == "px4" and msg.command == mavlink.MAV_CMD_DO_SET_MODE:
+                self.mav.command_ack_send(msg.command, ACCEPTED)  # PX4's mavlink receiver
             self.mav.command_ack_send(msg.command, result)
         elif kind == "SET_MODE":
             name = decode_mode(self.flavour, msg.custom_mode)
@@ -250,14 +282,16 @@ class StubVehicle(FlightModes):
         if cmd == mavlink.MAV_CMD_DO_SET_MODE:
             name = mode_from_set_mode(self.flavour, p[1], p[2])
             if name is None:
-                if not ardupilot:
-                    return UNSUPPORTED
+                if not ardupilot:  # then commander's answer (the receiver's came first)
+                    which = "auto" if int(p[1]) == PX4_MODES["AUTO.LOITER"][0] else "main"
+                    self.text(f"Unsupported {which} mode", mavlink.MAV_SEVERITY_CRITICAL)
+                    return BUSY
                 self.text(f"No such mode {int(p[1])}", mavlink.MAV_SEVERITY_WARNING)
                 return FAILED
             refusal = self._mode_refusal(name)
-            if refusal is not None:
+            if refusal is not None and (ardupilot or self.armed):  # PX4: unchecked disarmed
                 self.text(refusal, mavlink.MAV_SEVERITY_WARNING)
-                return FAILED if ardupilot else DENIED
+                return FAILED if ardupilot else BUSY
             self.set_mode(name)
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
@@ -288,9 +322,13 @@ class StubVehicle(FlightModes):
         return UNSUPPORTED
 
     def _take_off(self, altitude: float) -> int:
-        if self.flavour == "px4":
-            if not self.armed or self.airborne or self.mode != "AUTO.LOITER":
-                return DENIED
+        if self.flavour == "px4":  # accepted even disarmed: the mode becomes AUTO.TAKEOFF
+            self.set_mode("AUTO.TAKEOFF")
+            if not self.armed:
+                return ACCEPTED
+            if math.isnan(altitude):  # no altitude given: MIS_TAKEOFF_ALT above home
+                altitude = self.home[2] + self.params["MIS_TAKEOFF_ALT"]
+                self.text(f"Using default takeoff altitude: {self.params['MIS_TAKEOFF_ALT']:.1f} m")
             altitude -= self.home[2]  # PX4's param7 is AMSL
         elif not self.armed or self.airborne or self.mode != "GUIDED":
             return FAILED  # ArduCopter: do_user_takeoff() false, no STATUSTEXT
@@ -306,6 +344,10 @@ class StubVehicle(FlightModes):
         reason = self.prearm_failure()
         if reason is None and self.mode not in ARMABLE[self.flavour]:
             reason = f"Mode {self.mode} not armable"
+        if reason is not None and self.flavour == "px4":
+            denied = "Arming denied: Resolve system health failures first"
+            self.text(denied, mavlink.MAV_SEVERITY_CRITICAL)
+            return BUSY
         if reason is not None:
             self.text(f"PreArm: {reason}", mavlink.MAV_SEVERITY_CRITICAL)
             return FAILED
@@ -318,8 +360,8 @@ class StubVehicle(FlightModes):
         if self.airborne:
             if self.flavour == "ardupilot":
                 return FAILED  # ArduCopter: no force, no disarm in flight, no STATUSTEXT
-            self.text("Disarm: vehicle is flying", mavlink.MAV_SEVERITY_WARNING)
-            return DENIED
+            self.text("Disarming denied: not landed", mavlink.MAV_SEVERITY_CRITICAL)
+            return BUSY
         self.armed, self.armed_at, self.target, self.ground_since = False, None, None, None
         return ACCEPTED
 

@@ -235,7 +235,8 @@ function draw() {
 function showVehicles(vehicles) {
   $("vehicles").tBodies[0].replaceChildren(...vehicles.map((v) => {
     const row = document.createElement("tr");
-    for (const text of [v.id, v.connected ? "yes" : "no", v.armed ? "yes" : "no", v.mode, v.lost ? "LOST" : ""]) {
+    const out = v.left_mission || (v.lost ? "lost" : "");  // why it is out of the mission
+    for (const text of [v.id, v.connected ? "yes" : "no", v.armed ? "yes" : "no", v.mode, out]) {
       const cell = document.createElement("td");
       cell.textContent = text;
       row.appendChild(cell);

@@ -175,6 +175,8 @@ def run(args: argparse.Namespace) -> int:
         f"{result['violation_rate'] or 0:.1%}, safety interventions "
         f"{result['safety_interventions']}, lost vehicles {result['lost_vehicles']}"
     )
+    for departure in result["out_of_mission"]:
+        print(f"out of the mission at slot {departure['slot']}: {departure['reason']}")
     if result["state"] != MissionState.completed.value:
         print(f"reason: {result['reason']}", file=sys.stderr)
     tlogs = "".join(f", {path}" for path in find_tlogs(out).values())

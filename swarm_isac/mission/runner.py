@@ -16,10 +16,15 @@ wait for the slot's end on the wall clock; read the positions the vehicles reach
 the environment core (B = 1) with them and the slot's beams: SINRs, simulated echo
 measurement, EKF and PCRB -- the same implementation as training and evaluation.
 
-A vehicle whose heartbeat has been silent for ``heartbeat_timeout_s`` is lost for the rest of
-the mission: it gets no more commands and keeps its last known position in the physics.
-Before tracking a lost vehicle fails the mission; while tracking the others continue or all
-return (``on_vehicle_lost``). Nothing a vehicle does (or fails to do) raises out of ``run``.
+A vehicle leaves the mission for good when its heartbeat has been silent for
+``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
+``track_mode``), it is seen disarmed or in another mode: an autopilot failsafe (GPS, battery,
+GCS link) or an operator at another ground station took it. It then gets no more commands,
+not even in the return (no fight over the mode), and keeps its last known position in the
+physics; the departure (``departures``: cause, mode, the STATUSTEXT lines since it came under
+the mission's control, slot) goes into the reason, the slot records and the summary. Before
+tracking a departure fails the mission; while tracking the others continue or all return
+(``on_vehicle_lost``). Nothing a vehicle does (or fails to do) raises out of ``run``.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links
-from swarm_isac.mission.links.base import FlightSpeeds
+from swarm_isac.mission.links.base import FlightSpeeds, VehicleState
 from swarm_isac.mission.phases import (
     TAKEOFF_RETRY_S,
     climb_timeout_s,
@@ -89,7 +94,10 @@ class MissionRunner:
         self._abort_reason = ""
         self.links: list[VehicleLink] = []
         self.frames: list[VehicleFrame] = []
-        self.lost: list[int] = []
+        self.lost: list[int] = []  # vehicles out of the mission, whatever the cause
+        self.departures: list[dict] = []  # why each left (``_leave``), in the order they did
+        self._controlled = [False] * len(spec.vehicles)  # seen flying the mission's mode
+        self._texts_at_control = [0] * len(spec.vehicles)  # texts_heard when it began
         self.records: list[dict] = []
         self.latencies_s: list[float] = []
         self.missed_slots = 0
@@ -141,9 +149,9 @@ class MissionRunner:
         return summarise_mission(self)
 
     def _completion_reason(self) -> str:
-        if self.lost:
-            lost = ", ".join(f"vehicle {i} ({self.spec.vehicles[i]})" for i in self.lost)
-            return f"all {self.spec.slots} slots flown; lost: {lost}"
+        if self.departures:
+            out = "; ".join(d["reason"] for d in self.departures)
+            return f"all {self.spec.slots} slots flown; out of the mission: {out}"
         return f"all {self.spec.slots} slots flown"
 
     def _transition(self, state: MissionState, reason: str) -> None:
@@ -373,28 +381,61 @@ class MissionRunner:
                 link.send_position(self.frames[i].mission_to_ned(waypoints[i]))
 
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
-        """Latest positions (N, 3) mission ENU m; declares silent vehicles lost."""
+        """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
+        mission's mode leave it (``_leave``)."""
         now = time.monotonic()
         for i, link in enumerate(self.links):
             if i in self.lost:
                 continue
             st = link.state()
             if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
-                self._declare_lost(i, before_tracking)
-            elif st.position_ned_m is not None and i < len(self.frames):
+                why = f"lost: no heartbeat for {self.spec.heartbeat_timeout_s} s"
+                self._leave(i, "silent", why, st, before_tracking)
+                continue
+            if st.position_ned_m is not None and i < len(self.frames):
                 self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
+            self._check_control(i, link.track_mode, st, before_tracking)
         return self.positions_m.copy()
 
-    def _declare_lost(self, i: int, before_tracking: bool) -> None:
+    def _check_control(
+        self, i: int, track_mode: str, st: VehicleState, before_tracking: bool
+    ) -> None:
+        """Vehicle i is the mission's from when it is seen armed in ``track_mode``; seen
+        otherwise after that, its autopilot or another operator has taken it."""
+        if st.armed and st.mode == track_mode:
+            if not self._controlled[i]:
+                self._controlled[i], self._texts_at_control[i] = True, st.texts_heard
+            return
+        if not self._controlled[i]:
+            return
+        now_in = f"in {st.mode}" if st.armed else f"disarmed ({st.mode})"
+        texts = st.texts_since(self._texts_at_control[i])
+        said = f"; it said: {' | '.join(texts[-3:])}" if texts else ""
+        why = f"left the mission: {now_in}, not {track_mode}{said}"
+        self._leave(i, "mode" if st.armed else "disarmed", why, st, before_tracking)
+
+    def _leave(self, i: int, cause: str, why: str, st: VehicleState, before_tracking: bool) -> None:
+        """Vehicle i is out of the mission for good (``cause``: silent, mode, disarmed)."""
         self.lost.append(i)
-        what = (
-            f"vehicle {i} ({self.spec.vehicles[i]}) lost: no heartbeat for "
-            f"{self.spec.heartbeat_timeout_s} s"
+        what = f"vehicle {i} ({self.spec.vehicles[i]}) {why}"
+        texts = st.texts_since(self._texts_at_control[i]) if self._controlled[i] else []
+        self.departures.append(
+            {
+                "vehicle": i,
+                "connection": self.spec.vehicles[i],
+                "cause": cause,
+                "mode": st.mode,
+                "armed": st.armed,
+                "status_texts": texts,
+                "slot": self._slot,
+                "phase": self._state.value,
+                "reason": what,
+            }
         )
         if before_tracking:
             raise LinkError(what)
         if len(self.lost) == len(self.links):
-            raise LinkError(f"{what}; every vehicle is lost")
+            raise LinkError(f"{what}; every vehicle is out of the mission")
         if self.spec.on_vehicle_lost == "return_all":
             raise _Stop(f"{what}; all return (on_vehicle_lost = return_all)")
         self._transition(MissionState.tracking, f"{what}; the others continue")

@@ -30,6 +30,7 @@ class MissionView(Protocol):
     links: Sequence[VehicleLink]
     positions_m: np.ndarray
     lost: list[int]
+    departures: list[dict]
     records: list[dict]
     latencies_s: list[float]
     interventions: int
@@ -57,8 +58,8 @@ def _nums(values: np.ndarray) -> list:
 
 def vehicle_reports(runner: MissionView) -> list[dict]:
     """One dict per vehicle: id (index), connection, connected, armed, mode, position_enu_m,
-    lost."""
-    out = []
+    lost (out of the mission, whatever the cause), left_mission (why; None while in it)."""
+    out, why = [], {d["vehicle"]: d["reason"] for d in runner.departures}
     for i, link in enumerate(runner.links):
         st = link.state()
         out.append(
@@ -70,6 +71,7 @@ def vehicle_reports(runner: MissionView) -> list[dict]:
                 "mode": st.mode,
                 "position_enu_m": _nums(runner.positions_m[i]),
                 "lost": i in runner.lost,
+                "left_mission": why.get(i),
             }
         )
     return out
@@ -101,7 +103,9 @@ def slot_record(runner: MissionView, res: SlotResult, interventions: int, time_s
 def summarise_mission(runner: MissionView) -> dict:
     """state, reason, slots_flown, mean_pcrb_trace (None before any slot), violation_rate
     (share of UAV-slots with comm. SINR under gamma_min), safety_interventions,
-    lost_vehicles (indices), missed_slots, slot latency p50/p99 in ms."""
+    lost_vehicles (indices of those out of the mission, whatever the cause), out_of_mission
+    (each one's departure: vehicle, connection, cause silent / mode / disarmed, mode, armed,
+    status_texts, slot, phase, reason), missed_slots, slot latency p50/p99 in ms."""
     records, cfg = runner.records, runner.cfg
     rho = [r["pcrb_trace"] for r in records if r["pcrb_trace"] is not None]
     sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
@@ -120,6 +124,7 @@ def summarise_mission(runner: MissionView) -> dict:
         "violation_rate": float(np.mean(sinr < cfg.gamma_min)) if sinr.size else None,
         "safety_interventions": int(runner.interventions),
         "lost_vehicles": sorted(runner.lost),
+        "out_of_mission": [dict(d) for d in runner.departures],
         "missed_slots": int(runner.missed_slots),
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,

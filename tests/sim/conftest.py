@@ -18,7 +18,8 @@ def gcs_for(stub_swarm):
     opened: list[Gcs] = []
 
     def make(n: int = 1, key: str | None = None, gcs_key: bytes | None = None, **kw) -> Gcs:
-        kw = {"origin_delay_s": 0.0, "origin_offset_m": 0.0, "takeoff_refusal_s": 0.0, **kw}
+        kw = {"origin_delay_s": 0.0, "origin_offset_m": 0.0, "takeoff_refusal_s": 0.0,
+              "health_delay_s": 0.0, **kw}  # fmt: skip
         swarm = stub_swarm(n, signing_key=key, **kw)
         g = Gcs(swarm.connection_strings[0], key=gcs_key)
         g.swarm = swarm

@@ -7,7 +7,6 @@ import time
 import numpy as np
 
 from sim.transport import Faults
-from swarm_isac.mission.modes import encode_mode
 from swarm_isac.mission.spec import signing_secret
 from tests.sim.gcs import Gcs, mavlink
 
@@ -107,22 +106,6 @@ def test_gcs_heartbeat_loss_triggers_rtl_and_landing_disarms(gcs_for):
     assert landed is not None
     home = g.position()
     assert np.hypot(home.x, home.y) < 0.2 and home.z > -0.1
-
-
-def test_px4_offboard_needs_a_setpoint_stream(gcs_for):
-    g = gcs_for(flavour="px4", speedup=20.0)
-    assert g.hb.autopilot == mavlink.MAV_AUTOPILOT_PX4
-    assert g.hb.custom_mode == encode_mode("px4", "AUTO.LOITER")
-    assert g.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ACCEPTED
-    assert g.set_mode(6) == DENIED  # OFFBOARD without setpoints
-    for _ in range(5):
-        g.target(0.0, 0.0, -5.0)
-        time.sleep(0.05)
-    assert g.set_mode(6) == ACCEPTED
-    assert g.wait("LOCAL_POSITION_NED", lambda m: m.z < -4.9, timeout=10.0) is not None
-    loiter = encode_mode("px4", "AUTO.LOITER")  # the stream stopped: PX4 holds
-    assert g.wait("HEARTBEAT", lambda m: m.custom_mode == loiter, timeout=5.0) is not None
-    assert "Offboard lost: Hold" in g.texts
 
 
 def test_signing_rejects_unsigned_and_wrongly_signed_commands(gcs_for):

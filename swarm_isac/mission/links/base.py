@@ -16,6 +16,8 @@ import numpy as np
 
 from swarm_isac.mission.frames import Geodetic
 
+TEXTS_KEPT = 20  # STATUSTEXT lines a VehicleState keeps
+
 
 class LinkError(RuntimeError):
     """A vehicle refused or did not answer; the message says which and why."""
@@ -27,8 +29,8 @@ class VehicleState:
 
     position_ned_m: (3,) LOCAL_NED m, None before the first position report;
     last_heartbeat: time.monotonic() when the vehicle was last heard (None: never): its
-    HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines,
-    oldest first.
+    HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines
+    (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all.
     """
 
     armed: bool = False
@@ -36,12 +38,25 @@ class VehicleState:
     position_ned_m: np.ndarray | None = None
     last_heartbeat: float | None = None
     status_texts: list[str] = field(default_factory=list)
+    texts_heard: int = 0
 
     def snapshot(self) -> VehicleState:
         """An independent copy (the links hand these out while their reader threads write)."""
         pos = None if self.position_ned_m is None else self.position_ned_m.copy()
         texts = list(self.status_texts)
-        return VehicleState(self.armed, self.mode, pos, self.last_heartbeat, texts)
+        return VehicleState(
+            self.armed, self.mode, pos, self.last_heartbeat, texts, self.texts_heard
+        )
+
+    def add_text(self, text: str) -> None:
+        """Keep one STATUSTEXT line (the oldest beyond ``TEXTS_KEPT`` goes)."""
+        self.status_texts = [*self.status_texts[1 - TEXTS_KEPT :], text]
+        self.texts_heard += 1
+
+    def texts_since(self, heard: int) -> list[str]:
+        """The lines that arrived after the first ``heard`` (as many as are still kept)."""
+        new = min(self.texts_heard - heard, len(self.status_texts))
+        return self.status_texts[len(self.status_texts) - new :] if new > 0 else []
 
     def heartbeat_age_s(self, now: float | None = None) -> float:
         """Wall-clock seconds since the last heartbeat (inf if none yet)."""
@@ -97,6 +112,7 @@ class VehicleLink(Protocol):
     state, hold, return."""
 
     connection: str
+    track_mode: str  # the mode (as ``state().mode`` names it) that flies position targets
 
     def connect(self, timeout_s: float) -> None:
         """Open the link and wait for the vehicle's first heartbeat."""

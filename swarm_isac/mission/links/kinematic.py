@@ -18,6 +18,8 @@ from swarm_isac.mission.links.base import FlightSpeeds, LinkError, VehicleState
 class KinematicLink:
     """One ideal vehicle standing at its origin, disarmed, in mode GUIDED."""
 
+    track_mode = "GUIDED"
+
     def __init__(self, connection: str, origin: Geodetic) -> None:
         self.connection = connection
         self._origin = origin

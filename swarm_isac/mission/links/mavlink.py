@@ -55,6 +55,8 @@ TELEMETRY = (  # message ids streamed at the mission's telemetry rate
 )
 
 
+PREARM_PREFIXES = ("PreArm:", "Preflight Fail:")  # ArduPilot's, PX4's pre-arm failures
+RETRY_S = 0.5  # pause before a TEMPORARILY_REJECTED arm is tried again
 ORIGIN_MESSAGES = (mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
 FRAME_MARKERS = (bytes([mavlink.PROTOCOL_MARKER_V2]), bytes([mavlink.PROTOCOL_MARKER_V1]))
 
@@ -111,6 +113,10 @@ class MavlinkLink:
         self._wanted_mode: str | None = None
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
+
+    @property
+    def track_mode(self) -> str:
+        return ROLES[self.flavour]["track"]
 
     # connection and threads
     def connect(self, timeout_s: float) -> None:
@@ -217,11 +223,11 @@ class MavlinkLink:
                 self._acks.setdefault(msg.command, []).append(msg.result)
         elif kind == "STATUSTEXT":
             with self._lock:
-                self._state.status_texts = [*self._state.status_texts[-19:], msg.text]
-            if msg.text.startswith("PreArm:"):
+                self._state.add_text(msg.text)
+            if msg.text.startswith(PREARM_PREFIXES):
                 self._prearm_text = msg.text
         elif kind == "SYS_STATUS":  # until the first, pre-arm checks count as failing
-            self._prearm = prearm_passing(msg)
+            self._prearm = prearm_passing(msg, self.flavour)
         elif kind == "PARAM_VALUE":
             self._params[msg.param_id] = float(msg.param_value)
 
@@ -233,7 +239,7 @@ class MavlinkLink:
     def command(self, command: int, *params: float, timeout_s: float) -> None:
         """COMMAND_LONG, re-sent every 0.5 s until its COMMAND_ACK; LinkError unless ACCEPTED
         (with the STATUSTEXT lines that arrived meanwhile)."""
-        texts_before = len(self._state.status_texts)
+        texts_before = self._state.texts_heard
         result, _sends = self._command_result(command, *params, timeout_s=timeout_s)
         if result != mavlink.MAV_RESULT_ACCEPTED:
             self._refused(command, result, texts_before)
@@ -257,6 +263,11 @@ class MavlinkLink:
             self._command(command, *params, confirmation=confirmation)
             sends += 1
             wait_for(lambda: command in self._acks, min(0.5, deadline - time.monotonic()))
+        if self.flavour == "px4" and command == mavlink.MAV_CMD_DO_SET_MODE:
+            # PX4 answers twice: its MAVLink receiver ACCEPTED, then commander's verdict
+            wait_for(lambda: len(self._acks.get(command, ())) >= 2, 0.3)
+            with self._lock:
+                return self._acks[command][-1], sends
         with self._lock:
             results = list(self._acks[command])
         accepted = mavlink.MAV_RESULT_ACCEPTED in results
@@ -264,9 +275,9 @@ class MavlinkLink:
 
     def _refused(self, command: int, result: int, texts_before: int) -> None:
         """Raise LinkError for a refused command, with the STATUSTEXT lines since it went out."""
-        wait_for(lambda: len(self._state.status_texts) > texts_before, 0.1)
+        wait_for(lambda: self._state.texts_heard > texts_before, 0.1)
         with self._lock:
-            texts = self._state.status_texts[texts_before:]
+            texts = self._state.texts_since(texts_before)
         why = f": {'; '.join(texts)}" if texts else ""
         name = _name("MAV_CMD", command)
         raise LinkError(f"{self.connection}: {name} {_name('MAV_RESULT', result)}{why}")
@@ -320,7 +331,19 @@ class MavlinkLink:
         )
 
     def arm(self, timeout_s: float) -> None:
-        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, timeout_s=timeout_s)
+        """Arm; a TEMPORARILY_REJECTED (PX4 while its health checks settle) is tried again
+        every RETRY_S within ``timeout_s``."""
+        arm, deadline = mavlink.MAV_CMD_COMPONENT_ARM_DISARM, time.monotonic() + timeout_s
+        while True:
+            texts_before = self._state.texts_heard
+            left = max(deadline - time.monotonic(), 0.1)
+            result, _sends = self._command_result(arm, 1.0, timeout_s=left)
+            if result == mavlink.MAV_RESULT_ACCEPTED:
+                return
+            busy = result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+            if not busy or time.monotonic() + RETRY_S >= deadline:
+                self._refused(arm, result, texts_before)
+            time.sleep(RETRY_S)
 
     def take_off(self, altitude_m: float, timeout_s: float) -> None:
         if self.flavour == "ardupilot":
@@ -338,7 +361,7 @@ class MavlinkLink:
         origin, home = self._origin, self._home
         above_home = altitude_m + (origin[2] - home[2] if origin and home else 0.0)
         start = self.state().position_ned_m
-        texts_before = len(self._state.status_texts)
+        texts_before = self._state.texts_heard
         take_off = mavlink.MAV_CMD_NAV_TAKEOFF
         result, sends = self._command_result(take_off, 0, 0, 0, 0, 0, 0, above_home,
                                              timeout_s=timeout_s)  # fmt: skip

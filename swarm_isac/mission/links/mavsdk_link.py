@@ -74,6 +74,8 @@ def mavsdk_url(connection: str) -> str:
 class MavsdkLink:
     """One vehicle through one Mavsdk instance (its own I/O thread)."""
 
+    track_mode = "OFFBOARD"  # MAVSDK's FlightMode name
+
     def __init__(self, connection: str, tap: FrameTap | None = None) -> None:
         self.connection = connection
         self.tap = tap  # flight log and forwarding (links/tap.py), or None
@@ -141,7 +143,7 @@ class MavsdkLink:
 
     def _on_text(self, status, _user) -> None:
         with self._lock:
-            self._state.status_texts = [*self._state.status_texts[-19:], status.text]
+            self._state.add_text(status.text)
 
     def origin(self, timeout_s: float) -> Geodetic:
         try:
@@ -164,12 +166,12 @@ class MavsdkLink:
             raise LinkError(f"{self.connection}: no position report within {timeout_s} s")
 
     def arm(self, timeout_s: float) -> None:
-        before = len(self._state.status_texts)
+        before = self._state.texts_heard
         try:
             self._action.arm()
         except ActionError as err:
-            wait_for(lambda: len(self._state.status_texts) > before, 0.2)
-            texts = self.state().status_texts[before:]
+            wait_for(lambda: self._state.texts_heard > before, 0.2)
+            texts = self.state().texts_since(before)
             why = f": {'; '.join(texts)}" if texts else ""
             raise LinkError(f"{self.connection}: arming refused ({err}){why}") from None
 

@@ -2,9 +2,10 @@
 
 Ready: an EKF origin (GPS_GLOBAL_ORIGIN, else HOME_POSITION), a position estimate
 (LOCAL_POSITION_NED) and, where SYS_STATUS reports the pre-arm bit
-(MAV_SYS_STATUS_PREARM_CHECK present), pre-arm checks passing. Speeds: the autopilot's own
-parameters, read by name -- ArduCopter's classic names (cm, cm/s, ms) and the SI names of
-4.7 where it renamed them; PX4's MPC_* and RTL_* (m, m/s) -- over the family's defaults.
+(MAV_SYS_STATUS_PREARM_CHECK present; PX4 sets only its health bit), pre-arm checks
+passing. Speeds: the autopilot's own parameters, read by name -- ArduCopter's classic names
+(cm, cm/s, ms) and the SI names of 4.7 where it renamed them; PX4's MPC_* and RTL_* (m,
+m/s) -- over the family's defaults.
 """
 
 from __future__ import annotations
@@ -70,9 +71,10 @@ def speeds_known(flavour: str, values: dict[str, float]) -> bool:
     return all(fields.values())
 
 
-def prearm_passing(msg) -> bool | None:
-    """SYS_STATUS -> whether pre-arm checks pass (None: the vehicle does not report it)."""
-    if not msg.onboard_control_sensors_present & PREARM_CHECK:
+def prearm_passing(msg, flavour: str = "ardupilot") -> bool | None:
+    """SYS_STATUS -> whether pre-arm checks pass (None: the vehicle does not report it).
+    PX4 sets only the health bit, never the present one, so for PX4 the health bit rules."""
+    if flavour != "px4" and not msg.onboard_control_sensors_present & PREARM_CHECK:
         return None
     return bool(msg.onboard_control_sensors_health & PREARM_CHECK)
 
