@@ -25,11 +25,12 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+
+from tests.mission.sitl_helpers import fly_cli, phases
 
 SITL_BIN = os.environ.get("ARDUPILOT_SITL_BIN", "")
 SLOTS = 15
@@ -162,37 +163,6 @@ def copters(tmp_path):
             copter.stop()
 
 
-def _fly(connections: list[str], out: Path) -> subprocess.CompletedProcess:
-    argv = [sys.executable, "-m", "swarm_isac", "mission", "--link", "mavlink"]
-    for conn in connections:
-        argv += ["--vehicle", conn]
-    argv += ["--policy", "hover-zf", "--slots", str(SLOTS), "--out", str(out), "--json"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        stdout, stderr = proc.communicate(timeout=MISSION_S)
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGINT)  # as Ctrl-C: the copters hold, return and land
-        try:
-            stdout, stderr = proc.communicate(timeout=120)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            stdout, stderr = proc.communicate()
-        pytest.fail(f"the mission took more than {MISSION_S} s:\n{stderr[-4000:]}")
-    return subprocess.CompletedProcess(argv, proc.returncode, stdout, stderr)
-
-
-def _phases(stderr: str) -> list[str]:
-    """The mission states the CLI printed ("[state] reason" lines), repeats merged."""
-    phases: list[str] = []
-    for line in stderr.splitlines():
-        line = line.replace("\x1b[K", "").lstrip("\r")
-        if line.startswith("[") and "]" in line:
-            state = line[1 : line.index("]")]
-            if not phases or phases[-1] != state:
-                phases.append(state)
-    return phases
-
-
 def _after_landing(copter: Copter) -> dict:
     """A fresh connection to a copter: armed, landed state, height above home, distance from
     home (m)."""
@@ -239,7 +209,7 @@ def _after_landing(copter: Copter) -> dict:
 def test_mission_flies_two_sitl_copters_and_lands_them(copters, tmp_path):
     from pymavlink import mavutil
 
-    run = _fly([c.connection for c in copters], tmp_path / "mission")
+    run = fly_cli([c.connection for c in copters], tmp_path / "mission", SLOTS, MISSION_S)
     logs = "\n".join(f"--- {c.connection} ---\n{c.log()[-1500:]}" for c in copters)
     report = f"exit {run.returncode}\nstderr:\n{run.stderr[-4000:]}\nstdout:\n{run.stdout}\n{logs}"
     print(f"mission exit {run.returncode}\nstderr:\n{run.stderr}\nstdout:\n{run.stdout}")  # -rP
@@ -249,7 +219,7 @@ def test_mission_flies_two_sitl_copters_and_lands_them(copters, tmp_path):
     summary = json.loads(summary_path.read_text())
     assert summary["state"] == "completed", report
     assert run.returncode == 0, report
-    assert _phases(run.stderr) == PHASES, report
+    assert phases(run.stderr) == PHASES, report
     assert summary["slots_flown"] == SLOTS, report
     assert summary["lost_vehicles"] == [], report
     assert summary["reason"].startswith(f"all {SLOTS} slots flown"), report
