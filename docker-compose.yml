@@ -31,6 +31,11 @@ services:
     environment:
       SWARM_ISAC_API_TOKEN: ${SWARM_ISAC_API_TOKEN:-}
       SWARM_ISAC_DATABASE_URL: ${SWARM_ISAC_DATABASE_URL:-}
+      SWARM_ISAC_SHUTDOWN_TIMEOUT_S: "30"
+    # `docker compose stop` sends SIGTERM, then kills after stop_grace_period (10 s unless
+    # set). The service aborts its flying missions and waits up to
+    # SWARM_ISAC_SHUTDOWN_TIMEOUT_S for their vehicles to land: give it that and 10 s more.
+    stop_grace_period: 40s
     volumes:
       - swarm-data:/data
     ports:

@@ -71,3 +71,15 @@ def test_sitl_profile_replaces_the_stubs_with_ardupilot_sitl():
     config = compose_config("--profile", "sitl")
     assert set(config["services"]) == {"api", "sitl-1", "sitl-2"}
     assert all(set(config["services"][s]["networks"]) == {"vehicles"} for s in ("sitl-1", "sitl-2"))
+
+
+def test_docker_waits_for_the_service_to_land_its_vehicles():
+    """docker compose kills after stop_grace_period; the service's own shutdown wait
+    (SWARM_ISAC_SHUTDOWN_TIMEOUT_S) must end before it."""
+    api = compose_config()["services"]["api"]
+    shutdown_s = float(api["environment"]["SWARM_ISAC_SHUTDOWN_TIMEOUT_S"])
+    grace = api["stop_grace_period"]
+    grace_s = float(grace.removesuffix("s")) if isinstance(grace, str) else grace / 1e9
+    assert shutdown_s == 30.0
+    assert grace_s >= shutdown_s + 5.0
+
