@@ -101,6 +101,10 @@ def _mission_create_fields() -> dict[str, Any]:
             f"a family of geometries (any-target), else {FALLBACK_POLICY}",
         ),
     )
+    fields["target_vehicle"] = (
+        ConnectionString | None,
+        Field(None, description=MissionSpec.model_fields["target_vehicle"].description),
+    )
     fields["vehicles"] = (
         StubVehicles
         | Annotated[
@@ -152,7 +156,12 @@ class SlotRecord(BaseModel):
     sinr_comm: list[float | None] = []
     sinr_comm_db: list[float | None] = []
     sinr_bs_sensing: float | None = None
-    uav_positions: list[list[float | None]] = Field([], description="N x 3 ENU, m")
+    uav_positions: list[list[float | None]] = Field(
+        [], description="N x 3 ENU, m: where the vehicles reported themselves (the physics)"
+    )
+    tracking_error_m: list[float | None] = Field(
+        [], description="N: each vehicle's distance from the waypoint it was sent, m"
+    )
     target_truth: list[float | None] = Field([], description="[x, y, z, vx, vy, vz], m, m/s")
     target_estimate: list[float | None] = []
     beam_powers_w: list[float | None] = []

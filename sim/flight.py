@@ -1,19 +1,25 @@
 """The stub vehicle's autopilot in flight (a mixin of ``sim.vehicle.StubVehicle``): mode
 changes, the failsafes and automatic disarms, the landing descent, RTL's phases.
 
-Failsafes, ArduPilot flavour, injected as on SITL by PARAM_SET of its simulation parameters:
-SIM_GPS1_ENABLE 0 makes the EKF failsafe fire after EKF_FAILSAFE_S ("EKF variance", then
-LAND); SIM_BATT_VOLTAGE under BATT_LOW_VOLT for BATT_LOW_TIMER s fires the battery failsafe
-("Battery 1 is low ...", then BATT_FS_LOW_ACT's LAND or RTL). A mode change from any ground
-station is obeyed as the autopilot obeys it.
+Failsafes, ArduPilot flavour (as ArduCopter's ekf_check and AP_BattMonitor word them),
+injected as on SITL by PARAM_SET of its simulation parameters: SIM_GPS1_ENABLE 0 makes the
+EKF failsafe fire after EKF_FAILSAFE_S ("EKF variance", then LAND and "EKF Failsafe: changed
+to LAND Mode"; FS_EKF_ACTION 0 only reports "EKF Failsafe"); SIM_BATT_VOLTAGE under
+BATT_LOW_VOLT for BATT_LOW_TIMER s fires the battery failsafe ("Battery 1 is low ...",
+"Battery Failsafe", then BATT_FS_LOW_ACT's LAND or RTL). A mode change from any ground
+station is obeyed as the autopilot obeys it. SITL said exactly these lines (docs/sitl.md).
 
 ArduPilot flavour, ArduCopter's parameters (``sim.params``): LAND descends at
 LAND_SPEED_HIGH (0: WPNAV_SPEED_DN) above LAND_ALT_LOW and LAND_SPEED below; RTL climbs to
 RTL_ALT (or stays higher), flies home at RTL_SPEED (0: WPNAV_SPEED), hovers RTL_LOIT_TIME,
 then lands; touchdown in LAND or RTL disarms after the land detector's 1 s; armed on the
-ground for DISARM_DELAY s it disarms itself. PX4 flavour: RTL at 15 m with no hover, the
-disarms COM_DISARM_PRFLT and COM_DISARM_LAND. Motion (the land detector, RTL's hover) runs
-on simulated time; the failsafe and auto-disarm timers on the wall clock.
+ground for DISARM_DELAY s it disarms itself. PX4 flavour: RTL at RTL_RETURN_ALT, lowered
+to the distance from home (RTL_CONE_ANG's 45 degrees) and never below where it flies, with
+no hover, landing at MPC_LAND_SPEED, the disarms COM_DISARM_PRFLT and COM_DISARM_LAND, the
+offboard-loss failsafe (AUTO.RTL), no GCS-loss failsafe (NAV_DLL_ACT 0: "Connection to
+ground station lost" only), Hold once a NAV_TAKEOFF reaches its altitude. Motion (the land
+detector, RTL's hover) runs on simulated time; the failsafe and auto-disarm timers on the
+wall clock.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sim.motion import MotionLimits
 from swarm_isac.mission.modes import ROLES
 
-PX4_RTL_ALTITUDE_M, LAND_DETECT_S = 15.0, 1.0
+LAND_DETECT_S = 1.0
 EKF_FAILSAFE_S = 1.0  # wall s of bad EKF variance (here: from the GPS loss) before LAND
 BATTERY_ACTIONS = {1: "LAND", 2: "RTL", 3: "RTL", 4: "RTL"}  # BATT_FS_LOW_ACT -> mode
 
@@ -59,6 +65,10 @@ class FlightModes:
             self._rtl_target(dt_s)
         elif self.mode == roles["land"]:
             self.target = np.array([*b.position_ned_m[:2], 0.0])
+        if self.flavour == "ardupilot":
+            p = self.params
+            self.wind.step(dt_s, p["SIM_WIND_SPD"], p["SIM_WIND_DIR"], p["SIM_WIND_TURB"],
+                           p["SIM_WIND_TC"], self.airborne)  # fmt: skip
         if not self.armed or (not self.airborne and self.target is None):
             return
         b.limits = self._flight_limits(landing)
@@ -90,9 +100,13 @@ class FlightModes:
         """GCS heartbeat loss, offboard loss (PX4), auto-disarm on the ground (wall-clock)."""
         roles = ROLES[self.flavour]
         gcs_silent = self.last_gcs is not None and now - self.last_gcs > self.gcs_failsafe_s
-        if gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
+        if gcs_silent and self.flavour == "px4":  # NAV_DLL_ACT 0: no failsafe, a warning
+            if not self.gcs_lost:
+                self.text("Connection to ground station lost", mavlink.MAV_SEVERITY_WARNING)
+        elif gcs_silent and self.airborne and self.mode not in (roles["return"], roles["land"]):
             self.text("GCS Failsafe: RTL", mavlink.MAV_SEVERITY_CRITICAL)
             self.set_mode(roles["return"])
+        self.gcs_lost = gcs_silent
         offboard = self.mode == "OFFBOARD" and self.armed and self.airborne
         if offboard and now - self.last_setpoint > self.params["COM_OF_LOSS_T"]:
             self.text("Failsafe activated", mavlink.MAV_SEVERITY_CRITICAL)  # no RC: RTL
@@ -120,8 +134,11 @@ class FlightModes:
         if now - self.gps_lost_at >= EKF_FAILSAFE_S and not self.ekf_failsafe:
             self.ekf_failsafe = True
             self.text("EKF variance", mavlink.MAV_SEVERITY_CRITICAL)
-            if self.params["FS_EKF_ACTION"] >= 1 and self.mode != "LAND":
-                self.set_mode("LAND")
+            if self.params["FS_EKF_ACTION"] < 1 or self.mode == "LAND":
+                self.text("EKF Failsafe", mavlink.MAV_SEVERITY_CRITICAL)  # report only
+                return
+            self.set_mode("LAND")
+            self.text("EKF Failsafe: changed to LAND Mode", mavlink.MAV_SEVERITY_CRITICAL)
 
     def _battery_failsafe(self, now: float) -> None:
         """AP_BattMonitor's low-voltage failsafe: SIM_BATT_VOLTAGE under BATT_LOW_VOLT for
@@ -136,16 +153,19 @@ class FlightModes:
         if now - self.battery_low_since < p["BATT_LOW_TIMER"] or self.battery_failsafe:
             return
         self.battery_failsafe = True
-        self.text(f"Battery 1 is low {volts:.2f}V used 0 mAh", mavlink.MAV_SEVERITY_CRITICAL)
+        self.text(f"Battery 1 is low {volts:.2f}V used 0 mAh", mavlink.MAV_SEVERITY_WARNING)
+        self.text("Battery Failsafe", mavlink.MAV_SEVERITY_WARNING)
         mode = BATTERY_ACTIONS.get(int(p["BATT_FS_LOW_ACT"]))
         if mode is not None and self.mode not in ("LAND", mode):
             self.set_mode(mode)
 
     def _flight_limits(self, landing: bool) -> MotionLimits:
         """The speed limits now: the descent of a landing follows LAND_SPEED(_HIGH)."""
-        if self.flavour != "ardupilot":
-            return self.limits
         p = self.params
+        if self.flavour != "ardupilot":
+            if not landing:
+                return self.limits
+            return dataclasses.replace(self.limits, max_descent_mps=p["MPC_LAND_SPEED"])
         if self.rtl_phase == "return" and p["RTL_SPEED"] > 0:
             return dataclasses.replace(self.limits, max_speed_h_mps=p["RTL_SPEED"] / 100)
         if not landing:
@@ -158,7 +178,10 @@ class FlightModes:
     def _rtl_target(self, dt_s: float) -> None:
         p = self.body.position_ned_m
         ardupilot = self.flavour == "ardupilot"
-        rtl_alt = self.params["RTL_ALT"] / 100 if ardupilot else PX4_RTL_ALTITUDE_M
+        if ardupilot:
+            rtl_alt = self.params["RTL_ALT"] / 100
+        else:  # PX4's 45 degree cone (RTL_CONE_ANG): near home it returns at its altitude
+            rtl_alt = min(self.params["RTL_RETURN_ALT"], math.hypot(p[0], p[1]))
         if self.rtl_phase == "climb":
             self.target = np.array([p[0], p[1], min(p[2], -rtl_alt)])
             if abs(p[2] - self.target[2]) < 0.01 and abs(self.body.velocity_ned_mps[2]) < 0.05:

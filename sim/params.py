@@ -44,20 +44,26 @@ ARDUCOPTER = {
     "FS_GCS_ENABLE": Param(1, INT8),  # 1 = RTL on GCS heartbeat loss (the stub's default)
     "FS_GCS_TIMEOUT": Param(5.0, REAL32),  # s
     "FENCE_ENABLE": Param(0, INT8),
-    "FS_EKF_ACTION": Param(1, INT8),  # the EKF failsafe: 1 = LAND, 2 = ALT_HOLD (LAND here)
+    "FS_EKF_ACTION": Param(1, INT8),  # EKF failsafe: 0 report, 1 LAND, 2 ALT_HOLD (LAND here)
     "BATT_LOW_VOLT": Param(10.5, REAL32),  # V: the low-battery failsafe threshold; 0 = off
     "BATT_LOW_TIMER": Param(10, INT8),  # s under BATT_LOW_VOLT before the failsafe
     "BATT_FS_LOW_ACT": Param(0, INT8),  # 0 = warn only, 1 = LAND, 2 = RTL, 3/4 = SmartRTL (RTL)
     # SITL's simulation parameters, by which faults are injected
     "SIM_GPS1_ENABLE": Param(1, INT8),  # 0: the GPS goes silent
     "SIM_BATT_VOLTAGE": Param(12.6, REAL32),  # V the battery reads
+    "SIM_WIND_SPD": Param(0.0, REAL32),  # m/s steady wind (sim.wind)
+    "SIM_WIND_DIR": Param(180.0, REAL32),  # deg the wind comes from
+    "SIM_WIND_TURB": Param(0.0, REAL32),  # m/s gust standard deviation
+    "SIM_WIND_TC": Param(5.0, REAL32),  # s gust time constant
 }
-# PX4 (commander): the documented automatic disarms
+# PX4 (commander, navigator, mc_pos_control) as PX4 SIH ran them
 PX4 = {
     "COM_DISARM_PRFLT": Param(10.0, REAL32),  # s armed before take-off; <= 0 = never
     "COM_DISARM_LAND": Param(2.0, REAL32),  # s after touchdown; <= 0 = never
     "COM_OF_LOSS_T": Param(1.0, REAL32),  # s without offboard setpoints before the failsafe
     "MIS_TAKEOFF_ALT": Param(2.5, REAL32),  # m above home, a NAV_TAKEOFF without altitude
+    "RTL_RETURN_ALT": Param(30.0, REAL32),  # m above home RTL climbs to (PX4 SIH's value)
+    "MPC_LAND_SPEED": Param(0.7, REAL32),  # m/s final descent
 }
 TABLES = {"ardupilot": ARDUCOPTER, "px4": PX4}
 

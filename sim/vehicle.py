@@ -34,8 +34,9 @@ activated" and AUTO.RTL. NAV_TAKEOFF is ACCEPTED even disarmed (the mode becomes
 AUTO.TAKEOFF; no altitude: MIS_TAKEOFF_ALT), Hold at the altitude; a disarm in flight gets
 TEMPORARILY_REJECTED "Disarming denied: not landed"; a resent command gets its first answer.
 
-Both: after a GCS heartbeat has been seen, the GCS failsafe timeout (5 s, wall) without one
-while airborne triggers RTL ("GCS Failsafe: RTL").
+ArduPilot: after a GCS heartbeat has been seen, the GCS failsafe timeout (5 s, wall) without
+one while airborne triggers RTL ("GCS Failsafe: RTL"); PX4 only says "Connection to ground
+station lost".
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from sim.motion import MotionLimits, PointMass
 from sim.params import ParamStore, answer_housekeeping
 from sim.telemetry import DEFAULT_INTERVALS_S, MESSAGE_IDS
 from sim.transport import StubTransport
+from sim.wind import Wind
 from swarm_isac.mission.modes import (
     PX4_MODES,
     ROLES,
@@ -126,6 +128,7 @@ class StubVehicle(FlightModes):
         self.params = ParamStore(self.mav, flavour, params, self._param_changed)
         self.limits = limits or MotionLimits()
         self.body = PointMass(self.limits)
+        self.wind = Wind(seed=system_id)
         self._param_changed("", 0.0)
         self.mode = "STABILIZE" if flavour == "ardupilot" else "AUTO.LOITER"
         self.armed, self.airborne, self.flown = False, False, False
@@ -144,7 +147,7 @@ class StubVehicle(FlightModes):
         self.ground_since: float | None = None  # wall time armed on the ground began
         self.gps_lost_at: float | None = None  # wall time SIM_GPS1_ENABLE went 0 in flight
         self.battery_low_since: float | None = None  # wall time under BATT_LOW_VOLT began
-        self.ekf_failsafe = self.battery_failsafe = False
+        self.ekf_failsafe = self.battery_failsafe = self.gcs_lost = False
         self.next_prearm_text = 0.0
         self.last_command: tuple[tuple, int] = ((), 0)  # PX4: a resend is answered, not redone
         self.ack_lost = False

@@ -83,6 +83,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "watch-only), repeatable; --link mavlink or mavsdk",
     )
     parser.add_argument(
+        "--target-vehicle",
+        metavar="CONN",
+        help="a MAVLink vehicle that is the target (pymavlink connection string): its "
+        "GLOBAL_POSITION_INT is the true target, instead of the configuration's motion "
+        "model; listened to, never commanded",
+    )
+    parser.add_argument(
         "--seed", type=int, default=0, help="measurement, fading and any-target geometry seed (0)"
     )
     parser.add_argument("--out", type=Path, help="output folder (runs/mission-POLICY)")
@@ -151,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "signing_key": args.signing_key,
             "forward": args.forward,
+            "target_vehicle": args.target_vehicle,
         }
     )
     out = args.out or Path("runs") / f"mission-{policy}"

@@ -181,12 +181,20 @@ class IsacCore:
             self.slot + 1,
         )
 
-    def step(self, waypoints: np.ndarray, beams: np.ndarray) -> SlotResult:
-        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+1)."""
+    def step(
+        self, waypoints: np.ndarray, beams: np.ndarray, truth: np.ndarray | None = None
+    ) -> SlotResult:
+        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+1).
+
+        truth: the target's state this slot, (B, 6) m and m/s, where something outside the
+        model knows it (a target that is itself a vehicle); None: the configuration's motion
+        model (``truth_path``). Either way it is recorded in ``truth_path``."""
         cfg = self.cfg
         if self.slot >= cfg.slots:
             raise RuntimeError("episode over: call reset()")
         self.slot += 1
+        if truth is not None:
+            self.truth_path[:, self.slot] = np.asarray(truth, dtype=float)
         truth = self.truth_path[:, self.slot]
         self.uav_positions = np.asarray(waypoints, dtype=float).copy()
         w = normalise_power(np.asarray(beams, dtype=complex), cfg.power_w)

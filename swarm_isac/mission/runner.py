@@ -12,8 +12,10 @@ follow the vehicles' own speeds (``phases``) unless the spec fixes them.
 One slot t (ARCHITECTURE.md): the vehicles' positions are read at the end of slot t-1 and
 converted to the mission frame; observation; policy; safety filter (speed, separation,
 geofence, altitude floor -- on every command, whatever the policy says); setpoints out;
-wait for the slot's end on the wall clock; read the positions the vehicles reached; step
-the environment core (B = 1) with them and the slot's beams: SINRs, simulated echo
+wait for the slot's end on the wall clock; read the positions the vehicles reached (their
+distance from the waypoint sent is the slot's tracking error: wind, lag); step the
+environment core (B = 1) with those reported positions, never the commanded ones, and the
+slot's beams: SINRs, simulated echo
 measurement, EKF and PCRB -- the same implementation as training and evaluation.
 
 A vehicle leaves the mission for good when its heartbeat has been silent for
@@ -39,7 +41,7 @@ import numpy as np
 from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
-from swarm_isac.mission.links import LinkError, VehicleLink, make_links
+from swarm_isac.mission.links import LinkError, VehicleLink, make_links, wait_for
 from swarm_isac.mission.links.base import FlightSpeeds, VehicleState
 from swarm_isac.mission.phases import (
     TAKEOFF_RETRY_S,
@@ -93,6 +95,7 @@ class MissionRunner:
         self._abort = threading.Event()
         self._abort_reason = ""
         self.links: list[VehicleLink] = []
+        self.target_link: VehicleLink | None = None  # spec.target_vehicle, listened to only
         self.frames: list[VehicleFrame] = []
         self.lost: list[int] = []  # vehicles out of the mission, whatever the cause
         self.departures: list[dict] = []  # why each left (``_leave``), in the order they did
@@ -144,7 +147,7 @@ class MissionRunner:
         except Exception as err:  # noqa: BLE001 -- a mission never crashes its host
             self._return(MissionState.failed, f"internal error: {type(err).__name__}: {err}")
         finally:
-            for link in self.links:
+            for link in [*self.links, *([self.target_link] if self.target_link else [])]:
                 link.close()
         return summarise_mission(self)
 
@@ -185,6 +188,40 @@ class MissionRunner:
 
         run_each(read_speeds, len(self.links), self._sleep, "speeds")  # defaults on error
         self.homes_m = self._read_positions(before_tracking=True)
+        if spec.target_vehicle is not None:
+            self._connect_target(spec.target_vehicle)
+
+    def _connect_target(self, connection: str) -> None:
+        """Listen to the target vehicle: a heartbeat, then a GLOBAL_POSITION_INT, within
+        connect_timeout_s and ready_timeout_s. All it is sent is the GCS heartbeat and the
+        request for its telemetry rate."""
+        from swarm_isac.mission.links.mavlink import MavlinkLink
+
+        spec = self.spec
+        self._transition(MissionState.preflight, f"listening to the target vehicle {connection}")
+        self.target_link = MavlinkLink(connection, spec.signing_secret())
+        self.target_link.connect(spec.connect_timeout_s)
+        self.target_link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
+        if not wait_for(lambda: self.target_link.state().geodetic is not None,
+                        spec.ready_timeout_s):  # fmt: skip
+            raise LinkError(
+                f"target vehicle {connection}: no GLOBAL_POSITION_INT within ready_timeout_s "
+                f"= {spec.ready_timeout_s} s"
+            )
+
+    def _target_truth(self) -> np.ndarray | None:
+        """The target vehicle's state now, (6,) mission ENU m and m/s (None: no target
+        vehicle); its GLOBAL_POSITION_INT through the UAVs' geodesy (``VehicleFrame``)."""
+        if self.target_link is None:
+            return None
+        st = self.target_link.state()
+        if st.heartbeat_age_s() > self.spec.heartbeat_timeout_s:
+            raise _Failure(
+                f"target vehicle {self.spec.target_vehicle} silent for "
+                f"{self.spec.heartbeat_timeout_s} s: the target's truth is unknown"
+            )
+        here = VehicleFrame(st.geodetic, self.cfg.bs_geodetic, self.cfg.bs_position_m)
+        return np.concatenate([here.origin_in_mission(), here.rotation @ st.velocity_ned_mps])
 
     def _connect_all(self) -> None:
         """Connect every link at once (each within connect_timeout_s), waking at once on
@@ -293,6 +330,15 @@ class MissionRunner:
 
     def _track(self) -> None:
         spec, cfg = self.spec, self.cfg
+        if (truth0 := self._target_truth()) is not None:  # the vehicle's start, no model
+            cfg = cfg.model_copy(
+                update={
+                    "target_start_position_m": tuple(truth0[:3]),
+                    "target_start_velocity_mps": tuple(truth0[3:]),
+                    "target_acceleration_mps2": (0.0, 0.0, 0.0),
+                    "target_family": None,
+                }
+            )
         core = IsacCore(cfg, batch=1, seed=spec.seed, uav_positions=self._read_positions()[None])
         self.policy.reset(spec.seed)
         start = read_at = time.monotonic()
@@ -318,15 +364,21 @@ class MissionRunner:
             self._sleep(deadline - time.monotonic())
             read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
-            result = core.step(positions[None], action.beams)
+            truth = self._target_truth()
+            result = core.step(
+                positions[None], action.beams, None if truth is None else truth[None]
+            )
             self.interventions += n_int
             self._slot = t
-            pending = (result, n_int, (read_at - start) * spec.time_scale)
+            missed_m = np.linalg.norm(positions - flown[0], axis=-1)  # wind, lag, a dead link
+            pending = (result, n_int, (read_at - start) * spec.time_scale, missed_m)
         if pending is not None:
             self._emit(*pending)
 
-    def _emit(self, result: SlotResult, interventions: int, time_s: float) -> None:
-        record = slot_record(self, result, interventions, time_s)
+    def _emit(
+        self, result: SlotResult, interventions: int, time_s: float, missed_m: np.ndarray
+    ) -> None:
+        record = slot_record(self, result, interventions, time_s, missed_m)
         self.records.append(record)
         self._notify("on_slot", record)
 

@@ -106,6 +106,14 @@ class MissionSpec(BaseModel):
         "the vehicles' speeds, heights and distances from home"
     )  # fmt: skip
     seed: int = 0
+    target_vehicle: str | None = Field(
+        None,
+        min_length=1,
+        max_length=300,
+        description="a MAVLink vehicle (pymavlink connection string) that is the target: its "
+        "GLOBAL_POSITION_INT is the target's true state, instead of the configuration's motion "
+        "model; it is only listened to, never commanded",
+    )
     signing_key: str | None = Field(None, min_length=1)
     forward: list[ForwardTarget] = Field(
         default_factory=list,
@@ -165,6 +173,11 @@ class MissionSpec(BaseModel):
             )
         if self.signing_key is not None and self.link != "mavlink":
             raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
+        if self.target_vehicle is not None and self.target_vehicle in self.vehicles:
+            raise ConfigError(
+                f"target_vehicle: {self.target_vehicle!r} is one of the vehicles; the target "
+                "must be another vehicle"
+            )
         self._check_forward()
         return cfg
 

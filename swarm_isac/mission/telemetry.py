@@ -77,8 +77,15 @@ def vehicle_reports(runner: MissionView) -> list[dict]:
     return out
 
 
-def slot_record(runner: MissionView, res: SlotResult, interventions: int, time_s: float) -> dict:
-    """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload)."""
+def slot_record(
+    runner: MissionView,
+    res: SlotResult,
+    interventions: int,
+    time_s: float,
+    tracking_error_m: np.ndarray,
+) -> dict:
+    """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload);
+    ``tracking_error_m`` (N,): each vehicle's distance, m, from the waypoint it was sent."""
     links = res.links
     return {
         "slot": int(res.slot),
@@ -91,6 +98,7 @@ def slot_record(runner: MissionView, res: SlotResult, interventions: int, time_s
         "sinr_bs_sensing": _num(links.sinr_bs_sensing[0]),
         "crb_fused": _nums(links.crb_fused[0]),
         "uav_positions": _nums(res.uav_positions[0]),
+        "tracking_error_m": _nums(tracking_error_m),
         "target_truth": _nums(res.truth[0]),
         "target_estimate": _nums(res.estimate[0]),
         "beam_powers_w": _nums(np.sum(np.abs(res.beams[0]) ** 2, axis=0)),
@@ -105,8 +113,12 @@ def summarise_mission(runner: MissionView) -> dict:
     (share of UAV-slots with comm. SINR under gamma_min), safety_interventions,
     lost_vehicles (indices of those out of the mission, whatever the cause), out_of_mission
     (each one's departure: vehicle, connection, cause silent / mode / disarmed, mode, armed,
-    status_texts, slot, phase, reason), missed_slots, slot latency p50/p99 in ms."""
+    status_texts, slot, phase, reason), missed_slots, tracking_error_m mean and p95 (distance
+    of each vehicle from the waypoint it was sent, at the slot's end, m), slot latency p50/p99
+    in ms."""
     records, cfg = runner.records, runner.cfg
+    missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
+    missed = missed[np.isfinite(missed)]
     rho = [r["pcrb_trace"] for r in records if r["pcrb_trace"] is not None]
     sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
     lat_ms = 1e3 * np.asarray(runner.latencies_s)
@@ -126,13 +138,16 @@ def summarise_mission(runner: MissionView) -> dict:
         "lost_vehicles": sorted(runner.lost),
         "out_of_mission": [dict(d) for d in runner.departures],
         "missed_slots": int(runner.missed_slots),
+        "tracking_error_m_mean": float(missed.mean()) if missed.size else None,
+        "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
     }
 
 
 def write_mission_csv(records: list[dict], path: Path) -> None:
-    """One row per slot: trace(PCRB), SINRs in dB, UAV positions (m), target truth/estimate."""
+    """One row per slot: trace(PCRB), SINRs in dB, UAV positions and tracking errors (m),
+    target truth/estimate."""
     if not records:
         path.write_text("")
         return
@@ -141,6 +156,7 @@ def write_mission_csv(records: list[dict], path: Path) -> None:
     header = ["slot", "time_s", "pcrb_trace", "reward", "sinr_bs_sensing_db"]
     header += [f"sinr_comm_db_u{i}" for i in range(n)]
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
+    header += [f"tracking_error_m_u{i}" for i in range(n)]
     header += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
     header += [f"beam_power_w_{k}" for k in [*(f"u{i}" for i in range(n)), "target"]]
     header += ["safety_interventions", "lost_vehicles"]
@@ -152,6 +168,7 @@ def write_mission_csv(records: list[dict], path: Path) -> None:
             lost = ";".join(str(v["id"]) for v in r["vehicles"] if v["lost"])
             row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], bs_db, *r["sinr_comm_db"]]
             row += [c for p in r["uav_positions"] for c in p]
+            row += r["tracking_error_m"]
             row += [*r["target_truth"], *r["target_estimate"], *r["beam_powers_w"]]
             writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
 

@@ -1,10 +1,10 @@
 """Schemathesis hooks for the fuzz run (``SCHEMATHESIS_HOOKS=tests.api.fuzz_hooks``).
 
-``before_call``: every well-formed vehicle address (network or serial) and forward target in
-a request is mapped onto its own UDP port on 127.0.0.1 before the request is sent (equal
-addresses stay equal, distinct ones distinct), so that the service never talks to an address
-off this machine or opens a device, and a schema-valid request stays schema-valid. Malformed
-ones are sent unchanged (the service must refuse them).
+``before_call``: every well-formed vehicle address (network or serial), target vehicle and
+forward target in a request is mapped onto its own UDP port on 127.0.0.1 before the request
+is sent (equal addresses stay equal, distinct ones distinct), so that the service never
+talks to an address off this machine or opens a device, and a schema-valid request stays
+schema-valid. Malformed ones are sent unchanged (the service must refuse them).
 
 ``filter_failure``: JSON Schema cannot relate two fields, so a schema-valid mission request
 may still break one of the cross-field rules that the schema states in words (the same
@@ -39,10 +39,13 @@ CROSS_FIELD_RULES = [
     ("forward", "link 'kinematic' has no MAVLink traffic"),
     ("forward", "give the mavsdk vehicles in pymavlink form"),
     ("forward", "is also a vehicle"),
+    ("target_vehicle", "is one of the vehicles"),
 ]
 
 
 def _to_loopback(values, ports: dict[str, str]):
+    if isinstance(values, str):  # the target vehicle: one address
+        return _to_loopback([values], ports)[0]
     if not isinstance(values, list):
         return values
     mapped = []
@@ -57,13 +60,13 @@ def _to_loopback(values, ports: dict[str, str]):
 @schemathesis.hook
 def before_call(context, case, kwargs):
     body = case.body
-    if isinstance(body, dict) and ("vehicles" in body or "forward" in body):
+    if isinstance(body, dict) and body.keys() & {"vehicles", "forward", "target_vehicle"}:
         ports: dict[str, str] = {}  # shared, so that a vehicle given as a forward still clashes
         case.body = {
             **body,
             **{
                 key: _to_loopback(body[key], ports)
-                for key in ("vehicles", "forward")
+                for key in ("vehicles", "forward", "target_vehicle")
                 if key in body
             },
         }

@@ -82,4 +82,3 @@ def test_docker_waits_for_the_service_to_land_its_vehicles():
     grace_s = float(grace.removesuffix("s")) if isinstance(grace, str) else grace / 1e9
     assert shutdown_s == 30.0
     assert grace_s >= shutdown_s + 5.0
-

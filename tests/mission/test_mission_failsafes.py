@@ -16,18 +16,11 @@ from tests.sim.gcs import Gcs, mavlink
 REAL32, ARMED = mavlink.MAV_PARAM_TYPE_REAL32, mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 
 
-def drain(g: Gcs) -> None:
-    """Drop what queued up while this GCS was not reading (a full socket buffer drops the
-    answers that come next)."""
-    while g.conn.recv_match(blocking=False) is not None:
-        pass
-
-
 def param_set(g: Gcs, name: str, value: float) -> None:
     """PARAM_SET from a second ground station, as SITL's faults are injected; resent until
     the PARAM_VALUE echo comes back, as a ground station does."""
     for _ in range(3):
-        drain(g)
+        g.drain()
         g.conn.mav.param_set_send(g.sysid, 1, name.encode(), value, REAL32)
         echo = g.wait("PARAM_VALUE", lambda m: m.param_id == name, timeout=1.0)
         if echo is not None:
@@ -48,7 +41,7 @@ def inject_at(slot: int, action) -> tuple[Recorder, threading.Event]:
 
 
 def last_heartbeat(g: Gcs):
-    drain(g)
+    g.drain()
     return g.wait("HEARTBEAT", timeout=1.5)
 
 
@@ -67,7 +60,7 @@ def test_gps_loss_lands_the_vehicle_and_the_others_fly_on(stub_swarm):
         "LAND",
         "tracking",
     )
-    assert "EKF variance" in out["status_texts"]
+    assert out["status_texts"][-2:] == ["EKF variance", "EKF Failsafe: changed to LAND Mode"]
     assert (
         "left the mission: in LAND, not GUIDED" in out["reason"] and "EKF variance" in out["reason"]
     )
@@ -93,7 +86,7 @@ def test_low_battery_rtl_with_return_all_brings_everyone_home(stub_swarm):
     assert summary["state"] == "aborted" and 10 < summary["slots_flown"] < 400
     [out] = summary["out_of_mission"]
     assert (out["vehicle"], out["cause"], out["mode"]) == (0, "mode", "RTL")
-    assert "Battery 1 is low 10.00V used 0 mAh" in out["status_texts"]
+    assert out["status_texts"][-2:] == ["Battery 1 is low 10.00V used 0 mAh", "Battery Failsafe"]
     assert "all return (on_vehicle_lost = return_all)" in summary["reason"]
     hb = last_heartbeat(other)
     assert hb.custom_mode == ARDUCOPTER_MODES["RTL"]  # its own RTL, not the mission's BRAKE
@@ -103,7 +96,7 @@ def test_an_operator_taking_a_vehicle_over_is_left_alone(stub_swarm):
     swarm = stub_swarm(2, speedup=SCALE, origin_delay_s=0.0)
     operator = Gcs(swarm.connection_strings[0])
     loiter = ARDUCOPTER_MODES["LOITER"]
-    rec, injected = inject_at(10, lambda: (drain(operator), operator.set_mode(loiter)))
+    rec, injected = inject_at(10, lambda: (operator.drain(), operator.set_mode(loiter)))
     summary = fly(stub_spec(swarm.connection_strings, slots=100), rec)
     assert injected.is_set()
     assert summary["state"] == "completed" and summary["slots_flown"] == 100
@@ -122,7 +115,7 @@ def test_px4_offboard_loss_is_a_departure_too(stub_swarm):
     streams to (here: an operator's mode change to Hold) is out of it, not fought over."""
     swarm = stub_swarm(2, flavour="px4", speedup=SCALE, origin_delay_s=0.0)
     operator = Gcs(swarm.connection_strings[1])
-    hold = lambda: (drain(operator), operator.set_mode(4, 3))  # noqa: E731 -- AUTO.LOITER
+    hold = lambda: (operator.drain(), operator.set_mode(4, 3))  # noqa: E731 -- AUTO.LOITER
     rec, injected = inject_at(10, hold)
     summary = fly(stub_spec(swarm.connection_strings, slots=100), rec)
     assert injected.is_set() and summary["state"] == "completed", summary["reason"]

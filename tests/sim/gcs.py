@@ -48,6 +48,12 @@ class Gcs:
                 return msg
         return None
 
+    def drain(self) -> None:
+        """Drop what queued up while this GCS was not reading (a full socket buffer drops the
+        answers that come next, and the queue holds stale state)."""
+        while self.conn.recv_match(blocking=False) is not None:
+            pass
+
     def send_command(self, cmd: int, *params: float, confirmation: int = 0) -> None:
         p = [*params, *[0.0] * (7 - len(params))]
         self.conn.mav.command_long_send(self.sysid, 1, cmd, confirmation, *p)

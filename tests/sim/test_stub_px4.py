@@ -85,3 +85,22 @@ def test_offboard_needs_a_stream_and_its_loss_returns_home(gcs_for):
     assert g.wait("LOCAL_POSITION_NED", lambda m: m.z < -4.9, timeout=10.0) is not None
     assert mode_of(g, "AUTO.RTL", timeout=5.0) is not None  # the stream stopped
     assert "Failsafe activated" in g.texts
+
+
+def test_gcs_loss_is_only_reported_and_rtl_near_home_does_not_climb(gcs_for):
+    g = gcs_for(flavour="px4", speedup=2.0, gcs_failsafe_s=1.0)
+    assert g.command(ARM, 1) == ACCEPTED
+    assert g.command(TAKEOFF, 0, 0, 0, 0, 0, 0, math.nan) == ACCEPTED
+    assert mode_of(g, "AUTO.LOITER", timeout=5.0) is not None
+    g.heartbeat = False  # the ground station goes silent: NAV_DLL_ACT 0, no failsafe
+    lost = g.wait("STATUSTEXT", lambda m: m.text == "Connection to ground station lost", 5.0)
+    assert lost is not None
+    assert mode_of(g, "AUTO.LOITER", timeout=2.0) is not None
+    g.heartbeat = True
+    assert acks(g, SET_MODE, 1, 4, 5) == [ACCEPTED, ACCEPTED]  # AUTO.RTL, over home
+    heights, deadline = [], time.monotonic() + 10.0
+    while "Disarming: landed" not in g.texts and time.monotonic() < deadline:
+        if (m := g.wait("LOCAL_POSITION_NED", timeout=0.5)) is not None:
+            heights.append(-m.z)
+    assert "Disarming: landed" in g.texts
+    assert max(heights) < 2.6  # it returned at 2.5 m (PX4 SIH: "10 m above destination")

@@ -30,7 +30,9 @@ class VehicleState:
     position_ned_m: (3,) LOCAL_NED m, None before the first position report;
     last_heartbeat: time.monotonic() when the vehicle was last heard (None: never): its
     HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines
-    (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all.
+    (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all;
+    geodetic: (lat deg, lon deg, altitude m AMSL) and velocity_ned_mps: (3,) from the last
+    GLOBAL_POSITION_INT (None before one; the mavlink link only).
     """
 
     armed: bool = False
@@ -39,14 +41,18 @@ class VehicleState:
     last_heartbeat: float | None = None
     status_texts: list[str] = field(default_factory=list)
     texts_heard: int = 0
+    geodetic: tuple[float, float, float] | None = None
+    velocity_ned_mps: np.ndarray | None = None
 
     def snapshot(self) -> VehicleState:
         """An independent copy (the links hand these out while their reader threads write)."""
         pos = None if self.position_ned_m is None else self.position_ned_m.copy()
         texts = list(self.status_texts)
+        vel = None if self.velocity_ned_mps is None else self.velocity_ned_mps.copy()
         return VehicleState(
-            self.armed, self.mode, pos, self.last_heartbeat, texts, self.texts_heard
-        )
+            self.armed, self.mode, pos, self.last_heartbeat, texts, self.texts_heard,
+            self.geodetic, vel,
+        )  # fmt: skip
 
     def add_text(self, text: str) -> None:
         """Keep one STATUSTEXT line (the oldest beyond ``TEXTS_KEPT`` goes)."""

@@ -214,6 +214,10 @@ class MavlinkLink:
         if kind == "LOCAL_POSITION_NED":
             with self._lock:
                 self._state.position_ned_m = np.array([msg.x, msg.y, msg.z], dtype=float)
+        elif kind == "GLOBAL_POSITION_INT":
+            with self._lock:
+                self._state.geodetic = (msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+                self._state.velocity_ned_mps = np.array([msg.vx, msg.vy, msg.vz]) * 1e-2
         elif kind == "GPS_GLOBAL_ORIGIN":
             self._origin = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
         elif kind == "HOME_POSITION":
