@@ -3,6 +3,10 @@ line by line while it flies, and the phases it printed."""
 
 from __future__ import annotations
 
+import contextlib
+import json
+import math
+import os
 import signal
 import subprocess
 import sys
@@ -14,7 +18,7 @@ import pytest
 
 
 class MissionCli:
-    """``swarm-isac mission --link LINK --vehicle ... --policy hover-zf`` in a subprocess;
+    """``swarm-isac mission --link LINK --vehicle ... --policy POLICY`` in a subprocess;
     its stderr lines are kept as they come (``lines``), each with its arrival time."""
 
     def __init__(
@@ -24,11 +28,12 @@ class MissionCli:
         slots: int,
         link: str = "mavlink",
         extra: tuple[str, ...] = (),
+        policy: str = "hover-zf",
     ) -> None:
         argv = [sys.executable, "-m", "swarm_isac", "mission", "--link", link]
         for conn in connections:
             argv += ["--vehicle", conn]
-        argv += ["--policy", "hover-zf", "--slots", str(slots), "--out", str(out), "--json"]
+        argv += ["--policy", policy, "--slots", str(slots), "--out", str(out), "--json"]
         self.argv = [*argv, *extra]
         self.proc = subprocess.Popen(
             self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -102,3 +107,59 @@ def phases(stderr: str) -> list[str]:
             if not seen or seen[-1] != state:
                 seen.append(state)
     return seen
+
+
+PHASES = ["preflight", "taking_off", "tracking", "returning", "completed"]
+
+
+def check_completed(run: subprocess.CompletedProcess, out: Path, slots: int, n: int, logs: str):
+    """A whole mission as it should go: phases, summary (completed, every slot, nobody out of
+    the mission, a clean return), every UAV above 60 m while tracking. Returns the summary
+    and the report that failures print."""
+    report = f"exit {run.returncode}\nstderr:\n{run.stderr[-4000:]}\nstdout:\n{run.stdout}\n{logs}"
+    print(f"mission exit {run.returncode}\nstderr:\n{run.stderr}\nstdout:\n{run.stdout}")  # -rP
+    summary_path = out / "summary.json"
+    assert summary_path.is_file(), report
+    summary = json.loads(summary_path.read_text())
+    assert summary["state"] == "completed", report
+    assert run.returncode == 0, report
+    assert phases(run.stderr) == PHASES, report
+    assert summary["slots_flown"] == slots and summary["out_of_mission"] == [], report
+    assert summary["reason"].startswith(f"all {slots} slots flown"), report
+    assert "landed within" not in summary["reason"], report  # "not every vehicle landed ..."
+    assert "return incomplete" not in summary["reason"], report
+    rows = (out / "telemetry.csv").read_text().strip().splitlines()
+    header, rows = rows[0].split(","), [r.split(",") for r in rows[1:]]
+    assert [int(r[0]) for r in rows] == list(range(1, slots + 1)), report
+    for i in range(n):
+        heights = [float(r[header.index(f"uav{i}_z_m")]) for r in rows]
+        assert min(heights) > 60.0, f"vehicle {i} tracked at {min(heights):.1f} m\n{report}"
+    return summary, report
+
+
+def stop_group(proc: subprocess.Popen, wait_s: float) -> None:
+    """SIGTERM a simulator's process group, SIGKILL it after ``wait_s``."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(wait_s)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(5)
+
+
+def landing_report(seen: dict, home: tuple) -> dict:
+    """From a vehicle's HEARTBEAT and GLOBAL_POSITION_INT (``seen`` by type): armed, height
+    above home and horizontal distance from ``home`` (lat deg, lon deg, ...), m."""
+    pos = seen["GLOBAL_POSITION_INT"]
+    lat, lon = pos.lat * 1e-7, pos.lon * 1e-7
+    north = math.radians(lat - home[0]) * 6378137.0
+    east = math.radians(lon - home[1]) * 6378137.0 * math.cos(math.radians(lat))
+    return {
+        "armed": bool(seen["HEARTBEAT"].base_mode & 128),  # MAV_MODE_FLAG_SAFETY_ARMED
+        "height_m": pos.relative_alt * 1e-3,
+        "from_home_m": math.hypot(north, east),
+    }

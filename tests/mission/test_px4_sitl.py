@@ -18,11 +18,7 @@ flown, and then, on a fresh connection, that each quad has landed and disarmed n
 
 from __future__ import annotations
 
-import contextlib
-import json
-import math
 import os
-import signal
 import socket
 import subprocess
 import time
@@ -30,13 +26,12 @@ from pathlib import Path
 
 import pytest
 
-from tests.mission.sitl_helpers import fly_cli, phases
+from tests.mission.sitl_helpers import check_completed, fly_cli, landing_report, stop_group
 
 PX4_BIN = os.environ.get("PX4_SITL_BIN", "")
 SLOTS = 15
 HOMES = ((-35.363215937, 149.165009957, 584.0), (-35.363306062, 149.165009957, 584.0))
 MISSION_S = 480.0
-PHASES = ["preflight", "taking_off", "tracking", "returning", "completed"]
 
 
 def _rootfs() -> Path:
@@ -110,15 +105,7 @@ class Quad:
         return self.log_path.read_text(errors="replace")
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.proc.pid, signal.SIGTERM)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(5)
+        stop_group(self.proc, 10.0)
         self._log.close()
 
 
@@ -150,15 +137,7 @@ def _after_landing(quad: Quad) -> dict:
                 continue
             seen[msg.get_type()] = msg
         assert len(seen) == 2, f"{quad.connection}: only {sorted(seen)} after the mission"
-        pos = seen["GLOBAL_POSITION_INT"]
-        lat, lon = pos.lat * 1e-7, pos.lon * 1e-7
-        north = math.radians(lat - quad.home[0]) * 6378137.0
-        east = math.radians(lon - quad.home[1]) * 6378137.0 * math.cos(math.radians(lat))
-        return {
-            "armed": bool(seen["HEARTBEAT"].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
-            "height_m": pos.relative_alt * 1e-3,
-            "from_home_m": math.hypot(north, east),
-        }
+        return landing_report(seen, quad.home)
     finally:
         conn.close()
 
@@ -167,23 +146,7 @@ def _after_landing(quad: Quad) -> dict:
 def test_mission_flies_two_px4_quads_and_lands_them(quads, tmp_path, link):
     run = fly_cli([q.connection for q in quads], tmp_path / "mission", SLOTS, MISSION_S, link)
     logs = "\n".join(f"--- {q.connection} ---\n{q.log()[-1500:]}" for q in quads)
-    report = f"exit {run.returncode}\nstderr:\n{run.stderr[-4000:]}\nstdout:\n{run.stdout}\n{logs}"
-    print(f"{link}: exit {run.returncode}\nstderr:\n{run.stderr}\nstdout:\n{run.stdout}")  # -rP
-
-    summary = json.loads((tmp_path / "mission" / "summary.json").read_text())
-    assert summary["state"] == "completed", report
-    assert run.returncode == 0, report
-    assert phases(run.stderr) == PHASES, report
-    assert summary["slots_flown"] == SLOTS and summary["out_of_mission"] == [], report
-    assert "landed within" not in summary["reason"], report
-    assert "return incomplete" not in summary["reason"], report
-
-    rows = (tmp_path / "mission" / "telemetry.csv").read_text().strip().splitlines()
-    header, rows = rows[0].split(","), [r.split(",") for r in rows[1:]]
-    assert [int(r[0]) for r in rows] == list(range(1, SLOTS + 1)), report
-    for i in range(len(quads)):
-        heights = [float(r[header.index(f"uav{i}_z_m")]) for r in rows]
-        assert min(heights) > 60.0, f"vehicle {i} tracked at {min(heights):.1f} m\n{report}"
+    _summary, report = check_completed(run, tmp_path / "mission", SLOTS, len(quads), logs)
 
     for quad in quads:
         after = _after_landing(quad)
