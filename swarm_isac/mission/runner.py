@@ -97,10 +97,9 @@ class MissionRunner:
         self.links: list[VehicleLink] = []
         self.target_link: VehicleLink | None = None  # spec.target_vehicle, listened to only
         self.frames: list[VehicleFrame] = []
-        self.lost: list[int] = []  # vehicles out of the mission, whatever the cause
         self.departures: list[dict] = []  # why each left (``_leave``), in the order they did
-        self._controlled = [False] * len(spec.vehicles)  # seen flying the mission's mode
-        self._texts_at_control = [0] * len(spec.vehicles)  # texts_heard when it began
+        # texts_heard when each was first seen flying the mission's mode (None: not yet)
+        self._control_began: list[int | None] = [None] * len(spec.vehicles)
         self.records: list[dict] = []
         self.latencies_s: list[float] = []
         self.missed_slots = 0
@@ -111,6 +110,11 @@ class MissionRunner:
         self.takeoff_retries = [0] * len(spec.vehicles)
 
     # read-only views
+    @property
+    def lost(self) -> list[int]:
+        """The vehicles out of the mission, whatever the cause, in the order they left."""
+        return [d["vehicle"] for d in self.departures]
+
     @property
     def state(self) -> MissionState:
         return self._state
@@ -384,7 +388,8 @@ class MissionRunner:
 
     def _return(self, final: MissionState, reason: str) -> None:
         """Hold, then send every live vehicle home and wait (bounded) for it to land."""
-        live = [i for i in range(len(self.links)) if i not in self.lost]
+        out = set(self.lost)
+        live = [i for i in range(len(self.links)) if i not in out]
         self._transition(MissionState.returning, reason)
         try:
             for i in live:
@@ -428,16 +433,17 @@ class MissionRunner:
 
     def _send(self, waypoints: np.ndarray) -> None:
         """Position targets (N, 3) mission ENU m to every live vehicle."""
+        out = set(self.lost)
         for i, link in enumerate(self.links):
-            if i not in self.lost:
+            if i not in out:
                 link.send_position(self.frames[i].mission_to_ned(waypoints[i]))
 
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
         """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
         mission's mode leave it (``_leave``)."""
-        now = time.monotonic()
+        now, out = time.monotonic(), set(self.lost)
         for i, link in enumerate(self.links):
-            if i in self.lost:
+            if i in out:
                 continue
             st = link.state()
             if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
@@ -454,23 +460,24 @@ class MissionRunner:
     ) -> None:
         """Vehicle i is the mission's from when it is seen armed in ``track_mode``; seen
         otherwise after that, its autopilot or another operator has taken it."""
+        began = self._control_began[i]
         if st.armed and st.mode == track_mode:
-            if not self._controlled[i]:
-                self._controlled[i], self._texts_at_control[i] = True, st.texts_heard
+            if began is None:
+                self._control_began[i] = st.texts_heard
             return
-        if not self._controlled[i]:
+        if began is None:
             return
         now_in = f"in {st.mode}" if st.armed else f"disarmed ({st.mode})"
-        texts = st.texts_since(self._texts_at_control[i])
+        texts = st.texts_since(began)
         said = f"; it said: {' | '.join(texts[-3:])}" if texts else ""
         why = f"left the mission: {now_in}, not {track_mode}{said}"
         self._leave(i, "mode" if st.armed else "disarmed", why, st, before_tracking)
 
     def _leave(self, i: int, cause: str, why: str, st: VehicleState, before_tracking: bool) -> None:
         """Vehicle i is out of the mission for good (``cause``: silent, mode, disarmed)."""
-        self.lost.append(i)
         what = f"vehicle {i} ({self.spec.vehicles[i]}) {why}"
-        texts = st.texts_since(self._texts_at_control[i]) if self._controlled[i] else []
+        began = self._control_began[i]
+        texts = [] if began is None else st.texts_since(began)
         self.departures.append(
             {
                 "vehicle": i,
@@ -486,7 +493,7 @@ class MissionRunner:
         )
         if before_tracking:
             raise LinkError(what)
-        if len(self.lost) == len(self.links):
+        if len(self.departures) == len(self.links):
             raise LinkError(f"{what}; every vehicle is out of the mission")
         if self.spec.on_vehicle_lost == "return_all":
             raise _Stop(f"{what}; all return (on_vehicle_lost = return_all)")

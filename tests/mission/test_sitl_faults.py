@@ -16,6 +16,7 @@ import time
 
 from tests.mission.ardupilot_sitl import MISSION_S, SITL_MARKS, param_set, second_port
 from tests.mission.sitl_helpers import MissionCli
+from tests.sim.gcs import drain
 
 pytestmark = SITL_MARKS
 SLOTS = 60
@@ -23,8 +24,7 @@ SLOTS = 60
 
 def _mode_of(conn) -> tuple[int, bool]:
     """(custom_mode, armed) from the copter's next heartbeat (after what queued up)."""
-    while conn.recv_match(blocking=False) is not None:
-        pass
+    drain(conn)
     while True:
         hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=5.0)
         assert hb is not None, "no heartbeat"

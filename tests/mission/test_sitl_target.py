@@ -21,6 +21,7 @@ import numpy as np
 
 from tests.mission.ardupilot_sitl import BOOT_S, MISSION_S, SITL_MARKS, Copter, free_instances
 from tests.mission.sitl_helpers import MissionCli
+from tests.sim.gcs import drain
 
 pytestmark = SITL_MARKS
 UAV_HOMES = ((-35.363215937, 149.165009957, 584.0), (-35.363306062, 149.165009957, 584.0))
@@ -86,8 +87,7 @@ def test_a_third_sitl_copter_is_the_target(tmp_path):
         westward.start()
         run = mission.finish(MISSION_S)
         print(f"exit {run.returncode}\n{run.stderr}\n{run.stdout}")  # -rP
-        while script.recv_match(blocking=False) is not None:  # what queued up meanwhile
-            pass
+        drain(script)  # what queued up meanwhile
         hb = script.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
         stop.set()
         still_guided = hb is not None and hb.custom_mode == 4 and bool(hb.base_mode & 128)

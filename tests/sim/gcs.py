@@ -51,8 +51,7 @@ class Gcs:
     def drain(self) -> None:
         """Drop what queued up while this GCS was not reading (a full socket buffer drops the
         answers that come next, and the queue holds stale state)."""
-        while self.conn.recv_match(blocking=False) is not None:
-            pass
+        drain(self.conn)
 
     def send_command(self, cmd: int, *params: float, confirmation: int = 0) -> None:
         p = [*params, *[0.0] * (7 - len(params))]
@@ -78,3 +77,10 @@ class Gcs:
 
     def close(self) -> None:
         self.conn.close()
+
+
+def drain(conn) -> None:
+    """Read away every message queued on a pymavlink connection (stale state, and answers
+    that a full socket buffer would otherwise drop)."""
+    while conn.recv_match(blocking=False) is not None:
+        pass
