@@ -20,6 +20,7 @@ from swarm_isac.cli import (
     serve_cmd,
     sim_cmd,
     simulate_cmd,
+    trackers_cmd,
     train_cmd,
 )
 from swarm_isac.cli.common import UserError
@@ -32,6 +33,7 @@ COMMANDS = [
     train_cmd,
     evaluate_cmd,
     experiment_cmd,
+    trackers_cmd,
     sim_cmd,
     mission_cmd,
     serve_cmd,

@@ -80,6 +80,11 @@ def run_and_report(
         f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
         f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
     )
+    print(
+        f"tracker {cfg.tracker} on {cfg.target_motion.model} motion: position RMSE "
+        f"{summary['position_rmse_m']:.4g} m, position NEES {summary['position_nees_mean']:.3g} "
+        "(3 if its covariance is consistent)"
+    )
     if "family" in summary:
         fam = summary["family"]
         p10, p50, p90 = fam["pcrb_trace_p10_p50_p90"]

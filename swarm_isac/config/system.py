@@ -20,6 +20,7 @@ import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from swarm_isac.config.family import TargetFamily
+from swarm_isac.config.motion import ConstantAcceleration, ImmConfig, TargetMotion
 
 Vec3 = tuple[float, float, float]
 
@@ -126,6 +127,11 @@ class SystemConfig(BaseModel):
         "start above"
     )  # fmt: skip
     target_acceleration_mps2: Vec3 = (0.02, -0.02, 0.02)
+    target_motion: TargetMotion = Field(
+        default_factory=ConstantAcceleration,
+        description="the target's true motion (config.motion): constant_acceleration (the "
+        "paper's), coordinated_turn, singer or waypoints",
+    )
     process_noise_intensity: float = Field(0.1, ge=0, description="sigma_zeta^2 in m^2/s^3")
 
     # array and radio
@@ -169,12 +175,25 @@ class SystemConfig(BaseModel):
         False, description="draw the initial estimate from N(zeta_0, M_0) instead of zeta_0"
     )
     ekf_iterations: int = Field(
-        1, ge=1, le=50, description="1 = the paper's EKF; > 1 = iterated EKF (Gauss-Newton)"
+        1,
+        ge=1,
+        le=50,
+        description="1 = the paper's EKF; > 1 = iterated EKF (Gauss-Newton), for the IMM's "
+        "models too",
     )
     reward_comm_db: bool = Field(True, description="comm. penalty in dB (false: linear)")
+    tracker: Literal["ekf", "imm"] = Field(
+        "ekf", description="ekf: the paper's; imm: constant velocity + coordinated turn"
+    )
+    imm: ImmConfig = Field(default_factory=ImmConfig, description="the IMM, when tracker = imm")
 
     @model_validator(mode="after")
     def _check_layout(self) -> SystemConfig:
+        if self.truth_process_noise and self.target_motion.model != "constant_acceleration":
+            raise ValueError(
+                "truth_process_noise: adds NCV noise to the paper's constant_acceleration "
+                f"truth only, not to target_motion {self.target_motion.model!r}"
+            )
         lat, lon, _ = self.bs_geodetic
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             raise ValueError(

@@ -1,10 +1,11 @@
 """The batched ISAC episode core: B environments stepped together with numpy.
 
-One slot, t = 1..T (SPEC.md): EKF predict (done at the end of the previous slot, so the
-observation carries the predicted state); the caller's waypoints and beams are applied
+One slot, t = 1..T (SPEC.md): the tracker's predict (the paper's EKF, or the IMM of
+``tracker: imm``; done at the end of the previous slot, so the observation carries the
+predicted state); the caller's waypoints and beams are applied
 (beams power-normalised here; waypoints as given -- safety is the caller's, see
 ``env.safety``); fading drawn; SINRs; measurement y = h(zeta_true) + N(0, Psi_true); EKF
-update and PCRB step; reward. Training, evaluation, replay and missions all step this core.
+(or IMM) update and PCRB step; reward. Training, evaluation, replay and missions all step this core.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
 from swarm_isac.tracking import (
     ekf_update,
-    ground_truth,
     measure,
     measurement_jacobian,
     pcrb_step,
@@ -29,6 +29,8 @@ from swarm_isac.tracking import (
     process_noise,
     transition_matrix,
 )
+from swarm_isac.tracking.imm import ImmModels, imm_predict, imm_start, imm_update
+from swarm_isac.tracking.truth import truth_path
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,8 @@ class SlotResult:
     """What one slot produced, batched.
 
     links: SINRs and fused CRB at the true target state; pcrb_trace: (B,) rho_t;
-    reward: (B,) eq. Reward; truth, estimate: (B, 6) zeta_t and the EKF's zeta_t;
+    reward: (B,) eq. Reward; truth, estimate: (B, 6) zeta_t and the tracker's zeta_t;
+    covariance: (B, 6, 6) the tracker's own error covariance of ``estimate``;
     uav_positions: (B, N, 3); beams: (B, M, N+1) as normalised; violations: (B, N) bool,
     communication SINR below gamma_min; done: last slot played.
     """
@@ -70,6 +73,7 @@ class SlotResult:
     reward: np.ndarray
     truth: np.ndarray
     estimate: np.ndarray
+    covariance: np.ndarray
     uav_positions: np.ndarray
     beams: np.ndarray
     violations: np.ndarray
@@ -115,6 +119,7 @@ class IsacCore:
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
+        self.imm = ImmModels.from_config(cfg) if cfg.tracker == "imm" else None
         self._seeds: BatchSeeds | None = None
         self.reset(seed, uav_positions)
 
@@ -139,14 +144,20 @@ class IsacCore:
             acceleration = np.broadcast_to(cfg.target_acceleration_mps2, (b, 3))
         else:
             start, acceleration = target_starts(family, cfg, self._seeds.spawn_per_environment())
-        self.truth_path = ground_truth(
-            start,
+        # Singer's accelerations take one more stream, drawn only where it is used, so that
+        # the other models' episodes are what they were before it existed
+        motion_rng = (
+            self._seeds.spawn_per_environment() if cfg.target_motion.model == "singer" else None
+        )
+        self.truth_path = truth_path(
+            cfg.target_motion,
+            np.broadcast_to(start, (b, 6)),
             acceleration,
             cfg.slots,
             cfg.slot_duration_s,
-            batch=b,
             noise_cov=self.q if cfg.truth_process_noise else None,
             rng=init_rng,
+            motion_rng=motion_rng,
         )
         starts = cfg.uav_positions0 if uav_positions is None else np.asarray(uav_positions, float)
         self.uav_positions = np.broadcast_to(starts, (b, cfg.n_uavs, 3)).copy()
@@ -157,6 +168,7 @@ class IsacCore:
         self.estimate = state
         self.covariance = np.broadcast_to(m0, (b, 6, 6)).copy()
         self.pcrb = self.covariance.copy()
+        self.imm_state = None if self.imm is None else imm_start(self.imm, state, self.covariance)
         self.slot = 0
         self.comm_sinr = np.zeros((b, cfg.n_uavs))
         self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
@@ -164,8 +176,25 @@ class IsacCore:
         return self.observation()
 
     def _predict(self) -> None:
+        if self.imm_state is not None:
+            self.imm_state = imm_predict(self.imm, self.imm_state)
+            self.state_pred, self.cov_pred = self.imm_state.combined()
+            return
         self.state_pred = predict_state(self.estimate, self.f)
         self.cov_pred = predict_covariance(self.covariance, self.f, self.q)
+
+    def _update(self, measurement: np.ndarray, psi: np.ndarray) -> None:
+        """The tracker's update with y (B, 4) and its Psi (B, 4, 4): the paper's EKF (or IEKF),
+        or the IMM (``tracker: imm``)."""
+        if self.imm_state is not None:
+            self.imm_state, _ = imm_update(
+                self.imm_state, measurement, psi, self.bs, self.cfg.ekf_iterations
+            )
+            self.estimate, self.covariance = self.imm_state.combined()
+            return
+        self.estimate, self.covariance = ekf_update(
+            self.state_pred, self.cov_pred, measurement, psi, self.bs, self.cfg.ekf_iterations
+        )
 
     @property
     def truth(self) -> np.ndarray:
@@ -213,10 +242,8 @@ class IsacCore:
             psi_hat = _diag(at_pred.crb_fused)
         else:
             psi_hat = psi_true
-        self.estimate, self.covariance = ekf_update(
-            self.state_pred, self.cov_pred, y, psi_hat, self.bs, cfg.ekf_iterations
-        )
-        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1:
+        self._update(y, psi_hat)
+        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and self.imm is None:
             self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
         else:
             at = truth if cfg.pcrb_evaluate_at == "true" else self.state_pred
@@ -231,6 +258,7 @@ class IsacCore:
             reward,
             truth.copy(),
             self.estimate.copy(),
+            self.covariance.copy(),
             self.uav_positions.copy(),
             w,
             at_truth.sinr_comm < cfg.gamma_min,

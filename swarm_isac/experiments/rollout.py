@@ -22,7 +22,8 @@ class EpisodeRecords:
 
     pcrb_trace, reward: (K, T); sinr_bs_sensing: (K, T); sinr_uav_sensing, sinr_comm: (K, T, N)
     linear; crb_fused: (K, T, 4); uav_positions: (K, T+1, N, 3) m (index 0 = start);
-    truth, estimate: (K, T+1, 6) (index 0 = zeta_0 and the initial estimate).
+    truth, estimate: (K, T+1, 6) (index 0 = zeta_0 and the initial estimate); covariance:
+    (K, T+1, 6, 6) the tracker's own covariance of ``estimate``.
     """
 
     pcrb_trace: np.ndarray
@@ -34,11 +35,36 @@ class EpisodeRecords:
     uav_positions: np.ndarray
     truth: np.ndarray
     estimate: np.ndarray
+    covariance: np.ndarray
     safety_interventions: int
 
     def violation_rate(self, gamma_min: float) -> float:
         """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
         return float(np.mean(self.sinr_comm < gamma_min))
+
+    def position_error_m(self) -> np.ndarray:
+        """||position estimate - truth|| per episode and slot 1..T, (K, T) m."""
+        return np.linalg.norm((self.estimate - self.truth)[:, 1:, :3], axis=-1)
+
+    def nees(self, components: slice = slice(0, 6)) -> np.ndarray:
+        """Normalised estimation error squared e^T M^-1 e over the state ``components``
+        (default all six; slice(0, 3): position), per episode and slot 1..T, (K, T); M is the
+        tracker's own covariance. A consistent tracker averages the number of components."""
+        err = (self.estimate - self.truth)[:, 1:, components]
+        cov = self.covariance[:, 1:, components, components]
+        return np.einsum("kti,kti->kt", err, np.linalg.solve(cov, err[..., None])[..., 0])
+
+    def tracking_errors(self) -> dict[str, float]:
+        """What the tracker achieved over slots 1..T, against the bound it is scored by: the
+        full-state mean squared error, the position RMSE (m), and the mean NEES of position
+        (3 degrees of freedom) and of the full state (6)."""
+        err = (self.estimate - self.truth)[:, 1:]
+        return {
+            "mean_sq_error": float(np.mean(np.sum(err**2, -1))),
+            "position_rmse_m": float(np.sqrt(np.mean(self.position_error_m() ** 2))),
+            "position_nees_mean": float(self.nees(slice(0, 3)).mean()),
+            "nees_mean": float(self.nees().mean()),
+        }
 
     @property
     def mean_return(self) -> float:
@@ -61,6 +87,7 @@ def rollout(
     limits = safety_limits(cfg)
     positions = [obs.uav_positions]
     truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
+    covariance = [core.covariance.copy()]
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("rho", "r", "bs", "uav", "comm", "crb")}
     interventions = 0
     done = False
@@ -86,6 +113,7 @@ def rollout(
         positions.append(res.uav_positions)
         truth.append(res.truth)
         estimate.append(res.estimate)
+        covariance.append(res.covariance)
         done = res.done
         if on_slot is not None:
             on_slot(res.slot)
@@ -100,6 +128,7 @@ def rollout(
         np.stack(positions, axis=1),
         np.stack(truth, axis=1),
         np.stack(estimate, axis=1),
+        np.stack(covariance, axis=1),
         interventions,
     )
 
@@ -125,10 +154,10 @@ def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
 
 def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int) -> dict:
     """The summary JSON of ``simulate``/``evaluate``: mean trace(PCRB) over episodes with its
-    95 % CI, the EKF's achieved mean squared state error ||zeta_hat - zeta||^2 (to compare
-    with the bound), violation rate = share of UAV-slots with communication SINR under
-    gamma_min, mean return (sum of eq. Reward over the episode). A scenario family adds
-    ``family``: ``family_spread``."""
+    95 % CI, what the tracker achieved (``EpisodeRecords.tracking_errors``: mean squared state
+    error ||zeta_hat - zeta||^2 to compare with the bound, position RMSE, NEES), violation
+    rate = share of UAV-slots with communication SINR under gamma_min, mean return (sum of
+    eq. Reward over the episode). A scenario family adds ``family``: ``family_spread``."""
     per_episode = records.pcrb_trace.mean(axis=1)
     mean, lo, hi = mean_ci95(per_episode)
     family = {"family": family_spread(records, cfg)} if cfg.target_family is not None else {}
@@ -143,7 +172,9 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "mean_pcrb_trace": mean,
         "mean_pcrb_trace_ci95": [lo, hi],
         "median_pcrb_trace": float(np.median(per_episode)),
-        "mean_sq_error": float(np.mean(np.sum((records.estimate - records.truth)[:, 1:] ** 2, -1))),
+        "tracker": cfg.tracker,
+        "target_motion": cfg.target_motion.model,
+        **records.tracking_errors(),
         "violation_rate": records.violation_rate(cfg.gamma_min),
         "mean_return": records.mean_return,
         "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),

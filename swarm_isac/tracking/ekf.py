@@ -17,6 +17,11 @@ def predict_covariance(cov: np.ndarray, f: np.ndarray, q: np.ndarray) -> np.ndar
     return f @ cov @ f.T + q
 
 
+def innovation_covariance(jac: np.ndarray, pht: np.ndarray, meas_cov: np.ndarray) -> np.ndarray:
+    """S = H M H^T + Psi from H (..., 4, n), M H^T (..., n, 4) and Psi (..., 4, 4)."""
+    return jac @ pht + meas_cov
+
+
 def covariance_update(
     cov_pred: np.ndarray, jac: np.ndarray, meas_cov: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -27,7 +32,7 @@ def covariance_update(
     sigma_d^2 is ~1e-9 m^2 while the prior is ~1 m^2.
     """
     pht = cov_pred @ np.swapaxes(jac, -1, -2)
-    innov_cov = jac @ pht + meas_cov
+    innov_cov = innovation_covariance(jac, pht, meas_cov)
     gain = np.swapaxes(np.linalg.solve(innov_cov, np.swapaxes(pht, -1, -2)), -1, -2)
     i_kh = np.eye(cov_pred.shape[-1]) - gain @ jac
     post = i_kh @ cov_pred @ np.swapaxes(i_kh, -1, -2) + gain @ meas_cov @ np.swapaxes(gain, -1, -2)
@@ -48,8 +53,9 @@ def ekf_update(
     With ``iterations`` = 1 this is the paper's EKF: H at the predicted state. Each further
     iteration relinearises h at the current estimate x_i:
     x_{i+1} = x_pred + K_i (y - h(x_i) - H_i (x_pred - x_i)).
-    state_pred: (B, 6); cov_pred: (B, 6, 6); measurement: (B, 4); meas_cov: (B, 4, 4).
-    Returns (state (B, 6), covariance (B, 6, 6)).
+    state_pred: (B, n); cov_pred: (B, n, n); measurement: (B, 4); meas_cov: (B, 4, 4), n = 6
+    (the paper's state) or 7 (an IMM model's, with the turn rate). Returns (state (B, n),
+    covariance (B, n, n)).
     """
     state = state_pred
     for _ in range(iterations):

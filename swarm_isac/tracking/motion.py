@@ -1,4 +1,5 @@
-"""Target motion: the tracker's nearly-constant-velocity model and the ground truth."""
+"""Target motion: the tracker's nearly-constant-velocity model, the paper's ground truth and
+the coordinated turn (the IMM's second model and a truth model)."""
 
 from __future__ import annotations
 
@@ -44,3 +45,39 @@ def ground_truth(
         if chol is not None:
             states[:, t] += rng.standard_normal((batch, 6)) @ chol.T
     return states
+
+
+def turn_coefficients(omega: np.ndarray, dt_s: float) -> tuple[np.ndarray, ...]:
+    """sin(wT)/w, (1 - cos wT)/w and their derivatives in w, each shaped as ``omega`` (rad/s);
+    by their series where |wT| < 1e-4, so that w = 0 is the straight line exactly."""
+    wt = omega * dt_s
+    small = np.abs(wt) < 1e-4
+    w = np.where(small, 1.0, omega)
+    s, c = np.sin(wt), np.cos(wt)
+    sin_w = np.where(small, dt_s * (1.0 - wt**2 / 6.0), s / w)
+    cos_w = np.where(small, 0.5 * dt_s * wt * (1.0 - wt**2 / 12.0), (1.0 - c) / w)
+    d_sin_w = np.where(small, -omega * dt_s**3 / 3.0, (dt_s * c * w - s) / w**2)
+    d_cos_w = np.where(
+        small, 0.5 * dt_s**2 * (1.0 - wt**2 / 4.0), (dt_s * s * w - (1.0 - c)) / w**2
+    )
+    return sin_w, cos_w, d_sin_w, d_cos_w
+
+
+def turn_step(state: np.ndarray, omega: np.ndarray, dt_s: float) -> np.ndarray:
+    """One slot of a horizontal coordinated turn at rate ``omega`` (...,) rad/s (positive:
+    counter-clockwise seen from above; 0: straight), constant speed and vertical velocity.
+    state: (..., 6) [x, y, z, vx, vy, vz]. Returns (..., 6)."""
+    sin_w, cos_w, _, _ = turn_coefficients(omega, dt_s)
+    c, s = np.cos(omega * dt_s), np.sin(omega * dt_s)
+    x, y, z, vx, vy, vz = np.moveaxis(state, -1, 0)
+    return np.stack(
+        [
+            x + sin_w * vx - cos_w * vy,
+            y + cos_w * vx + sin_w * vy,
+            z + dt_s * vz,
+            c * vx - s * vy,
+            s * vx + c * vy,
+            vz,
+        ],
+        axis=-1,
+    )

@@ -83,13 +83,13 @@ BAD_FIELDS = [
     (
         {"scenario": "nowhere"},
         "scenario",
-        "unknown name 'nowhere' (known: any-target, far-target, paper)",
+        "unknown name 'nowhere' (known: any-target, far-target, paper, turning-target)",
     ),
     ({"scenario": 3}, "scenario", "valid string"),
     (
         {"config": {"scenario": "nowhere"}},
         "config.scenario",
-        "known: any-target, far-target, paper",
+        "known: any-target, far-target, paper, turning-target",
     ),
     ({"config": {"scenario": "far-target"}}, "config.scenario", "differs from scenario"),
 ]
@@ -152,7 +152,7 @@ def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
     assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
     request = schema["components"]["schemas"]["MissionCreate"]["properties"]
-    assert request["scenario"]["enum"] == ["any-target", "far-target", "paper"]
+    assert request["scenario"]["enum"] == ["any-target", "far-target", "paper", "turning-target"]
     assert request["scenario"]["default"] == "paper"
     assert "trained for the mission's own geometry" in request["policy"]["description"]
     dashboard = httpx.get(f"{base}/").text

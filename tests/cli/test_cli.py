@@ -96,7 +96,8 @@ def test_unknown_scenario_exits_2_with_one_line_naming_the_known_ones(tmp_path, 
     out = cli(*command.split(), *extra, "--scenario", "nowhere", cwd=tmp_path)
     assert out.returncode == 2
     assert out.stderr.splitlines() == [
-        "swarm-isac: error: scenario: unknown name 'nowhere' (known: any-target, far-target, paper)"
+        "swarm-isac: error: scenario: unknown name 'nowhere' (known: any-target, far-target, "
+        "paper, turning-target)"
     ]
     assert list(tmp_path.iterdir()) == []  # nothing was run or written
 
@@ -106,7 +107,7 @@ def test_help_names_the_scenarios(command):
     out = cli(*command.split(), "--help")
     assert out.returncode == 0
     text = " ".join(out.stdout.split()).replace("- ", "-")  # argparse wraps at hyphens
-    assert "--scenario NAME" in text and "any-target, far-target, paper" in text
+    assert "--scenario NAME" in text and "any-target, far-target, paper, turning-target" in text
 
 
 def replay_input(slots=5, n=2, fading="los", evaluate_at="true", seed=0):
@@ -198,3 +199,60 @@ def test_replay_not_json(tmp_path):
     path.write_text("{nope")
     out = cli("replay", str(path))
     assert out.returncode == 2 and "not valid JSON" in out.stderr
+
+
+def test_trackers_writes_the_table_csv_and_plot(tmp_path):
+    out = cli(
+        "trackers",
+        "--cases",
+        "turning",
+        "--trackers",
+        "ekf",
+        "imm",
+        "--episodes",
+        "2",
+        "--out",
+        str(tmp_path),
+    )
+    assert out.returncode == 0, out.stderr
+    table = (tmp_path / "trackers.md").read_text()
+    assert "| turning | ekf |" in table and "| turning | imm |" in table
+    rows = (tmp_path / "trackers.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[0].startswith("case,tracker,policy")
+    assert (tmp_path / "rmse_by_slot.png").stat().st_size > 1000
+    assert "position RMSE" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--cases", "spiral"], "--cases: unknown case 'spiral'"),
+        (["--trackers", "ukf"], "--trackers: unknown tracker 'ukf'"),
+        (["--policy", "c-happo"], "--policy: 'c-happo' is not a baseline"),
+    ],
+)
+def test_trackers_bad_input_one_line_exit_2(tmp_path, args, needle):
+    out = cli("trackers", *args, "--out", str(tmp_path))
+    assert out.returncode == 2 and needle in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_with_the_imm_on_a_turning_target_says_how_it_tracked(tmp_path):
+    out = cli(
+        "simulate",
+        "--scenario",
+        "turning-target",
+        "--set",
+        "tracker=imm",
+        "--episodes",
+        "2",
+        "--no-plots",
+        "--out",
+        str(tmp_path),
+        "--json",
+    )
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["tracker"] == "imm" and summary["target_motion"] == "coordinated_turn"
+    assert 0 < summary["position_rmse_m"] < 1.0 and summary["position_nees_mean"] > 0
+    assert "tracker imm on coordinated_turn motion: position RMSE" in out.stdout

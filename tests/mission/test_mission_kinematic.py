@@ -143,3 +143,26 @@ def test_a_shipped_learned_policy_flies_a_mission():
     sim = rollout(load("c-happo-n2", cfg, 2), cfg, episodes=1, seed=2)
     assert summary["state"] == "completed" and summary["slots_flown"] == 10
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=0.05)
+
+
+def test_a_mission_tracks_a_turning_target_with_the_imm():
+    """The mission spec's config carries the truth model and the tracker: on the turning
+    target the mission is the simulation's episode, IMM and all."""
+    rec = Recorder()
+    spec = MissionSpec(
+        policy="hover-zf", vehicles=["kinematic"] * 3, link="kinematic", slots=30,
+        time_scale=1e5, seed=2, scenario="turning-target", config={"tracker": "imm"},
+    )  # fmt: skip
+    summary = MissionRunner(spec, rec).run()
+    cfg = build_config({"scenario": "turning-target", "n_uavs": 3, "slots": 30, "tracker": "imm"})
+    sim = rollout(make_policy("hover-zf", cfg, 2), cfg, episodes=1, seed=2)
+    assert summary["state"] == "completed"
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
+    truth = np.array([r["target_truth"] for r in rec.slots])
+    estimate = np.array([r["target_estimate"] for r in rec.slots])
+    np.testing.assert_allclose(estimate, sim.estimate[0, 1:], rtol=1e-6, atol=1e-6)
+    heading = np.degrees(
+        np.arctan2(truth[-1, 4], truth[-1, 3]) - np.arctan2(truth[9, 4], truth[9, 3])
+    )
+    assert heading == pytest.approx(60.0)  # slots 11..30 of the 3 deg/s turn
+    assert np.max(np.linalg.norm(estimate[:, :3] - truth[:, :3], axis=1)) < 1.0

@@ -14,6 +14,7 @@ target_start_position_m: [60.0, 0.0, 60.0]
 target_start_velocity_mps: [-1.0, 1.0, -1.0]
 target_family: null  # one fixed start (any-target.yaml: a family of them)
 target_acceleration_mps2: [0.02, -0.02, 0.02]
+target_motion: {model: constant_acceleration}  # the paper's; or coordinated_turn, singer, waypoints
 process_noise_intensity: 0.1
 
 # array and radio
@@ -54,3 +55,9 @@ m0_scale: 1.0
 initial_estimate_error: false
 ekf_iterations: 1
 reward_comm_db: true
+tracker: ekf  # the paper's; imm: constant velocity + coordinated turn (config/motion.py)
+imm:
+  transition_matrix: [[0.95, 0.05], [0.05, 0.95]]  # [CV, CT] Markov matrix
+  initial_probabilities: [0.9, 0.1]
+  turn_rate_noise_dps: 1.0  # turn-rate random walk, deg/s per sqrt(s)
+  initial_turn_rate_sigma_dps: 5.0
