@@ -1,6 +1,7 @@
 """Slots per second of physics + tracker (``IsacCore.step``), batched vs one env at a time.
 
-Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--json]``.
+Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--set KEY=VALUE ...] [--json]``
+(``--set tracker=imm``: the IMM instead of the paper's EKF).
 For B = 1, 64, 1024 it steps one batched core B environments at a time, and a plain loop
 over B single-environment cores with the same inputs, and reports slots/s (B x slots / wall
 time), the speed-up and the peak memory that numpy allocated (tracemalloc) during a
@@ -19,7 +20,7 @@ import tracemalloc
 
 import numpy as np
 
-from swarm_isac.config import SystemConfig
+from swarm_isac.config import SystemConfig, build_config, parse_sets
 from swarm_isac.env import IsacCore
 
 
@@ -47,12 +48,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--slots", type=int, default=100)
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
+    parser.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a configuration key over the paper's, e.g. tracker=imm (repeatable)",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    cfg = SystemConfig(slots=args.slots)
+    cfg = build_config(None, {**parse_sets(args.sets), "slots": args.slots})
     rng = np.random.default_rng(0)
     rows = []
-    warm = SystemConfig(slots=5)
+    warm = cfg.model_copy(update={"slots": 5})
     batched(warm, 2, rng.standard_normal((2, 64, 3)) + 0j)  # first-call overheads
     for b in args.batches:
         shape = (b, cfg.n_antennas, cfg.n_uavs + 1)
