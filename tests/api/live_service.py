@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -40,6 +41,8 @@ class ServiceProcess:
             self.env["SWARM_ISAC_API_TOKEN"] = token
         self.proc: subprocess.Popen | None = None
         self.output = ""
+        self._lines: list[str] = []
+        self._reader: threading.Thread | None = None
         self.extra_args: list[str] = []
 
     def command(self) -> list[str]:
@@ -63,10 +66,15 @@ class ServiceProcess:
             stderr=subprocess.STDOUT,
             text=True,
         )
+        # drain its output as it comes: a pipe nobody reads fills at 64 KiB and then blocks
+        # the service's next log line, which a long fuzz run reached under load
+        self._reader = threading.Thread(target=self._drain, args=(self.proc.stdout,), daemon=True)
+        self._reader.start()
         deadline = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"serve exited: {self.proc.stdout.read()}")
+                self._reader.join(timeout=5)
+                raise RuntimeError(f"serve exited: {''.join(self._lines)}")
             try:
                 if httpx.get(f"{self.base_url}/api/v1/healthz", timeout=1.0).status_code == 200:
                     return self
@@ -84,10 +92,16 @@ class ServiceProcess:
                 self.proc.kill()
                 self.proc.wait()
         if self.proc is not None:
-            self.output += self.proc.stdout.read()
+            self._reader.join(timeout=10)
             self.proc.stdout.close()
+            self.output += "".join(self._lines)
+            self._lines.clear()
             self.proc = None
         return self.output
+
+    def _drain(self, stream) -> None:
+        for line in stream:
+            self._lines.append(line)
 
     def child_pids(self) -> list[int]:
         """The processes the service started (stub vehicles), from any of its threads."""
