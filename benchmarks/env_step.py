@@ -1,7 +1,7 @@
 """Slots per second of physics + tracker (``IsacCore.step``), batched vs one env at a time.
 
-Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--set KEY=VALUE ...] [--json]``
-(``--set tracker=imm``: the IMM instead of the paper's EKF).
+Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--scenario NAME] [--set KEY=VALUE
+...] [--json]`` (``--set tracker=imm``: the IMM instead of the paper's EKF).
 For B = 1, 64, 1024 it steps one batched core B environments at a time, and a plain loop
 over B single-environment cores with the same inputs, and reports slots/s (B x slots / wall
 time), the speed-up and the peak memory that numpy allocated (tracemalloc) during a
@@ -20,7 +20,8 @@ import tracemalloc
 
 import numpy as np
 
-from swarm_isac.config import SystemConfig, build_config, parse_sets
+from swarm_isac.cli.common import add_config_options, config_from_args
+from swarm_isac.config import SystemConfig
 from swarm_isac.env import IsacCore
 
 
@@ -48,17 +49,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--slots", type=int, default=100)
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
-    parser.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="a configuration key over the paper's, e.g. tracker=imm (repeatable)",
-    )
+    add_config_options(parser)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    cfg = build_config(None, {**parse_sets(args.sets), "slots": args.slots})
+    cfg = config_from_args(args, [f"slots={args.slots}"])
     rng = np.random.default_rng(0)
     rows = []
     warm = cfg.model_copy(update={"slots": 5})

@@ -176,7 +176,7 @@ class IsacCore:
         return self.observation()
 
     def _predict(self) -> None:
-        if self.imm_state is not None:
+        if self.imm is not None:
             self.imm_state = imm_predict(self.imm, self.imm_state)
             self.state_pred, self.cov_pred = self.imm_state.combined()
             return
@@ -186,7 +186,7 @@ class IsacCore:
     def _update(self, measurement: np.ndarray, psi: np.ndarray) -> None:
         """The tracker's update with y (B, 4) and its Psi (B, 4, 4): the paper's EKF (or IEKF),
         or the IMM (``tracker: imm``)."""
-        if self.imm_state is not None:
+        if self.imm is not None:
             self.imm_state, _ = imm_update(
                 self.imm_state, measurement, psi, self.bs, self.cfg.ekf_iterations
             )

@@ -155,13 +155,10 @@ def imm_update(
     y = np.repeat(measurement, r, axis=0)
     psi = np.repeat(meas_cov, r, axis=0)
     x_prior = prior.x.reshape(b * r, STATE_DIM)
-    x, p = ekf_update(
-        x_prior, prior.p.reshape(b * r, STATE_DIM, STATE_DIM), y, psi, bs_position, iterations
-    )
+    p_prior = prior.p.reshape(b * r, STATE_DIM, STATE_DIM)
+    x, p = ekf_update(x_prior, p_prior, y, psi, bs_position, iterations)
     jac = measurement_jacobian(x_prior, bs_position)
-    innov = innovation_covariance(
-        jac, prior.p.reshape(b * r, STATE_DIM, STATE_DIM) @ np.swapaxes(jac, -1, -2), psi
-    )
+    innov = innovation_covariance(jac, p_prior @ np.swapaxes(jac, -1, -2), psi)
     residual = wrap_angles(y - measure(x_prior, bs_position))
     _, logdet = np.linalg.slogdet(2.0 * np.pi * innov)
     maha = np.einsum("ni,ni->n", residual, np.linalg.solve(innov, residual[..., None])[..., 0])

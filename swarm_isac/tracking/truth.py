@@ -32,7 +32,7 @@ def _turn_path(motion: CoordinatedTurn, start: np.ndarray, slots: int, dt_s: flo
     states = np.empty((start.shape[0], slots + 1, 6))
     states[:, 0] = start
     for t, omega in enumerate(turn_rates(motion, slots), start=1):
-        states[:, t] = turn_step(states[:, t - 1], np.full(start.shape[0], omega), dt_s)
+        states[:, t] = turn_step(states[:, t - 1], omega, dt_s)
     return states
 
 

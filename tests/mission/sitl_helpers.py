@@ -4,6 +4,7 @@ line by line while it flies, and the phases it printed."""
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import math
 import os
@@ -163,3 +164,21 @@ def landing_report(seen: dict, home: tuple) -> dict:
         "height_m": pos.relative_alt * 1e-3,
         "from_home_m": math.hypot(north, east),
     }
+
+
+def completed_outputs(out: Path, stderr: str) -> tuple[dict, list[dict]]:
+    """A CLI mission's summary and its telemetry.csv rows (dicts), once the summary says it
+    completed."""
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["state"] == "completed", stderr[-3000:]
+    with (out / "telemetry.csv").open() as fh:
+        return summary, list(csv.DictReader(fh))
+
+
+def assert_landed_home(after: dict, name: str, report: str) -> None:
+    """``landing_report`` after a mission: disarmed, within 1 m of home's height and 5 m of
+    home."""
+    print(f"{name} after the mission: {after}")
+    assert not after["armed"], f"{name} still armed: {after}\n{report}"
+    assert abs(after["height_m"]) < 1.0, after
+    assert after["from_home_m"] < 5.0, after

@@ -26,7 +26,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.mission.sitl_helpers import check_completed, fly_cli, landing_report, stop_group
+from tests.mission.sitl_helpers import (
+    assert_landed_home,
+    check_completed,
+    fly_cli,
+    landing_report,
+    stop_group,
+)
 
 PX4_BIN = os.environ.get("PX4_SITL_BIN", "")
 SLOTS = 15
@@ -149,8 +155,4 @@ def test_mission_flies_two_px4_quads_and_lands_them(quads, tmp_path, link):
     _summary, report = check_completed(run, tmp_path / "mission", SLOTS, len(quads), logs)
 
     for quad in quads:
-        after = _after_landing(quad)
-        print(f"{quad.connection} after the mission: {after}")
-        assert not after["armed"], f"{quad.connection} still armed: {after}\n{report}"
-        assert abs(after["height_m"]) < 1.0, after
-        assert after["from_home_m"] < 5.0, after
+        assert_landed_home(_after_landing(quad), quad.connection, report)

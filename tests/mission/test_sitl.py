@@ -22,7 +22,7 @@ import os
 import time
 
 from tests.mission.ardupilot_sitl import MISSION_S, SITL_MARKS, Copter
-from tests.mission.sitl_helpers import check_completed, fly_cli, landing_report
+from tests.mission.sitl_helpers import assert_landed_home, check_completed, fly_cli, landing_report
 
 SLOTS = 15
 pytestmark = SITL_MARKS
@@ -72,8 +72,5 @@ def test_mission_flies_two_sitl_copters_and_lands_them(copters, tmp_path):
 
     for copter in copters:
         after = _after_landing(copter)
-        print(f"{copter.connection} after the mission: {after}")
-        assert not after["armed"], f"{copter.connection} still armed: {after}\n{report}"
+        assert_landed_home(after, copter.connection, report)
         assert after["landed_state"] == mavutil.mavlink.MAV_LANDED_STATE_ON_GROUND, after
-        assert abs(after["height_m"]) < 1.0, after
-        assert after["from_home_m"] < 5.0, after

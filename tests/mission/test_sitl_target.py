@@ -11,8 +11,6 @@ mission has ended.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 import threading
 import time
@@ -20,7 +18,7 @@ import time
 import numpy as np
 
 from tests.mission.ardupilot_sitl import BOOT_S, MISSION_S, SITL_MARKS, Copter, free_instances
-from tests.mission.sitl_helpers import MissionCli
+from tests.mission.sitl_helpers import MissionCli, completed_outputs
 from tests.sim.gcs import drain
 
 pytestmark = SITL_MARKS
@@ -94,10 +92,7 @@ def test_a_third_sitl_copter_is_the_target(tmp_path):
     finally:
         for copter in copters:
             copter.stop()
-    summary = json.loads((tmp_path / "m" / "summary.json").read_text())
-    assert summary["state"] == "completed", run.stderr[-3000:]
-    with (tmp_path / "m" / "telemetry.csv").open() as fh:
-        rows = list(csv.DictReader(fh))
+    _summary, rows = completed_outputs(tmp_path / "m", run.stderr)
     truth = np.array(
         [[float(r[f"target_{a}"]) for a in ("x_m", "y_m", "z_m", "vx_mps")] for r in rows]
     )

@@ -12,7 +12,6 @@ reported positions, moves by less than 10 %.
 
 from __future__ import annotations
 
-import csv
 import json
 
 import numpy as np
@@ -27,7 +26,7 @@ from tests.mission.ardupilot_sitl import (
     param_set,
     second_port,
 )
-from tests.mission.sitl_helpers import MissionCli
+from tests.mission.sitl_helpers import MissionCli, completed_outputs
 
 pytestmark = SITL_MARKS
 SLOTS, SETTLED = 40, 10  # the error is read once the copters have leaned into the wind
@@ -54,10 +53,8 @@ def _fly_in_wind(wind_mps: float, turb_mps: float, folder) -> dict:
     finally:
         for copter in copters:
             copter.stop()
-    summary = json.loads((folder / "m" / "summary.json").read_text())
-    assert summary["state"] == "completed", run.stderr[-3000:]
-    with (folder / "m" / "telemetry.csv").open() as fh:
-        rows = [r for r in csv.DictReader(fh) if int(r["slot"]) > SETTLED]
+    summary, rows = completed_outputs(folder / "m", run.stderr)
+    rows = [r for r in rows if int(r["slot"]) > SETTLED]
     errors = np.array([[float(r[f"tracking_error_m_u{i}"]) for i in range(2)] for r in rows])
     traces = np.array([float(r["pcrb_trace"]) for r in rows])
     return {
