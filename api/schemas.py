@@ -146,6 +146,19 @@ class VehicleState(BaseModel):
     )
 
 
+class TargetRecord(BaseModel):
+    """One target in one slot (SI units, SINRs linear)."""
+
+    model_config = ConfigDict(extra="allow")
+    truth: list[float | None] = Field(description="[x, y, z, vx, vy, vz], m, m/s")
+    estimate: list[float | None] = Field(description="the tracker's estimate of it")
+    covariance: list[list[float | None]] = Field(description="the tracker's 6 x 6 covariance")
+    pcrb_trace: float | None = Field(description="its trace(PCRB)")
+    sinr_bs_sensing: float | None = None
+    sinr_uav_sensing: list[float | None] = []
+    crb_fused: list[float | None] = []
+
+
 class SlotRecord(BaseModel):
     """One slot of a mission (SI units; SINRs linear unless the name ends in _db)."""
 
@@ -162,8 +175,13 @@ class SlotRecord(BaseModel):
     tracking_error_m: list[float | None] = Field(
         [], description="N: each vehicle's distance from the waypoint it was sent, m"
     )
-    target_truth: list[float | None] = Field([], description="[x, y, z, vx, vy, vz], m, m/s")
-    target_estimate: list[float | None] = []
+    target_truth: list[float | None] = Field(
+        [], description="the first target's [x, y, z, vx, vy, vz], m, m/s"
+    )
+    target_estimate: list[float | None] = Field([], description="the first target's estimate")
+    targets: list[TargetRecord] = Field(
+        [], description="every target (K of them): truth, estimate, covariance, trace(PCRB)"
+    )
     beam_powers_w: list[float | None] = []
     safety_interventions: int = 0
     vehicles: list[VehicleState] = []

@@ -8,6 +8,8 @@ fading), its waypoints through the safety filter as in ``experiments.rollout``. 
 (``experiments.beams.slot_measures``) it measures the target beam w_0 -- pointing error of
 its pattern's peak from the predicted target, its normalised gain there, its power share --
 the power shares of the UAV beams, the SINRs and each UAV beam's leakage toward the target.
+It is a single-target diagnostic: with K targets it measures target 0 and its beam
+(column N of W, after the N UAV beams).
 It prints a markdown table, one column per policy: the median over all K x T slots of each
 measure (per UAV where there is one per UAV), its 10-90 % range in brackets, and mean
 trace(PCRB) over episodes and slots. ``--json OUT`` writes the same numbers.
@@ -46,7 +48,7 @@ def play(name: str, cfg: SystemConfig, episodes: int) -> dict[str, np.ndarray]:
         result = core.step(
             safe_waypoints(obs.uav_positions, action.waypoints, limits), action.beams
         )
-        slots.append(slot_measures(result, obs.target_estimate[:, :3], cfg))
+        slots.append(slot_measures(result, obs.target_estimate[:, 0, :3], cfg))
         obs = core.observation()
         done = result.done
     return {k: np.stack([s[k] for s in slots], axis=1) for k in slots[0]}

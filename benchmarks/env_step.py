@@ -1,7 +1,8 @@
 """Slots per second of physics + tracker (``IsacCore.step``), batched vs one env at a time.
 
 Run: ``.venv/bin/python benchmarks/env_step.py [--slots 100] [--scenario NAME] [--set KEY=VALUE
-...] [--json]`` (``--set tracker=imm``: the IMM instead of the paper's EKF).
+...] [--target X,Y,Z ...] [--json]`` (``--set tracker=imm``: the IMM instead of the paper's EKF;
+``--scenario two-targets``: K = 2 targets, to compare with ``--scenario paper`` at the same N).
 For B = 1, 64, 1024 it steps one batched core B environments at a time, and a plain loop
 over B single-environment cores with the same inputs, and reports slots/s (B x slots / wall
 time), the speed-up and the peak memory that numpy allocated (tracemalloc) during a
@@ -56,9 +57,9 @@ def main() -> None:
     rng = np.random.default_rng(0)
     rows = []
     warm = cfg.model_copy(update={"slots": 5})
-    batched(warm, 2, rng.standard_normal((2, 64, 3)) + 0j)  # first-call overheads
+    batched(warm, 2, rng.standard_normal((2, cfg.n_antennas, cfg.n_beams)) + 0j)  # first calls
     for b in args.batches:
-        shape = (b, cfg.n_antennas, cfg.n_uavs + 1)
+        shape = (b, cfg.n_antennas, cfg.n_beams)
         beams = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
         fast = batched(cfg, b, beams)
         tracemalloc.start()  # separate run: tracing slows allocation-heavy small batches

@@ -115,5 +115,7 @@ def test_the_wheel_installs_the_shipped_policies_and_they_act(tmp_path):
     for got, want in result["reproduced"].values():
         # the same two episodes as in the manifest's 20 (float32 actors, another batch size)
         np.testing.assert_allclose(got, want, rtol=1e-4)
-    assert result["scenarios"] == ["any-target", "far-target", "paper", "turning-target"]
+    assert result["scenarios"] == [
+        "any-target", "far-target", "paper", "turning-target", "two-targets"
+    ]  # fmt: skip
     assert result["far"] == [200, 0, 80]

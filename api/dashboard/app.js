@@ -100,6 +100,7 @@ async function startMission(event) {
   $("start-error").textContent = "";
   const body = {
     policy: $("start-policy").value,
+    scenario: $("start-scenario").value.trim() || "paper",
     vehicles: { stub: Number($("start-vehicles").value) },
     link: $("start-link").value,
     slots: Number($("start-slots").value),
@@ -206,23 +207,35 @@ async function refreshVehicles() {
   state.redraw = true;
 }
 
+// Every target of a slot record; a record stored before targets were a list has one.
+function targetsOf(record) {
+  return record.targets || [{ truth: record.target_truth, estimate: record.target_estimate,
+    pcrb_trace: record.pcrb_trace }];
+}
+
 function draw() {
   if (state.redraw) {
     state.redraw = false;
     const recs = state.records;
     const now = state.vehiclesNow.map((v) => v.position_enu_m);
     const n = Math.max(recs.length ? recs[recs.length - 1].uav_positions.length : 0, now.length);
+    const k = recs.length ? targetsOf(recs[recs.length - 1]).length : 0;
     const scene = {
       bs: state.bsPosition,
       uavTrails: Array.from({ length: n }, (_, i) => [...recs.map((r) => r.uav_positions[i]), now[i]]
         .filter((p) => p && p.every((c) => c !== null))),
-      truth: recs.map((r) => r.target_truth.slice(0, 3)),
-      estimate: recs.map((r) => r.target_estimate.slice(0, 3)),
+      targets: Array.from({ length: k }, (_, j) => ({
+        truth: recs.map((r) => targetsOf(r)[j].truth.slice(0, 3)),
+        estimate: recs.map((r) => targetsOf(r)[j].estimate.slice(0, 3)),
+      })),
     };
     Plots.drawScene($("view-top"), [0, 1], scene);
     Plots.drawScene($("view-side"), [0, 2], scene);
-    Plots.drawChart($("chart-pcrb"), [{ name: "pcrb", points: recs.map((r) => [r.slot, r.pcrb_trace]) }],
-      { log: true, yLabel: "trace(PCRB)" });
+    const perTarget = k > 1 ? Array.from({ length: k }, (_, j) => ({
+      name: `t${j + 1}`, points: recs.map((r) => [r.slot, targetsOf(r)[j].pcrb_trace]) })) : [];
+    Plots.drawChart($("chart-pcrb"), [
+      { name: "pcrb", points: recs.map((r) => [r.slot, r.pcrb_trace]) }, ...perTarget],
+      { log: true, yLabel: k > 1 ? "trace(PCRB): sum, per target" : "trace(PCRB)" });
     Plots.drawChart($("chart-sinr"), Array.from({ length: n }, (_, i) => ({
       name: `u${i + 1}`, points: recs.map((r) => [r.slot, r.sinr_comm_db[i]]) })),
       { yLabel: "SINR (dB)", refValue: state.gammaMinDb });

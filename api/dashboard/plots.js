@@ -69,12 +69,14 @@ const Plots = (() => {
   }
 
   // Scene from above (axes [0, 1]) or the side (axes [0, 2]). scene = {bs: [x,y,z],
-  // uavTrails: [[[x,y,z]...] per UAV], truth: [[x,y,z]...], estimate: [[x,y,z]...]}.
+  // uavTrails: [[[x,y,z]...] per UAV], targets: [{truth: [[x,y,z]...], estimate: [...]}
+  // per target]}.
   function drawScene(svg, axes, scene) {
     const [W, H, pad] = [400, 300, 28];
     const [a, b] = axes;
     const pick = (p) => [p[a], p[b]];
-    const all = [scene.bs, ...scene.uavTrails.flat(), ...scene.truth, ...scene.estimate]
+    const tracks = scene.targets.flatMap((t) => [...t.truth, ...t.estimate]);
+    const all = [scene.bs, ...scene.uavTrails.flat(), ...tracks]
       .filter((p) => p && p.every((c) => c !== null));
     clear(svg);
     const f = frame(all.map((p) => p[a]), all.map((p) => p[b]), W, H, pad, true);
@@ -83,8 +85,10 @@ const Plots = (() => {
       if (pts.length > 1) el("polyline", { class: `trail ${cls}`, points: path(pts.map(pick), f) }, svg);
     };
     scene.uavTrails.forEach((t) => trail(t, "uav-trail"));
-    trail(scene.truth, "truth-trail");
-    trail(scene.estimate, "estimate-trail");
+    scene.targets.forEach((t) => {
+      trail(t.truth, "truth-trail");
+      trail(t.estimate, "estimate-trail");
+    });
     const [bx, by] = pick(scene.bs);
     el("rect", { class: "bs", x: f.x(bx) - 5, y: f.y(by) - 5, width: 10, height: 10 }, svg);
     scene.uavTrails.forEach((t, i) => {
@@ -96,15 +100,21 @@ const Plots = (() => {
       el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) - 6 }, svg).textContent = `u${i + 1}`;
     });
     const last = (pts) => pts[pts.length - 1];
-    if (scene.truth.length) {
-      const [u, v] = pick(last(scene.truth));
-      el("circle", { class: "truth", cx: f.x(u), cy: f.y(v), r: 5 }, svg);
-    }
-    if (scene.estimate.length) {
-      const [u, v] = pick(last(scene.estimate));
-      const [x, y] = [f.x(u), f.y(v)];
-      el("path", { class: "estimate", d: `M${x - 5},${y - 5}L${x + 5},${y + 5}M${x - 5},${y + 5}L${x + 5},${y - 5}` }, svg);
-    }
+    scene.targets.forEach((t, j) => {
+      if (t.truth.length) {
+        const [u, v] = pick(last(t.truth));
+        el("circle", { class: "truth", "data-target": j, cx: f.x(u), cy: f.y(v), r: 5 }, svg);
+        if (scene.targets.length > 1) {
+          el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) + 12 }, svg).textContent = `t${j + 1}`;
+        }
+      }
+      if (t.estimate.length) {
+        const [u, v] = pick(last(t.estimate));
+        const [x, y] = [f.x(u), f.y(v)];
+        el("path", { class: "estimate", "data-target": j,
+          d: `M${x - 5},${y - 5}L${x + 5},${y + 5}M${x - 5},${y + 5}L${x + 5},${y - 5}` }, svg);
+      }
+    });
   }
 
   // Line chart of series = [{name, points: [[slot, value]...]}]; log = log10 y axis;

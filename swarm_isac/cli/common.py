@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Callable
 
 from swarm_isac.config import DEFAULT_SCENARIO, SystemConfig, load_config, scenario_names
@@ -33,7 +34,8 @@ class UserError(Exception):
 
 
 def add_config_options(parser: argparse.ArgumentParser) -> None:
-    """--scenario (the preset), --config (a YAML file on top), --set (on top of both)."""
+    """--scenario (the preset), --config (a YAML file on top), --set (on top of both), and
+    --target (the targets, on top of all three)."""
     parser.add_argument(
         "--scenario",
         metavar="NAME",
@@ -49,11 +51,37 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override one configuration key (repeatable), e.g. --set n_uavs=4",
     )
+    parser.add_argument(
+        "--target",
+        dest="targets",
+        action="append",
+        default=[],
+        type=target_start,
+        metavar="X,Y,Z[,VX,VY,VZ]",
+        help="a target to track: its start in the BS frame (m) and velocity (m/s, default 0), "
+        "constant; repeat per target (sets the configuration's targets; give their motion "
+        "models with --set targets=[...] or a --config file instead)",
+    )
+
+
+def target_start(text: str) -> dict:
+    """argparse type: 'x,y,z' or 'x,y,z,vx,vy,vz' -> one ``targets`` entry."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (3, 6):
+        raise argparse.ArgumentTypeError(
+            f"expected X,Y,Z (m) or X,Y,Z,VX,VY,VZ (m, m/s), got {text!r}"
+        )
+    return {"start_position_m": values[:3], "start_velocity_mps": values[3:] or [0.0] * 3}
 
 
 def config_from_args(args: argparse.Namespace, sets: list[str] | None = None) -> SystemConfig:
-    """The scenario, then --config, then --set (then ``sets``, the command's own keys)."""
-    return load_config(args.config, [*args.sets, *(sets or [])], args.scenario)
+    """The scenario, then --config, then --set and --target (then ``sets``, the command's own
+    keys)."""
+    targets = [f"targets={json.dumps(args.targets)}"] if args.targets else []
+    return load_config(args.config, [*args.sets, *targets, *(sets or [])], args.scenario)
 
 
 def positive_int(text: str) -> int:

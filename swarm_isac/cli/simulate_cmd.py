@@ -80,8 +80,11 @@ def run_and_report(
         f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
         f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
     )
+    if "per_target_mean_pcrb_trace" in summary:
+        traces = ", ".join(f"{v:.4g}" for v in summary["per_target_mean_pcrb_trace"])
+        print(f"{cfg.n_targets} targets, rho = {cfg.objective} of their trace(PCRB): {traces}")
     print(
-        f"tracker {cfg.tracker} on {cfg.target_motion.model} motion: position RMSE "
+        f"tracker {cfg.tracker} on {summary['target_motion']} motion: position RMSE "
         f"{summary['position_rmse_m']:.4g} m, position NEES {summary['position_nees_mean']:.3g} "
         "(3 if its covariance is consistent)"
     )

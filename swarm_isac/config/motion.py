@@ -96,6 +96,26 @@ TargetMotion = Annotated[
 ]
 
 
+class TargetSpec(BaseModel):
+    """One target of a K-target system (``targets``): where it starts and how it truly
+    moves. ``acceleration_mps2`` is the constant acceleration of ``constant_acceleration``
+    (unused by the other models)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    start_position_m: Vec3 = Field(description="zeta_0's position in the BS frame, m")
+    start_velocity_mps: Vec3 = Field((0.0, 0.0, 0.0), description="zeta_0's velocity, m/s")
+    acceleration_mps2: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="constant_acceleration's acceleration, m/s^2"
+    )
+    motion: TargetMotion = Field(
+        default_factory=ConstantAcceleration, description="the target's true motion"
+    )
+
+
+MAX_TARGETS = 8
+TargetList = Annotated[list[TargetSpec], Field(min_length=1, max_length=MAX_TARGETS)]
+
+
 class ImmConfig(BaseModel):
     """The IMM's two models, [constant velocity, coordinated turn], over the state
     [x, y, z, vx, vy, vz, omega]: ``transition_matrix`` p_ij = P(model j at t | model i at

@@ -20,7 +20,13 @@ import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from swarm_isac.config.family import TargetFamily
-from swarm_isac.config.motion import ConstantAcceleration, ImmConfig, TargetMotion
+from swarm_isac.config.motion import (
+    ConstantAcceleration,
+    ImmConfig,
+    TargetList,
+    TargetMotion,
+    TargetSpec,
+)
 
 Vec3 = tuple[float, float, float]
 
@@ -58,6 +64,8 @@ def default_uav_positions(n_uavs: int) -> list[Vec3]:
 
 DEFAULT_SCENARIO = "paper"
 TARGET_START_KEYS = frozenset({"target_start_position_m", "target_start_velocity_mps"})
+# the single target's keys: the K = 1 form of ``targets``
+SINGLE_TARGET_KEYS = TARGET_START_KEYS | {"target_acceleration_mps2", "target_motion"}
 SCENARIOS_DIR = resources.files("swarm_isac") / "data" / "scenarios"
 
 
@@ -132,6 +140,15 @@ class SystemConfig(BaseModel):
         description="the target's true motion (config.motion): constant_acceleration (the "
         "paper's), coordinated_turn, singer or waypoints",
     )
+    targets: TargetList | None = Field(
+        None,
+        description="K targets, each its start and true motion (config.motion.TargetSpec); "
+        "null = one target, the target_* keys above (the K = 1 form)",
+    )
+    objective: Literal["sum", "max"] = Field(
+        "sum",
+        description="rho over K targets: the sum of their trace(PCRB), or the largest",
+    )
     process_noise_intensity: float = Field(0.1, ge=0, description="sigma_zeta^2 in m^2/s^3")
 
     # array and radio
@@ -189,10 +206,17 @@ class SystemConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_layout(self) -> SystemConfig:
-        if self.truth_process_noise and self.target_motion.model != "constant_acceleration":
+        motions = {spec.motion.model for spec in self.target_specs}
+        if self.truth_process_noise and motions != {"constant_acceleration"}:
+            other = sorted(motions - {"constant_acceleration"})[0]
             raise ValueError(
                 "truth_process_noise: adds NCV noise to the paper's constant_acceleration "
-                f"truth only, not to target_motion {self.target_motion.model!r}"
+                f"truth only, not to target_motion {other!r}"
+            )
+        if self.targets is not None and self.target_family is not None:
+            raise ValueError(
+                "targets: a target_family draws one target per episode; set target_family=null "
+                "to fly a list of targets"
             )
         lat, lon, _ = self.bs_geodetic
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
@@ -284,14 +308,48 @@ class SystemConfig(BaseModel):
         return np.asarray(self.fusion_weights, dtype=float)
 
     @property
+    def target_specs(self) -> list[TargetSpec]:
+        """The K targets: ``targets``, or the one target of the target_* keys."""
+        if self.targets is not None:
+            return list(self.targets)
+        return [
+            TargetSpec(
+                start_position_m=self.target_start_position_m,
+                start_velocity_mps=self.target_start_velocity_mps,
+                acceleration_mps2=self.target_acceleration_mps2,
+                motion=self.target_motion,
+            )
+        ]
+
+    @property
+    def n_targets(self) -> int:
+        """K, the number of targets."""
+        return 1 if self.targets is None else len(self.targets)
+
+    @property
+    def n_beams(self) -> int:
+        """N + K: the BS's beam matrix has the UAV beams, then one beam per target."""
+        return self.n_uavs + self.n_targets
+
+    @property
     def target_state0(self) -> np.ndarray:
-        """zeta_0 = [x, y, z, vx, vy, vz], shape (6,), m and m/s."""
-        return np.concatenate([self.target_start_position_m, self.target_start_velocity_mps])
+        """zeta_0 of every target, [x, y, z, vx, vy, vz], shape (K, 6), m and m/s."""
+        return np.array(
+            [[*t.start_position_m, *t.start_velocity_mps] for t in self.target_specs], float
+        )
+
+    @property
+    def target_acceleration0(self) -> np.ndarray:
+        """constant_acceleration's acceleration of every target, shape (K, 3), m/s^2."""
+        return np.array([t.acceleration_mps2 for t in self.target_specs], dtype=float)
 
     # YAML and overrides
     def to_yaml(self) -> str:
-        """All keys, less the fixed target start when a family draws it instead."""
+        """All keys, less the fixed target start when a family draws it instead and the
+        single target's keys when ``targets`` lists them."""
         unused = TARGET_START_KEYS if self.target_family is not None else set()
+        if self.targets is not None:
+            unused = SINGLE_TARGET_KEYS
         return yaml.safe_dump(_plain(self.model_dump(exclude=unused)), sort_keys=False)
 
     def save(self, path: str | Path) -> None:
@@ -343,6 +401,12 @@ def build_config(
             f"{fixed[0]}: scenario {merged.get('scenario')!r} draws the target's start per "
             "episode (target_family); fix one geometry on scenario 'paper', or set "
             "target_family=null"
+        )
+    single = sorted(SINGLE_TARGET_KEYS & given)
+    if single and merged.get("targets") is not None:
+        raise ConfigError(
+            f"{single[0]}: this configuration lists its targets (targets); set each one's "
+            "start and motion there, or set targets=null for the single-target keys"
         )
     try:
         return SystemConfig.model_validate(merged)

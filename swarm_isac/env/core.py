@@ -6,6 +6,11 @@ predicted state); the caller's waypoints and beams are applied
 (beams power-normalised here; waypoints as given -- safety is the caller's, see
 ``env.safety``); fading drawn; SINRs; measurement y = h(zeta_true) + N(0, Psi_true); EKF
 (or IMM) update and PCRB step; reward. Training, evaluation, replay and missions all step this core.
+
+K targets (``targets``; K = 1 is the paper's system, bit for bit): every target has its own
+truth, tracker and PCRB, the association of measurements to targets being known; rho is the
+sum of their trace(PCRB) (``objective: max``: the largest). Target axes come after the batch
+axis, (B, K, ...); the trackers run on (B K, ...) stacks.
 """
 
 from __future__ import annotations
@@ -38,8 +43,9 @@ class Observation:
     """What the agents see before acting in slot ``slot`` (eq. Observation), batched.
 
     comm_sinr: (B, N) linear, of the previous slot (0 before the first); uav_positions:
-    (B, N, 3) m; rho: (B,) trace(PCRB) of the previous slot (trace(M_0) before the first);
-    target_estimate: (B, 6) the EKF's predicted state zeta_{t|t-1}; slot: 1-based index.
+    (B, N, 3) m; rho: (B,) the objective over the targets' trace(PCRB) of the previous slot
+    (of M_0 before the first); target_estimate: (B, K, 6) each tracker's predicted state
+    zeta_{t|t-1}; slot: 1-based index; target_rho: (B, K) each target's trace(PCRB).
     """
 
     comm_sinr: np.ndarray
@@ -47,11 +53,13 @@ class Observation:
     rho: np.ndarray
     target_estimate: np.ndarray
     slot: int
+    target_rho: np.ndarray
 
 
 @dataclass(frozen=True)
 class Action:
-    """waypoints: (B, N, 3) m, next UAV positions; beams: (B, M, N+1) complex [w_1..w_N, w_0]."""
+    """waypoints: (B, N, 3) m, next UAV positions; beams: (B, M, N+K) complex
+    [w_1..w_N, w_t1..w_tK]."""
 
     waypoints: np.ndarray
     beams: np.ndarray
@@ -61,11 +69,12 @@ class Action:
 class SlotResult:
     """What one slot produced, batched.
 
-    links: SINRs and fused CRB at the true target state; pcrb_trace: (B,) rho_t;
-    reward: (B,) eq. Reward; truth, estimate: (B, 6) zeta_t and the tracker's zeta_t;
-    covariance: (B, 6, 6) the tracker's own error covariance of ``estimate``;
-    uav_positions: (B, N, 3); beams: (B, M, N+1) as normalised; violations: (B, N) bool,
-    communication SINR below gamma_min; done: last slot played.
+    links: SINRs and fused CRBs at the true target states; pcrb_trace: (B,) rho_t, the
+    objective; reward: (B,) eq. Reward; truth, estimate: (B, K, 6) zeta_t and the trackers'
+    zeta_t; covariance: (B, K, 6, 6) each tracker's own error covariance of ``estimate``;
+    uav_positions: (B, N, 3); beams: (B, M, N+K) as normalised; violations: (B, N) bool,
+    communication SINR below gamma_min; done: last slot played; target_pcrb_trace: (B, K)
+    each target's trace(PCRB).
     """
 
     links: LinkReport
@@ -79,6 +88,7 @@ class SlotResult:
     violations: np.ndarray
     slot: int
     done: bool
+    target_pcrb_trace: np.ndarray
 
 
 def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np.ndarray:
@@ -91,6 +101,21 @@ def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np
     else:
         shortfall = np.minimum(sinr_comm - cfg.gamma_min, 0.0)
     return -cfg.lambda_s * rho + cfg.lambda_c * shortfall.sum(axis=-1)
+
+
+def target_columns(names: list[str], n_targets: int) -> list[str]:
+    """Table columns of per-target quantities: ``names`` themselves for one target (the
+    single-target tables as they were), else each name once per target, suffixed
+    _t0.._t{K-1}, target-major."""
+    if n_targets == 1:
+        return list(names)
+    return [f"{name}_t{k}" for k in range(n_targets) for name in names]
+
+
+def objective(traces: np.ndarray, cfg: SystemConfig) -> np.ndarray:
+    """rho from the targets' trace(PCRB) (..., K): their sum, or with ``objective: max`` the
+    largest. Returns (...,)."""
+    return traces.max(axis=-1) if cfg.objective == "max" else traces.sum(axis=-1)
 
 
 def safety_limits(cfg: SystemConfig) -> SafetyLimits:
@@ -133,72 +158,96 @@ class IsacCore:
         any seed).
         uav_positions: optional (B, N, 3) or (N, 3) start positions (default: the config's).
         """
-        cfg, b = self.cfg, self.batch
+        cfg, b, k = self.cfg, self.batch, self.cfg.n_targets
         if seed is not None or self._seeds is None:
             self._seeds = BatchSeeds(seed, b)
         family = cfg.target_family
         fading_rng, self.measurement_rng, init_rng = self._seeds.spawn(3)
         self.fading_rng = fading_rng if cfg.fading else None
         if family is None:
-            start = np.broadcast_to(cfg.target_state0, (b, 6))
-            acceleration = np.broadcast_to(cfg.target_acceleration_mps2, (b, 3))
-        else:
+            start = np.broadcast_to(cfg.target_state0, (b, k, 6))
+            acceleration = np.broadcast_to(cfg.target_acceleration0, (b, k, 3))
+        else:  # one target (the configuration refuses a family with a list of targets)
             start, acceleration = target_starts(family, cfg, self._seeds.spawn_per_environment())
+            start, acceleration = start[:, None], acceleration[:, None]
+        specs = cfg.target_specs
         # Singer's accelerations take one more stream, drawn only where it is used, so that
         # the other models' episodes are what they were before it existed
-        motion_rng = (
-            self._seeds.spawn_per_environment() if cfg.target_motion.model == "singer" else None
-        )
-        self.truth_path = truth_path(
-            cfg.target_motion,
-            np.broadcast_to(start, (b, 6)),
-            acceleration,
-            cfg.slots,
-            cfg.slot_duration_s,
-            noise_cov=self.q if cfg.truth_process_noise else None,
-            rng=init_rng,
-            motion_rng=motion_rng,
-        )
+        singer = any(spec.motion.model == "singer" for spec in specs)
+        motion_rng = self._seeds.spawn_per_environment() if singer else None
+        paths = [
+            truth_path(
+                spec.motion,
+                np.broadcast_to(start[:, j], (b, 6)),
+                acceleration[:, j],
+                cfg.slots,
+                cfg.slot_duration_s,
+                noise_cov=self.q if cfg.truth_process_noise else None,
+                rng=init_rng,
+                motion_rng=motion_rng,
+            )
+            for j, spec in enumerate(specs)
+        ]
+        self.truth_path = np.stack(paths, axis=2)  # (B, T+1, K, 6)
         starts = cfg.uav_positions0 if uav_positions is None else np.asarray(uav_positions, float)
         self.uav_positions = np.broadcast_to(starts, (b, cfg.n_uavs, 3)).copy()
         m0 = cfg.m0_scale * np.eye(6)
-        state = start.copy()
+        state = start.reshape(b * k, 6).copy()
         if cfg.initial_estimate_error:
-            state = state + init_rng.standard_normal((b, 6)) @ np.linalg.cholesky(m0).T
-        self.estimate = state
-        self.covariance = np.broadcast_to(m0, (b, 6, 6)).copy()
+            state = state + init_rng.standard_normal((b * k, 6)) @ np.linalg.cholesky(m0).T
+        covariance = np.broadcast_to(m0, (b * k, 6, 6)).copy()
+        self.imm_state = None if self.imm is None else imm_start(self.imm, state, covariance)
+        self.estimate, self.covariance = self._per_target(state, covariance)
         self.pcrb = self.covariance.copy()
-        self.imm_state = None if self.imm is None else imm_start(self.imm, state, self.covariance)
         self.slot = 0
         self.comm_sinr = np.zeros((b, cfg.n_uavs))
-        self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+        self._set_rho()
         self._predict()
         return self.observation()
+
+    def _per_target(self, state: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(B K, 6) and (B K, 6, 6) stacks -> (B, K, 6) and (B, K, 6, 6)."""
+        b, k = self.batch, self.cfg.n_targets
+        return state.reshape(b, k, 6), cov.reshape(b, k, 6, 6)
+
+    def _set_rho(self) -> None:
+        self.target_rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+        self.rho = objective(self.target_rho, self.cfg)
 
     def _predict(self) -> None:
         if self.imm is not None:
             self.imm_state = imm_predict(self.imm, self.imm_state)
-            self.state_pred, self.cov_pred = self.imm_state.combined()
+            self.state_pred, self.cov_pred = self._per_target(*self.imm_state.combined())
             return
-        self.state_pred = predict_state(self.estimate, self.f)
-        self.cov_pred = predict_covariance(self.covariance, self.f, self.q)
+        n = self.batch * self.cfg.n_targets
+        self.state_pred, self.cov_pred = self._per_target(
+            predict_state(self.estimate.reshape(n, 6), self.f),
+            predict_covariance(self.covariance.reshape(n, 6, 6), self.f, self.q),
+        )
 
     def _update(self, measurement: np.ndarray, psi: np.ndarray) -> None:
-        """The tracker's update with y (B, 4) and its Psi (B, 4, 4): the paper's EKF (or IEKF),
-        or the IMM (``tracker: imm``)."""
+        """The trackers' update with y (B K, 4) and their Psi (B K, 4, 4): the paper's EKF
+        (or IEKF), or the IMM (``tracker: imm``), one per target."""
         if self.imm is not None:
             self.imm_state, _ = imm_update(
                 self.imm_state, measurement, psi, self.bs, self.cfg.ekf_iterations
             )
-            self.estimate, self.covariance = self.imm_state.combined()
+            self.estimate, self.covariance = self._per_target(*self.imm_state.combined())
             return
-        self.estimate, self.covariance = ekf_update(
-            self.state_pred, self.cov_pred, measurement, psi, self.bs, self.cfg.ekf_iterations
+        n = self.batch * self.cfg.n_targets
+        estimate, covariance = ekf_update(
+            self.state_pred.reshape(n, 6),
+            self.cov_pred.reshape(n, 6, 6),
+            measurement,
+            psi,
+            self.bs,
+            self.cfg.ekf_iterations,
         )
+        self.estimate, self.covariance = self._per_target(estimate, covariance)
 
     @property
     def truth(self) -> np.ndarray:
-        """zeta_t of the slot about to be played, (B, 6)."""
+        """zeta_t of every target in the slot about to be played, (B, K, 6)."""
         return self.truth_path[:, min(self.slot + 1, self.cfg.slots)]
 
     def observation(self) -> Observation:
@@ -208,6 +257,7 @@ class IsacCore:
             self.rho.copy(),
             self.state_pred.copy(),
             self.slot + 1,
+            self.target_rho.copy(),
         )
 
     def step(
@@ -215,10 +265,10 @@ class IsacCore:
     ) -> SlotResult:
         """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+1).
 
-        truth: the target's state this slot, (B, 6) m and m/s, where something outside the
-        model knows it (a target that is itself a vehicle); None: the configuration's motion
-        model (``truth_path``). Either way it is recorded in ``truth_path``."""
-        cfg = self.cfg
+        truth: the targets' states this slot, (B, K, 6) m and m/s, where something outside the
+        model knows them (a target that is itself a vehicle); None: the configuration's
+        motion models (``truth_path``). Either way it is recorded in ``truth_path``."""
+        cfg, n = self.cfg, self.batch * self.cfg.n_targets
         if self.slot >= cfg.slots:
             raise RuntimeError("episode over: call reset()")
         self.slot += 1
@@ -227,29 +277,36 @@ class IsacCore:
         truth = self.truth_path[:, self.slot]
         self.uav_positions = np.asarray(waypoints, dtype=float).copy()
         w = normalise_power(np.asarray(beams, dtype=complex), cfg.power_w)
-        fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs)
+        fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs, cfg.n_targets)
 
-        shared = uav_links(cfg, self.uav_positions, fading)  # the same at both targets
-        at_truth = evaluate_links(cfg, self.uav_positions, truth[:, :3], w, fading, shared)
-        psi_true = _diag(at_truth.crb_fused)
-        noise = self.measurement_rng.standard_normal((self.batch, 4)) * np.sqrt(at_truth.crb_fused)
-        y = measure(truth, self.bs) + noise
+        shared = uav_links(cfg, self.uav_positions, fading)  # the same at both target sets
+        at_truth = evaluate_links(cfg, self.uav_positions, truth[..., :3], w, fading, shared)
+        crb_true = at_truth.crb_fused.reshape(n, 4)
+        psi_true = _diag(crb_true)
+        draws = self.measurement_rng.standard_normal((self.batch, cfg.n_targets, 4))
+        noise = draws.reshape(n, 4) * np.sqrt(crb_true)
+        truth_flat = truth.reshape(n, 6)
+        y = measure(truth_flat, self.bs) + noise
 
+        pred_flat = self.state_pred.reshape(n, 6)
         if cfg.pcrb_evaluate_at == "predicted":
             at_pred = evaluate_links(
-                cfg, self.uav_positions, self.state_pred[:, :3], w, fading, shared
+                cfg, self.uav_positions, self.state_pred[..., :3], w, fading, shared
             )
-            psi_hat = _diag(at_pred.crb_fused)
+            psi_hat = _diag(at_pred.crb_fused.reshape(n, 4))
         else:
             psi_hat = psi_true
         self._update(y, psi_hat)
         if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and self.imm is None:
             self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
         else:
-            at = truth if cfg.pcrb_evaluate_at == "true" else self.state_pred
+            at = truth_flat if cfg.pcrb_evaluate_at == "true" else pred_flat
             psi = psi_true if cfg.pcrb_evaluate_at == "true" else psi_hat
-            self.pcrb = pcrb_step(self.pcrb, self.f, self.q, measurement_jacobian(at, self.bs), psi)
-        self.rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+            pcrb = pcrb_step(
+                self.pcrb.reshape(n, 6, 6), self.f, self.q, measurement_jacobian(at, self.bs), psi
+            )
+            self.pcrb = pcrb.reshape(self.pcrb.shape)
+        self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
         result = SlotResult(
@@ -264,6 +321,7 @@ class IsacCore:
             at_truth.sinr_comm < cfg.gamma_min,
             self.slot,
             self.slot >= cfg.slots,
+            self.target_rho.copy(),
         )
         self._predict()
         return result

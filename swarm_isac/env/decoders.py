@@ -48,7 +48,7 @@ def kronecker_beams(factors: np.ndarray, mx: int, my: int, n_beams: int, rank: i
 
     factors: (B, 2 (Mx + My) n_beams r) real, read as [real parts, imaginary parts], each
     (n_beams, r, Mx + My) with u first. Returns W, shape (B, Mx My, n_beams) complex; column
-    order as the beam matrix's, [w_1..w_N, w_0].
+    order as the beam matrix's, [w_1..w_N, w_t1..w_tK].
     """
     b = factors.shape[0]
     half = factors.reshape(b, 2, n_beams, rank, mx + my)
@@ -79,7 +79,7 @@ def raw_beams(values: np.ndarray, m: int, n_beams: int) -> np.ndarray:
 class BeamDecoder:
     """The BS action decoder of one method: Kronecker (rank r) or raw W, then QR or not.
 
-    mx, my: array size; n_beams: N + 1; power_w: P.
+    mx, my: array size; n_beams: N + K (UAV beams, then one per target); power_w: P.
     """
 
     mx: int
@@ -93,13 +93,13 @@ class BeamDecoder:
     def __post_init__(self) -> None:
         if self.qr and self.mx * self.my < self.n_beams:
             raise ValueError(
-                f"QR decoding needs mx * my >= n_uavs + 1 (got {self.mx * self.my} antennas "
-                f"for {self.n_beams} beams); use a method without QR (happo, nqr)"
+                f"QR decoding needs mx * my >= n_uavs + n_targets (got {self.mx * self.my} "
+                f"antennas for {self.n_beams} beams); use a method without QR (happo, nqr)"
             )
 
     @property
     def action_dim(self) -> int:
-        """Length of the BS actor's output: 2 (Mx + My)(N+1) r or 2 M (N+1) reals."""
+        """Length of the BS actor's output: 2 (Mx + My)(N+K) r or 2 M (N+K) reals."""
         if self.kronecker:
             return 2 * (self.mx + self.my) * self.n_beams * self.rank
         return 2 * self.mx * self.my * self.n_beams
@@ -108,11 +108,11 @@ class BeamDecoder:
         self, obs: Observation, raw_uav: np.ndarray, raw_bs: np.ndarray, limits: SafetyLimits
     ) -> tuple[np.ndarray, np.ndarray]:
         """Raw UAV (B, N, 3) and BS (B, action_dim) actions -> (safe waypoints (B, N, 3) m,
-        power-normalised beams (B, M, N+1))."""
+        power-normalised beams (B, M, N+K))."""
         return decode_waypoints(obs.uav_positions, raw_uav, limits), self(raw_bs)
 
     def __call__(self, raw: np.ndarray) -> np.ndarray:
-        """Raw BS actions (B, action_dim) -> power-normalised beams (B, M, N+1) complex."""
+        """Raw BS actions (B, action_dim) -> power-normalised beams (B, M, N+K) complex."""
         if raw.shape[-1] != self.action_dim:
             raise ValueError(f"BS action: expected {self.action_dim} values, got {raw.shape[-1]}")
         raw = np.asarray(raw, dtype=float)
@@ -133,7 +133,7 @@ class Reference(Protocol):
         ...
 
     def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
-        """Beams (B, M, N+1) complex for UAVs at ``waypoints`` (B, N, 3) m."""
+        """Beams (B, M, N+K) complex for UAVs at ``waypoints`` (B, N, 3) m."""
         ...
 
     def keeps_margin(
@@ -173,9 +173,9 @@ def reweight_powers(beams: np.ndarray, log_weights: np.ndarray, power_w: float) 
 class ResidualDecoder:
     """Actions as corrections to a model-based ``reference`` (see module doc).
 
-    BS action per beam j in [w_1..w_N, w_0]: (d psi_j, d phi_j) in units of
+    BS action per beam j in [w_1..w_N, w_t1..w_tK]: (d psi_j, d phi_j) in units of
     ``offset_scale`` (direction cosines) and a log-power weight in units of
-    ``log_power_scale``; action_dim = 3 (N+1). UAV action: a raw (3,) speed-mapped into the
+    ``log_power_scale``; action_dim = 3 (N+K). UAV action: a raw (3,) speed-mapped into the
     Delta u_max ball and added to the reference's waypoint, then the safety filter.
     shield_db: where the corrected beams would leave some UAV's modelled line-of-sight SINR
     under gamma_min + shield_db, that environment flies the reference's beams instead (a
@@ -198,8 +198,8 @@ class ResidualDecoder:
     def decode(
         self, obs: Observation, raw_uav: np.ndarray, raw_bs: np.ndarray, limits: SafetyLimits
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Raw UAV (B, N, 3) and BS (B, 3 (N+1)) actions -> (safe waypoints (B, N, 3) m,
-        beams (B, M, N+1) with ||W||_F^2 = P): the reference's beams at the waypoints
+        """Raw UAV (B, N, 3) and BS (B, 3 (N+K)) actions -> (safe waypoints (B, N, 3) m,
+        beams (B, M, N+K) with ||W||_F^2 = P): the reference's beams at the waypoints
         flown, steered and re-split."""
         if raw_bs.shape[-1] != self.action_dim:
             raise ValueError(

@@ -9,6 +9,10 @@ state is observed by every agent, the sensing state comes from the EKF).
 beams and the trajectories need in the array's own terms: the direction cosines (psi, phi)
 of each UAV and of the target as the BS array sees them, and each UAV's offset to the target
 in units of 100 m.
+
+K targets: each target's position and velocity in turn, then (K > 1) each target's log10
+trace(PCRB); the geometry features have every target's direction cosines and every UAV's
+offset to every target. K = 1 is the single-target vector, entry for entry.
 """
 
 from __future__ import annotations
@@ -30,28 +34,31 @@ VELOCITY_SCALE_MPS = 5.0
 FEATURE_BOUND = 10.0
 
 
-def observation_dim(n_uavs: int, kind: ObservationKind = "paper") -> int:
-    """Length of the observation vector: N SINRs, 3N positions, rho, 6 target entries; with
-    ``geometry`` also 2 (N+1) direction cosines and 3N UAV-to-target offsets."""
-    return 4 * n_uavs + 7 + (5 * n_uavs + 2 if kind == "geometry" else 0)
+def observation_dim(n_uavs: int, kind: ObservationKind = "paper", n_targets: int = 1) -> int:
+    """Length of the observation vector: N SINRs, 3N positions, rho, 6 entries per target
+    (and K per-target rho when K > 1); with ``geometry`` also 2 (N+K) direction cosines and
+    3NK UAV-to-target offsets."""
+    n, k = n_uavs, n_targets
+    size = 4 * n + 1 + 6 * k + (k if k > 1 else 0)
+    return size + (2 * (n + k) + 3 * n * k if kind == "geometry" else 0)
 
 
-def state_dim(n_uavs: int, kind: ObservationKind = "paper") -> int:
+def state_dim(n_uavs: int, kind: ObservationKind = "paper", n_targets: int = 1) -> int:
     """Length of the global state vector: the observation's entries plus slot / T."""
-    return observation_dim(n_uavs, kind) + 1
+    return observation_dim(n_uavs, kind, n_targets) + 1
 
 
 def geometry_features(
-    uav_positions: np.ndarray, target: np.ndarray, bs_position: np.ndarray
+    uav_positions: np.ndarray, targets: np.ndarray, bs_position: np.ndarray
 ) -> np.ndarray:
-    """[psi, phi of u_1..u_N and the target (2 (N+1)), (xi - u_n) / 100 m (3N)].
+    """[psi, phi of u_1..u_N and t_1..t_K (2 (N+K)), (xi_k - u_n) / 100 m (3NK, n-major)].
 
-    uav_positions: (B, N, 3) m; target: (B, 6) or (B, 3). Returns (B, 5N + 2).
+    uav_positions: (B, N, 3) m; targets: (B, K, 6) or (B, K, 3). Returns (B, 2(N+K) + 3NK).
     """
     b = uav_positions.shape[0]
-    points = np.concatenate([uav_positions, target[:, None, :3]], axis=1)
+    points = np.concatenate([uav_positions, targets[..., :3]], axis=1)
     psi, phi = direction_cosines(points, bs_position)
-    offsets = (target[:, None, :3] - uav_positions) / POSITION_SCALE_M
+    offsets = (targets[:, None, :, :3] - uav_positions[:, :, None]) / POSITION_SCALE_M
     return np.concatenate([psi, phi, offsets.reshape(b, -1)], axis=1)
 
 
@@ -59,27 +66,36 @@ def _features(
     comm_sinr: np.ndarray,
     uav_positions: np.ndarray,
     rho: np.ndarray,
-    target: np.ndarray,
+    targets: np.ndarray,
+    target_rho: np.ndarray,
     bs_position: np.ndarray,
     kind: ObservationKind,
 ) -> np.ndarray:
-    """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, (xi - bs) / 100 m, v / 5 m/s],
-    then ``geometry_features`` for ``geometry``.
+    """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, per target (xi - bs) / 100 m and
+    v / 5 m/s (6K), log10 rho_k (K, when K > 1)], then ``geometry_features`` for ``geometry``.
 
-    comm_sinr: (B, N) linear; uav_positions: (B, N, 3) m; rho: (B,); target: (B, 6).
-    Returns (B, observation_dim(N, kind)) float32, clipped to +-10.
+    comm_sinr: (B, N) linear; uav_positions: (B, N, 3) m; rho: (B,); targets: (B, K, 6);
+    target_rho: (B, K). Returns (B, observation_dim(N, kind, K)) float32, clipped to +-10.
     """
-    b = comm_sinr.shape[0]
+    b, k = targets.shape[:2]
     sinr_db = np.maximum(linear_to_db(np.maximum(comm_sinr, 1e-30)), SINR_FLOOR_DB)
+    scaled = np.concatenate(
+        [
+            (targets[..., :3] - bs_position) / POSITION_SCALE_M,
+            targets[..., 3:] / VELOCITY_SCALE_MPS,
+        ],
+        axis=-1,
+    )
     parts = [
         sinr_db / SINR_SCALE_DB,
         ((uav_positions - bs_position) / POSITION_SCALE_M).reshape(b, -1),
         np.log10(np.maximum(rho, 1e-30))[:, None],
-        (target[:, :3] - bs_position) / POSITION_SCALE_M,
-        target[:, 3:] / VELOCITY_SCALE_MPS,
+        scaled.reshape(b, 6 * k),
     ]
+    if k > 1:
+        parts.append(np.log10(np.maximum(target_rho, 1e-30)))
     if kind == "geometry":
-        parts.append(geometry_features(uav_positions, target, bs_position))
+        parts.append(geometry_features(uav_positions, targets, bs_position))
     out = np.concatenate(parts, axis=1)
     return np.clip(out, -FEATURE_BOUND, FEATURE_BOUND).astype(np.float32)
 
@@ -87,12 +103,17 @@ def _features(
 def observation_vector(
     obs: Observation, bs_position: np.ndarray, kind: ObservationKind = "paper"
 ) -> np.ndarray:
-    """Eq. Observation o_t = {SINR^c, u_t, rho_t, zeta_hat_t} with the EKF's predicted state.
-
-    Returns (B, observation_dim(N, kind)) float32.
+    """Eq. Observation o_t = {SINR^c, u_t, rho_t, zeta_hat_t} with the trackers' predicted
+    states. Returns (B, observation_dim(N, kind, K)) float32.
     """
     return _features(
-        obs.comm_sinr, obs.uav_positions, obs.rho, obs.target_estimate, bs_position, kind
+        obs.comm_sinr,
+        obs.uav_positions,
+        obs.rho,
+        obs.target_estimate,
+        obs.target_rho,
+        bs_position,
+        kind,
     )
 
 
@@ -103,8 +124,11 @@ def state_vector(
     slots: int,
     kind: ObservationKind = "paper",
 ) -> np.ndarray:
-    """Eq. State s_t = {SINR^c, u_t, rho_t, zeta_t} with the true target state (B, 6), plus
-    the time left as (slot - 1) / T (the horizon is finite). Returns (B, state_dim) float32."""
-    feats = _features(obs.comm_sinr, obs.uav_positions, obs.rho, truth, bs_position, kind)
+    """Eq. State s_t = {SINR^c, u_t, rho_t, zeta_t} with the true target states (B, K, 6),
+    plus the time left as (slot - 1) / T (the horizon is finite). Returns (B, state_dim)
+    float32."""
+    feats = _features(
+        obs.comm_sinr, obs.uav_positions, obs.rho, truth, obs.target_rho, bs_position, kind
+    )
     progress = np.full((feats.shape[0], 1), (obs.slot - 1) / slots, dtype=np.float32)
     return np.concatenate([feats, progress], axis=1)

@@ -46,7 +46,7 @@ def decode_actions(
 
 def beam_decoder(cfg: SystemConfig, kronecker: bool, qr: bool, rank: int) -> BeamDecoder:
     """The BS decoder for this system and method flags."""
-    return BeamDecoder(cfg.mx, cfg.my, cfg.n_uavs + 1, kronecker, qr, rank, cfg.power_w)
+    return BeamDecoder(cfg.mx, cfg.my, cfg.n_beams, kronecker, qr, rank, cfg.power_w)
 
 
 class IsacVectorEnv:
@@ -72,10 +72,10 @@ class IsacVectorEnv:
         self.final_obs: list[np.ndarray] | None = None
         self.final_state: np.ndarray | None = None
         self.agents = agent_names(cfg.n_uavs)
-        n = cfg.n_uavs
-        self.obs_dims = [observation_dim(n, observation)] * (n + 1)
+        n, k = cfg.n_uavs, cfg.n_targets
+        self.obs_dims = [observation_dim(n, observation, k)] * (n + 1)
         self.act_dims = [3] * n + [decoder.action_dim]
-        self.state_dim = state_dim(n, observation)
+        self.state_dim = state_dim(n, observation, k)
         self.set_config(cfg)
 
     def set_config(self, cfg: SystemConfig) -> None:
@@ -83,11 +83,13 @@ class IsacVectorEnv:
 
         The array, N and T must stay those the decoder and the networks were built for.
         """
-        if cfg.n_uavs + 1 != self.decoder.n_beams or (cfg.mx, cfg.my) != (
+        if cfg.n_beams != self.decoder.n_beams or (cfg.mx, cfg.my) != (
             self.decoder.mx,
             self.decoder.my,
         ):
-            raise ValueError("set_config: n_uavs, mx and my cannot change during training")
+            raise ValueError(
+                "set_config: n_uavs, the number of targets, mx and my cannot change during training"
+            )
         self.cfg = cfg
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.limits = safety_limits(cfg)

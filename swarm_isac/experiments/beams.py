@@ -1,9 +1,11 @@
 """Per-slot beam diagnostics: where a beam points, how much of it reaches a point, how the
 BS splits its power -- what separates a learned BS actor from the model-based beams.
 
-All functions are numpy, batched over a leading axis B. Beams are columns of W (B, M, N+1)
-in SPEC.md's order [w_1..w_N, w_0] (target beam last), or single beams (B, M) laid out as
-the steering vector a = kron(a_x, a_y) (``isac.array.steering_vector``). Direction cosines
+All functions are numpy, batched over a leading axis B. Beams are columns of W (B, M, N+K)
+in SPEC.md's order [w_1..w_N, w_t1..w_tK] (the UAV beams, then one beam per target; K = 1:
+the paper's [w_1..w_N, w_0]), or single beams (B, M) laid out as the steering vector
+a = kron(a_x, a_y) (``isac.array.steering_vector``). The diagnostics are single-target:
+with K targets, ``slot_measures`` measures target 0 and its beam, column N of W. Direction cosines
 are psi (along x) and phi (along y) of the unit vector from the BS; the array's broadside
 (boresight) is +z, and directions are taken in the upper hemisphere z >= 0.
 """
@@ -164,22 +166,26 @@ def target_leakage(
 def slot_measures(
     result: SlotResult, predicted: np.ndarray, cfg: SystemConfig
 ) -> dict[str, np.ndarray]:
-    """Every diagnostic of one played slot, batched.
+    """Every diagnostic of one played slot, batched, of target 0 alone (single-target: with
+    K targets, target 0 and its beam w_t1, column N of W; K = 1 is the paper's system).
 
     result: ``IsacCore.step``'s output (its ``beams`` are the power-normalised W);
-    predicted: (B, 3) m, the predicted target position the policy acted on
-    (``Observation.target_estimate[:, :3]``). Pointing and gain are measured at the
+    predicted: (B, 3) m, the predicted position of target 0 the policy acted on
+    (``Observation.target_estimate[:, 0, :3]``). Pointing and gain are measured at the
     predicted target, the leakage and the SINRs at the true one (where the core evaluates
     them). Returns arrays (B,) or (B, N): pointing errors (``pointing_error``), the target
     beam's normalised gain, linear and dB, its wasted share 1 - gain, the power shares
-    (B, N+1), the target beam's matched power share_0 * gain in dB of P, SINRs in dB, the
-    leakage in dB, the fused range CRB in m^2, the UAV-target distances in m and
-    trace(PCRB).
+    (B, N+K), the target beam's matched power share_N * gain in dB of P, target 0's sensing
+    SINRs and every communication SINR in dB, the UAV beams' leakage toward target 0 in dB
+    (relative to its beam), its fused range CRB in m^2, the UAV-target 0 distances in m and
+    the objective trace(PCRB) (summed over the targets).
     """
     bs = np.asarray(cfg.bs_position_m, dtype=float)
-    w, truth = result.beams, result.truth[:, :3]
-    pointing = pointing_error(w[..., -1], predicted, bs, cfg.mx, cfg.my)
-    gain = normalised_gain(w[..., -1], predicted, bs, cfg.mx, cfg.my)
+    n = cfg.n_uavs
+    w, truth = result.beams, result.truth[:, 0, :3]
+    target_beam = w[..., n]
+    pointing = pointing_error(target_beam, predicted, bs, cfg.mx, cfg.my)
+    gain = normalised_gain(target_beam, predicted, bs, cfg.mx, cfg.my)
     share = power_split(w)
     return {
         "pointing_error_dc": pointing["error_dc"],
@@ -191,12 +197,12 @@ def slot_measures(
         "target_gain_db": linear_to_db(gain),
         "target_power_wasted": 1.0 - gain,
         "power_share": share,
-        "matched_target_power_db": linear_to_db(share[:, -1] * gain),
-        "sinr_bs_sensing_db": linear_to_db(result.links.sinr_bs_sensing),
-        "sinr_uav_sensing_db": linear_to_db(result.links.sinr_uav_sensing),
+        "matched_target_power_db": linear_to_db(share[:, n] * gain),
+        "sinr_bs_sensing_db": linear_to_db(result.links.sinr_bs_sensing[:, 0]),
+        "sinr_uav_sensing_db": linear_to_db(result.links.sinr_uav_sensing[:, 0]),
         "sinr_comm_db": linear_to_db(result.links.sinr_comm),
-        "leakage_db": linear_to_db(target_leakage(w, truth, bs, cfg.mx, cfg.my)),
-        "crb_range_m2": result.links.crb_fused[:, 0],
+        "leakage_db": linear_to_db(target_leakage(w[..., : n + 1], truth, bs, cfg.mx, cfg.my)),
+        "crb_range_m2": result.links.crb_fused[:, 0, 0],
         "uav_target_distance_m": np.linalg.norm(result.uav_positions - truth[:, None], axis=-1),
         "pcrb_trace": result.pcrb_trace,
     }

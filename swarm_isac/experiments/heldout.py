@@ -37,8 +37,9 @@ def evaluate_heldout(
     ``cfg`` for one episode per seed; ``seed`` in the summary is the list of seeds,
     ``per_episode_pcrb_trace`` and ``per_episode_return`` each episode's mean trace(PCRB) and
     return, in the seeds' order. label: the summary's ``policy`` (default ``name``);
-    first_episode: add ``first_episode``, the first episode's ``truth`` and ``estimate``
-    ((T+1, 6): m, m/s), ``uav_positions`` ((T+1, N, 3) m) and ``pcrb_trace`` ((T,))."""
+    first_episode: add ``first_episode``, the first episode's ``truth`` and ``estimate`` of
+    its first target ((T+1, 6): m, m/s), ``uav_positions`` ((T+1, N, 3) m) and
+    ``pcrb_trace`` ((T,))."""
     policy = load(name, cfg, seeds[0])
     records = rollout(policy, cfg, len(seeds), list(seeds))
     summary = summarise(records, cfg, label or name, seeds[0])
@@ -46,9 +47,15 @@ def evaluate_heldout(
     summary["per_episode_pcrb_trace"] = records.pcrb_trace.mean(axis=1).tolist()
     summary["per_episode_return"] = records.reward.sum(axis=1).tolist()
     if first_episode:
+        first = {
+            "truth": records.truth[0, :, 0],
+            "estimate": records.estimate[0, :, 0],
+            "uav_positions": records.uav_positions[0],
+            "pcrb_trace": records.pcrb_trace[0],
+        }
         summary["first_episode"] = {  # 6 significant digits: a figure's data, not a result's
-            key: np.vectorize(lambda v: float(f"{v:.6g}"))(getattr(records, key)[0]).tolist()
-            for key in ("truth", "estimate", "uav_positions", "pcrb_trace")
+            key: np.vectorize(lambda v: float(f"{v:.6g}"))(value).tolist()
+            for key, value in first.items()
         }
     return summary
 

@@ -15,7 +15,7 @@ from swarm_isac.experiments.rollout import EpisodeRecords  # noqa: E402
 
 
 def plot_trajectories(rec: EpisodeRecords, cfg: SystemConfig, path: Path, episode: int = 0) -> None:
-    """BS, UAV paths, target truth and EKF estimate of one episode in 3-D (m)."""
+    """BS, UAV paths, every target's truth and tracker estimate of one episode in 3-D (m)."""
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     bs = np.asarray(cfg.bs_position_m)
@@ -24,9 +24,12 @@ def plot_trajectories(rec: EpisodeRecords, cfg: SystemConfig, path: Path, episod
         p = rec.uav_positions[episode, :, n]
         ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.5, label=f"UAV {n + 1}")
         ax.scatter(*p[0], s=20)
-    tr, est = rec.truth[episode], rec.estimate[episode]
-    ax.plot(tr[:, 0], tr[:, 1], tr[:, 2], "k-", lw=2, label="target (truth)")
-    ax.plot(est[:, 0], est[:, 1], est[:, 2], "r--", lw=1.2, label="target (EKF)")
+    k = rec.truth.shape[2]
+    for j in range(k):
+        tr, est = rec.truth[episode, :, j], rec.estimate[episode, :, j]
+        name = "target" if k == 1 else f"target {j + 1}"
+        ax.plot(tr[:, 0], tr[:, 1], tr[:, 2], "k-", lw=2, label=f"{name} (truth)")
+        ax.plot(est[:, 0], est[:, 1], est[:, 2], "r--", lw=1.2, label=f"{name} ({cfg.tracker})")
     ax.set_xlabel("x east [m]")
     ax.set_ylabel("y north [m]")
     ax.set_zlabel("z up [m]")
@@ -38,12 +41,17 @@ def plot_trajectories(rec: EpisodeRecords, cfg: SystemConfig, path: Path, episod
 
 
 def plot_pcrb(rec: EpisodeRecords, path: Path, label: str) -> None:
-    """trace(PCRB) per slot: mean over episodes, 5-95 % band, log scale."""
+    """trace(PCRB) per slot: mean over episodes, 5-95 % band, log scale; with K > 1 targets
+    also each target's mean."""
     slots = np.arange(1, rec.pcrb_trace.shape[1] + 1)
     fig, ax = plt.subplots(figsize=(7, 4))
     lo, hi = np.percentile(rec.pcrb_trace, [5, 95], axis=0)
     ax.fill_between(slots, lo, hi, alpha=0.25, label="5-95 % of episodes")
     ax.plot(slots, rec.pcrb_trace.mean(axis=0), lw=2, label=f"{label} (mean)")
+    k = rec.target_pcrb_trace.shape[2]
+    for j in range(k if k > 1 else 0):
+        mean_j = rec.target_pcrb_trace[:, :, j].mean(axis=0)
+        ax.plot(slots, mean_j, lw=1, ls=":", label=f"target {j + 1} (mean)")
     ax.set_yscale("log")
     ax.set_xlabel("slot t")
     ax.set_ylabel(r"$\rho_t$ = trace(PCRB)")

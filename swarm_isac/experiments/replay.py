@@ -1,4 +1,10 @@
-"""Score an external sequence of UAV positions and beams (SPEC.md "Replay format")."""
+"""Score an external sequence of UAV positions and beams (SPEC.md "Replay format").
+
+Beyond SPEC.md, K targets: a ``config`` with ``targets`` (K of them) takes beams of M x (N+K)
+(the UAV beams, then one per target), and each slot's output then lists each target's
+sensing SINRs, fused CRB and trace(PCRB) under ``targets`` instead of the single target's
+keys; ``pcrb_trace`` is the objective (the sum over targets, or the max).
+"""
 
 from __future__ import annotations
 
@@ -57,14 +63,15 @@ def _matrix(rows: list[list[float]], shape: tuple[int, int], where: str) -> np.n
 
 
 def parse_replay(data: Any) -> tuple[ReplayInput, np.ndarray, np.ndarray]:
-    """Validate input -> (model, positions (T, N, 3) m, beams (T, M, N+1) complex)."""
+    """Validate input -> (model, positions (T, N, 3) m, beams (T, M, N+K) complex)."""
     try:
         spec = ReplayInput.model_validate(data)
     except ValidationError as err:
         raise ReplayError(format_validation_error(err)) from None
     n = len(spec.slots[0].uav_positions)
     cfg = _config(spec, n)
-    m = cfg.n_antennas
+    m, n_beams = cfg.n_antennas, cfg.n_beams
+    shape = "(N+1)" if cfg.n_targets == 1 else "(N+K)"
     positions, beams = [], []
     for t, slot in enumerate(spec.slots):
         if len(slot.uav_positions) != n:
@@ -73,8 +80,8 @@ def parse_replay(data: Any) -> tuple[ReplayInput, np.ndarray, np.ndarray]:
                 f"this slot {len(slot.uav_positions)}"
             )
         positions.append(_matrix(slot.uav_positions, (n, 3), f"slots[{t}].uav_positions"))
-        re = _matrix(slot.beams.re, (m, n + 1), f"slots[{t}].beams.re (M x (N+1))")
-        im = _matrix(slot.beams.im, (m, n + 1), f"slots[{t}].beams.im (M x (N+1))")
+        re = _matrix(slot.beams.re, (m, n_beams), f"slots[{t}].beams.re (M x {shape})")
+        im = _matrix(slot.beams.im, (m, n_beams), f"slots[{t}].beams.im (M x {shape})")
         if not np.any(re) and not np.any(im):
             raise ReplayError(f"slots[{t}].beams: all zero, no power to normalise")
         beams.append(re + 1j * im)
@@ -109,13 +116,24 @@ def replay(data: Any) -> dict[str, Any]:
     slots, violations = [], []
     for t in range(len(spec.slots)):
         res = core.step(positions[t][None], beams[t][None])
+        links = res.links
+        targets = [
+            {
+                "sinr_bs_sensing": float(links.sinr_bs_sensing[0, k]),
+                "sinr_uav_sensing": links.sinr_uav_sensing[0, k].tolist(),
+                "crb_fused": links.crb_fused[0, k].tolist(),
+                "pcrb_trace": float(res.target_pcrb_trace[0, k]),
+            }
+            for k in range(cfg.n_targets)
+        ]
+        single = {key: targets[0][key] for key in ("sinr_bs_sensing", "sinr_uav_sensing")}
         slots.append(
             {
-                "sinr_bs_sensing": float(res.links.sinr_bs_sensing[0]),
-                "sinr_uav_sensing": res.links.sinr_uav_sensing[0].tolist(),
-                "sinr_comm": res.links.sinr_comm[0].tolist(),
-                "crb_fused": res.links.crb_fused[0].tolist(),
+                **(single if cfg.n_targets == 1 else {}),
+                "sinr_comm": links.sinr_comm[0].tolist(),
+                **({"crb_fused": targets[0]["crb_fused"]} if cfg.n_targets == 1 else {}),
                 "pcrb_trace": float(res.pcrb_trace[0]),
+                **({} if cfg.n_targets == 1 else {"targets": targets}),
             }
         )
         violations.append(res.violations[0])

@@ -12,18 +12,20 @@ from scipy import stats
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env import IsacCore, safe_waypoints, safety_limits
+from swarm_isac.env.core import target_columns
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.policies import Policy
 
 
 @dataclass(frozen=True)
 class EpisodeRecords:
-    """Per-slot records of K episodes of T slots, N UAVs.
+    """Per-slot records of E episodes of T slots, N UAVs, K targets.
 
-    pcrb_trace, reward: (K, T); sinr_bs_sensing: (K, T); sinr_uav_sensing, sinr_comm: (K, T, N)
-    linear; crb_fused: (K, T, 4); uav_positions: (K, T+1, N, 3) m (index 0 = start);
-    truth, estimate: (K, T+1, 6) (index 0 = zeta_0 and the initial estimate); covariance:
-    (K, T+1, 6, 6) the tracker's own covariance of ``estimate``.
+    pcrb_trace, reward: (E, T), rho the objective; target_pcrb_trace: (E, T, K);
+    sinr_bs_sensing: (E, T, K); sinr_uav_sensing: (E, T, K, N); sinr_comm: (E, T, N) linear;
+    crb_fused: (E, T, K, 4); uav_positions: (E, T+1, N, 3) m (index 0 = start); truth,
+    estimate: (E, T+1, K, 6) (index 0 = zeta_0 and the initial estimate); covariance:
+    (E, T+1, K, 6, 6) each tracker's own covariance of ``estimate``.
     """
 
     pcrb_trace: np.ndarray
@@ -37,27 +39,29 @@ class EpisodeRecords:
     estimate: np.ndarray
     covariance: np.ndarray
     safety_interventions: int
+    target_pcrb_trace: np.ndarray
 
     def violation_rate(self, gamma_min: float) -> float:
         """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
         return float(np.mean(self.sinr_comm < gamma_min))
 
     def position_error_m(self) -> np.ndarray:
-        """||position estimate - truth|| per episode and slot 1..T, (K, T) m."""
-        return np.linalg.norm((self.estimate - self.truth)[:, 1:, :3], axis=-1)
+        """||position estimate - truth|| per episode, slot 1..T and target, (E, T, K) m."""
+        return np.linalg.norm((self.estimate - self.truth)[:, 1:, :, :3], axis=-1)
 
     def nees(self, components: slice = slice(0, 6)) -> np.ndarray:
         """Normalised estimation error squared e^T M^-1 e over the state ``components``
-        (default all six; slice(0, 3): position), per episode and slot 1..T, (K, T); M is the
-        tracker's own covariance. A consistent tracker averages the number of components."""
-        err = (self.estimate - self.truth)[:, 1:, components]
-        cov = self.covariance[:, 1:, components, components]
-        return np.einsum("kti,kti->kt", err, np.linalg.solve(cov, err[..., None])[..., 0])
+        (default all six; slice(0, 3): position), per episode, slot 1..T and target,
+        (E, T, K); M is the tracker's own covariance. A consistent tracker averages the
+        number of components."""
+        err = (self.estimate - self.truth)[:, 1:, :, components]
+        cov = self.covariance[:, 1:, :, components, components]
+        return np.einsum("etki,etki->etk", err, np.linalg.solve(cov, err[..., None])[..., 0])
 
     def tracking_errors(self) -> dict[str, float]:
-        """What the tracker achieved over slots 1..T, against the bound it is scored by: the
-        full-state mean squared error, the position RMSE (m), and the mean NEES of position
-        (3 degrees of freedom) and of the full state (6)."""
+        """What the trackers achieved over slots 1..T (and every target), against the bound
+        they are scored by: the full-state mean squared error, the position RMSE (m), and the
+        mean NEES of position (3 degrees of freedom) and of the full state (6)."""
         err = (self.estimate - self.truth)[:, 1:]
         return {
             "mean_sq_error": float(np.mean(np.sum(err**2, -1))),
@@ -88,7 +92,8 @@ def rollout(
     positions = [obs.uav_positions]
     truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
     covariance = [core.covariance.copy()]
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("rho", "r", "bs", "uav", "comm", "crb")}
+    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k")
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     interventions = 0
     done = False
     while not done:
@@ -106,6 +111,7 @@ def rollout(
                 res.links.sinr_uav_sensing,
                 res.links.sinr_comm,
                 res.links.crb_fused,
+                res.target_pcrb_trace,
             ),
             strict=True,
         ):
@@ -130,6 +136,7 @@ def rollout(
         np.stack(estimate, axis=1),
         np.stack(covariance, axis=1),
         interventions,
+        stack["rho_k"],
     )
 
 
@@ -157,23 +164,34 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
     95 % CI, what the tracker achieved (``EpisodeRecords.tracking_errors``: mean squared state
     error ||zeta_hat - zeta||^2 to compare with the bound, position RMSE, NEES), violation
     rate = share of UAV-slots with communication SINR under gamma_min, mean return (sum of
-    eq. Reward over the episode). A scenario family adds ``family``: ``family_spread``."""
+    eq. Reward over the episode). A scenario family adds ``family``: ``family_spread``; K > 1
+    targets add ``per_target_mean_pcrb_trace`` (K,) and its CIs."""
     per_episode = records.pcrb_trace.mean(axis=1)
     mean, lo, hi = mean_ci95(per_episode)
     family = {"family": family_spread(records, cfg)} if cfg.target_family is not None else {}
+    per_target = {}
+    if cfg.n_targets > 1:
+        stats_k = [mean_ci95(v) for v in records.target_pcrb_trace.mean(axis=1).T]
+        per_target = {
+            "per_target_mean_pcrb_trace": [s[0] for s in stats_k],
+            "per_target_mean_pcrb_trace_ci95": [[s[1], s[2]] for s in stats_k],
+        }
     return {
         "policy": policy,
         "scenario": cfg.scenario,
         "episodes": int(per_episode.size),
         "seed": seed,
         "n_uavs": cfg.n_uavs,
+        "n_targets": cfg.n_targets,
+        "objective": cfg.objective,
         "slots": cfg.slots,
         "m0_scale": cfg.m0_scale,
         "mean_pcrb_trace": mean,
         "mean_pcrb_trace_ci95": [lo, hi],
         "median_pcrb_trace": float(np.median(per_episode)),
+        **per_target,
         "tracker": cfg.tracker,
-        "target_motion": cfg.target_motion.model,
+        "target_motion": "+".join(spec.motion.model for spec in cfg.target_specs),
         **records.tracking_errors(),
         "violation_rate": records.violation_rate(cfg.gamma_min),
         "mean_return": records.mean_return,
@@ -192,7 +210,7 @@ def family_spread(records: EpisodeRecords, cfg: SystemConfig) -> dict:
     per_episode = records.pcrb_trace.mean(axis=1)
     worst = np.sort(per_episode)[-max(1, per_episode.size // 10) :]
     violations = (records.sinr_comm < cfg.gamma_min).mean(axis=(1, 2))
-    start = records.truth[:, 0]
+    start = records.truth[:, 0, 0]  # a family draws one target
     return {
         "pcrb_trace_p10_p50_p90": np.percentile(per_episode, [10, 50, 90]).tolist(),
         "pcrb_trace_geometric_mean": float(np.exp(np.mean(np.log(per_episode)))),
@@ -209,30 +227,38 @@ def family_spread(records: EpisodeRecords, cfg: SystemConfig) -> dict:
 
 
 def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
-    """One row per episode and slot; SINRs in dB (edge), positions in m, CRBs in SI."""
-    k, t, n = records.sinr_comm.shape
-    header = ["episode", "slot", "pcrb_trace", "reward", "sinr_bs_sensing_db"]
+    """One row per episode and slot; SINRs in dB (edge), positions in m, CRBs in SI. With
+    K > 1 targets every per-target column is there once per target, suffixed _t0.._t{K-1},
+    and each target's trace(PCRB) is added as pcrb_trace_t{k}."""
+    e, t, n = records.sinr_comm.shape
+    k = records.truth.shape[2]
+
+    state = ["x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps"]
+    header = ["episode", "slot", "pcrb_trace", "reward"]
+    header += [] if k == 1 else [f"pcrb_trace_t{j}" for j in range(k)]
+    header += target_columns(["sinr_bs_sensing_db"], k)
     header += [f"sinr_comm_db_u{i}" for i in range(n)]
-    header += [f"sinr_uav_sensing_db_u{i}" for i in range(n)]
-    header += ["crb_d_m2", "crb_theta_rad2", "crb_varphi_rad2", "crb_v_m2ps2"]
+    header += target_columns([f"sinr_uav_sensing_db_u{i}" for i in range(n)], k)
+    header += target_columns(["crb_d_m2", "crb_theta_rad2", "crb_varphi_rad2", "crb_v_m2ps2"], k)
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
-    header += [f"target_{a}" for a in ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")]
-    header += [f"estimate_{a}" for a in ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")]
+    header += target_columns([f"target_{a}" for a in state], k)
+    header += target_columns([f"estimate_{a}" for a in state], k)
     body = np.concatenate(
         [
-            np.stack(np.meshgrid(np.arange(k), np.arange(1, t + 1), indexing="ij"), -1),
+            np.stack(np.meshgrid(np.arange(e), np.arange(1, t + 1), indexing="ij"), -1),
             records.pcrb_trace[..., None],
             records.reward[..., None],
-            linear_to_db(records.sinr_bs_sensing)[..., None],
+            *([] if k == 1 else [records.target_pcrb_trace]),
+            linear_to_db(records.sinr_bs_sensing),
             linear_to_db(records.sinr_comm),
-            linear_to_db(records.sinr_uav_sensing),
-            records.crb_fused,
-            records.uav_positions[:, 1:].reshape(k, t, 3 * n),
-            records.truth[:, 1:],
-            records.estimate[:, 1:],
+            linear_to_db(records.sinr_uav_sensing).reshape(e, t, k * n),
+            records.crb_fused.reshape(e, t, 4 * k),
+            records.uav_positions[:, 1:].reshape(e, t, 3 * n),
+            records.truth[:, 1:].reshape(e, t, 6 * k),
+            records.estimate[:, 1:].reshape(e, t, 6 * k),
         ],
         axis=-1,
-    ).reshape(k * t, -1)
+    ).reshape(e * t, -1)
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)

@@ -31,8 +31,8 @@ def steering_vector(points: np.ndarray, bs_position: np.ndarray, mx: int, my: in
 def array_gains(steering: np.ndarray, beams: np.ndarray) -> np.ndarray:
     """a^H w for every point and every beam.
 
-    steering: (B, K, M) complex; beams: (B, M, N+1) complex.
-    Returns (B, K, N+1): entry [b, k, j] = a_k^H w_j.
+    steering: (B, P, M) complex for P points; beams: (B, M, N+K) complex.
+    Returns (B, P, N+K): entry [b, p, j] = a_p^H w_j.
     """
     return np.matmul(steering.conj(), beams)
 
@@ -40,7 +40,7 @@ def array_gains(steering: np.ndarray, beams: np.ndarray) -> np.ndarray:
 def normalise_power(beams: np.ndarray, power_w: float) -> np.ndarray:
     """Eq. OptimizationProblemd: sqrt(P) W / ||W||_F, so ||W||_F^2 = P.
 
-    beams: (B, M, N+1) complex. An all-zero W is returned as zeros.
+    beams: (B, M, N+K) complex. An all-zero W is returned as zeros.
     """
     norm = np.sqrt((beams.real**2 + beams.imag**2).sum(axis=(-2, -1), keepdims=True))
     scale = np.sqrt(power_w) / np.where(norm > 0, norm, np.inf)

@@ -22,18 +22,19 @@ def draw_fading(rng: np.random.Generator | None, shape: tuple[int, ...]) -> np.n
 
 
 def bs_sensing_gain(d_bt: np.ndarray, beta0: float, k_factor: float, g: np.ndarray) -> np.ndarray:
-    """Eq. BSSensingChannelGain, BS -> target -> BS: path loss d_bt^4. Shapes (B,) -> (B,)."""
+    """Eq. BSSensingChannelGain, BS -> target -> BS: path loss d_bt^4. Shapes (B, K) ->
+    (B, K), one per target."""
     return rician_term(k_factor, g) * np.sqrt(beta0 / d_bt**4)
 
 
 def uav_sensing_gain(
     d_bt: np.ndarray, d_ut: np.ndarray, beta0: float, k_factor: float, g: np.ndarray
 ) -> np.ndarray:
-    """Eq. UAVSensingChannelGain, BS -> target -> UAV n: d_bt^2 d_ut^2.
+    """Eq. UAVSensingChannelGain, BS -> target k -> UAV n: d_bt^2 d_ut^2.
 
-    d_bt: (B,), d_ut: (B, N), g: (B, N). Returns (B, N).
+    d_bt: (B, K), d_ut: (B, K, N), g: (B, K, N). Returns (B, K, N).
     """
-    return rician_term(k_factor, g) * np.sqrt(beta0 / (d_bt[:, None] ** 2 * d_ut**2))
+    return rician_term(k_factor, g) * np.sqrt(beta0 / (d_bt[..., None] ** 2 * d_ut**2))
 
 
 def comm_gain(d_bu: np.ndarray, beta0: float, k_factor: float, g: np.ndarray) -> np.ndarray:

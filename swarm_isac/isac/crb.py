@@ -21,6 +21,8 @@ def sensing_crb(
 def fused_crb(crbs: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Eq. FusedCRB (covariance intersection): (sum_n w_n / sigma_n^2)^-1 per parameter.
 
-    crbs: (B, R, 4) for R receivers in the order [BS, u_1..u_N]; weights: (R,). Returns (B, 4).
+    crbs: (..., R, 4) for R receivers in the order [BS, u_1..u_N] (leading axes: batch, and
+    targets); weights: (R,). Returns (..., 4).
     """
-    return 1.0 / np.einsum("r,brp->bp", weights, 1.0 / crbs)
+    flat = crbs.reshape(-1, *crbs.shape[-2:])
+    return (1.0 / np.einsum("r,brp->bp", weights, 1.0 / flat)).reshape(*crbs.shape[:-2], 4)

@@ -1,4 +1,8 @@
-"""One slot of the whole radio model: geometry + beams + fading -> SINRs -> fused CRB."""
+"""One slot of the whole radio model: geometry + beams + fading -> SINRs -> fused CRB.
+
+Batched over B environments and K targets (``targets``; K = 1 is the paper's system): every
+UAV senses every target, and each target's CRBs are fused on their own (eq. FusedCRB).
+"""
 
 from __future__ import annotations
 
@@ -23,7 +27,7 @@ from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, uav_sensing_sinr
 class Fading:
     """Small-scale fading draws g ~ CN(0,1) of one slot, one per link.
 
-    bs: (B,) BS-target-BS; uav: (B, N) BS-target-UAV; comm: (B, N) BS-UAV;
+    bs: (B, K) BS-target-BS; uav: (B, K, N) BS-target-UAV; comm: (B, N) BS-UAV;
     echo: (B, N, N) BS-UAV_i-UAV_n.
     """
 
@@ -33,12 +37,15 @@ class Fading:
     echo: np.ndarray
 
     @classmethod
-    def draw(cls, rng: np.random.Generator | None, batch: int, n_uavs: int) -> Fading:
-        """Independent CN(0,1) draws; all zeros (line of sight) when ``rng`` is None."""
-        b, n = batch, n_uavs
+    def draw(
+        cls, rng: np.random.Generator | None, batch: int, n_uavs: int, n_targets: int
+    ) -> Fading:
+        """Independent CN(0,1) draws; all zeros (line of sight) when ``rng`` is None. K = 1
+        draws the numbers it drew before targets were a list, in the same order."""
+        b, n, k = batch, n_uavs, n_targets
         return cls(
-            draw_fading(rng, (b,)),
-            draw_fading(rng, (b, n)),
+            draw_fading(rng, (b, k)),
+            draw_fading(rng, (b, k, n)),
             draw_fading(rng, (b, n)),
             draw_fading(rng, (b, n, n)),
         )
@@ -46,10 +53,11 @@ class Fading:
 
 @dataclass(frozen=True)
 class LinkReport:
-    """SINRs (linear) and CRBs of one slot.
+    """SINRs (linear) and CRBs of one slot, per target k.
 
-    sinr_bs_sensing: (B,); sinr_uav_sensing: (B, N); sinr_comm: (B, N);
-    crb_fused: (B, 4) = [sigma_d^2 m^2, sigma_theta^2 rad^2, sigma_varphi^2 rad^2, sigma_v^2].
+    sinr_bs_sensing: (B, K); sinr_uav_sensing: (B, K, N); sinr_comm: (B, N);
+    crb_fused: (B, K, 4) = [sigma_d^2 m^2, sigma_theta^2 rad^2, sigma_varphi^2 rad^2,
+    sigma_v^2].
     """
 
     sinr_bs_sensing: np.ndarray
@@ -62,9 +70,9 @@ class LinkReport:
 class LinkGains:
     """Complex channel amplitudes of one slot (eqs. *ChannelGain), batched.
 
-    bs: (B,) BS-target-BS; uav: (B, N) BS-target-UAV n; comm: (B, N) BS-UAV n;
-    echo: (B, N, N) [b, n, i] BS-UAV i-UAV n (zero diagonal); steering: (B, N+1, M) the
-    steering vectors of [u_1..u_N, target].
+    bs: (B, K) BS-target-BS; uav: (B, K, N) BS-target k-UAV n; comm: (B, N) BS-UAV n;
+    echo: (B, N, N) [b, n, i] BS-UAV i-UAV n (zero diagonal); steering: (B, N+K, M) the
+    steering vectors of [u_1..u_N, t_1..t_K].
     """
 
     bs: np.ndarray
@@ -89,16 +97,17 @@ class UavLinks:
 
 
 def _target_gains(
-    cfg: SystemConfig, uav_positions: np.ndarray, target_position: np.ndarray, fading: Fading
+    cfg: SystemConfig, uav_positions: np.ndarray, target_positions: np.ndarray, fading: Fading
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bs (B,), uav (B, N), steering (B, 1, M)) of the target at (B, 3) m, UAVs (B, N, 3) m."""
+    """(bs (B, K), uav (B, K, N), steering (B, K, M)) of the targets at (B, K, 3) m, UAVs
+    (B, N, 3) m."""
     bs = np.asarray(cfg.bs_position_m, dtype=float)
-    d_bt = np.linalg.norm(target_position - bs, axis=-1)
-    d_ut = np.linalg.norm(uav_positions - target_position[:, None, :], axis=-1)
+    d_bt = np.linalg.norm(target_positions - bs, axis=-1)
+    d_ut = np.linalg.norm(uav_positions[:, None] - target_positions[:, :, None], axis=-1)
     return (
         bs_sensing_gain(d_bt, cfg.beta0_sense, cfg.rician_k, fading.bs),
         uav_sensing_gain(d_bt, d_ut, cfg.beta0_sense, cfg.rician_k, fading.uav),
-        steering_vector(target_position[:, None, :], bs, cfg.mx, cfg.my),
+        steering_vector(target_positions, bs, cfg.mx, cfg.my),
     )
 
 
@@ -115,32 +124,34 @@ def uav_links(cfg: SystemConfig, uav_positions: np.ndarray, fading: Fading) -> U
 
 
 def link_gains(
-    cfg: SystemConfig, uav_positions: np.ndarray, target_position: np.ndarray, fading: Fading
+    cfg: SystemConfig, uav_positions: np.ndarray, target_positions: np.ndarray, fading: Fading
 ) -> LinkGains:
-    """Channel amplitudes and steering vectors for UAVs (B, N, 3) m and target (B, 3) m."""
+    """Channel amplitudes and steering vectors for UAVs (B, N, 3) m and targets (B, K, 3) m."""
     uav = uav_links(cfg, uav_positions, fading)
-    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_position, fading)
+    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_positions, fading)
     return LinkGains(g_bs, g_uav, uav.comm, uav.echo, np.concatenate([uav.steering, a_t], 1))
 
 
 def evaluate_links(
     cfg: SystemConfig,
     uav_positions: np.ndarray,
-    target_position: np.ndarray,
+    target_positions: np.ndarray,
     beams: np.ndarray,
     fading: Fading,
     shared: UavLinks | None = None,
 ) -> LinkReport:
-    """All SINRs and the fused CRB for B environments.
+    """All SINRs and every target's fused CRB for B environments.
 
-    uav_positions: (B, N, 3) m; target_position: (B, 3) m; beams: (B, M, N+1) complex,
-    already power-normalised, columns [w_1..w_N, w_0]. shared: ``uav_links`` of these
-    positions and fading, when the caller evaluates several targets in one slot.
+    uav_positions: (B, N, 3) m; target_positions: (B, K, 3) m; beams: (B, M, N+K) complex,
+    already power-normalised, columns [w_1..w_N, w_t1..w_tK]. shared: ``uav_links`` of these
+    positions and fading, when the caller evaluates the same slot at other target positions
+    (true and predicted).
     """
     uav = shared if shared is not None else uav_links(cfg, uav_positions, fading)
-    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_position, fading)
+    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_positions, fading)
     gains = array_gains(np.concatenate([uav.steering, a_t], axis=1), beams)
-    gu, gt = gains[:, :-1, :], gains[:, -1, :]
+    n = uav_positions.shape[1]
+    gu, gt = gains[:, :n, :], gains[:, n:, :]
     s_bs = bs_sensing_sinr(g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w)
     s_uav = uav_sensing_sinr(g_uav, gt, cfg.rcs_target, cfg.uav_interference_w, cfg.noise_w)
     s_comm = comm_sinr(
@@ -154,6 +165,6 @@ def evaluate_links(
         cfg.noise_w,
         cfg.comm_count_target_leakage,
     )
-    sinr_all = np.concatenate([s_bs[:, None], s_uav], axis=1)  # (B, N+1) [BS, u_1..u_N]
+    sinr_all = np.concatenate([s_bs[:, :, None], s_uav], axis=2)  # (B, K, N+1) [BS, u_1..u_N]
     crbs = sensing_crb(sinr_all, cfg.kappas, cfg.bandwidth_hz, cfg.crb_sinr_power)
     return LinkReport(s_bs, s_uav, s_comm, fused_crb(crbs, cfg.weights))

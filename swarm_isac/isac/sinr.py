@@ -1,7 +1,15 @@
 """Sensing and communication SINRs (eqs. BSSensingSINR, UAVSensingSINR, UAVCommSINR).
 
-Beam order is SPEC.md's: columns [w_1, ..., w_N, w_0], the target beam LAST. All powers in W,
-SINRs linear. ``gt`` = a_target^H W, shape (B, N+1); ``gu`` = a_{u_n}^H W, shape (B, N, N+1).
+Beam order is SPEC.md's, for K targets: columns [w_1, ..., w_N, w_t1, ..., w_tK], the UAV
+beams first, then one beam per target (K = 1: the paper's [w_1..w_N, w_0]). All powers in W,
+SINRs linear. ``gt`` = a_{t_k}^H W per target, shape (B, K, N+K); ``gu`` = a_{u_n}^H W, shape
+(B, N, N+K).
+
+With K targets (beyond the paper; the association of echoes to targets is known, as in the
+ISAC literature): target k's sensing signal is its own beam's echo off it, and its
+interference every other beam's echo off it (the UAV beams, as the paper has it, and the
+other targets' beams). A UAV's communication interference counts every target's echo of
+every beam, and with ``count_target_leakage`` the direct leakage of every target beam.
 """
 
 from __future__ import annotations
@@ -9,23 +17,43 @@ from __future__ import annotations
 import numpy as np
 
 
+def _own_beam_share(echo: np.ndarray, n_uavs: int) -> tuple[np.ndarray, np.ndarray]:
+    """(signal, interference) of echo powers (B, K, R, N+K) at R receivers: target k's own
+    beam N + k, and the sum over every other beam. Returns two (B, K, R) arrays.
+
+    The UAV beams' share is summed first, as in the single-target form, so that K = 1 adds
+    the same numbers in the same order as before targets were a list."""
+    k = echo.shape[1]
+    signal = np.stack([echo[:, j, :, n_uavs + j] for j in range(k)], axis=1)
+    interference = echo[..., :n_uavs].sum(axis=-1)
+    if k > 1:
+        others = ~np.eye(k, dtype=bool)[:, None, :]  # (K, 1, K): target beams j != k
+        interference = interference + np.where(others, echo[..., n_uavs:], 0.0).sum(axis=-1)
+    return signal, interference
+
+
 def bs_sensing_sinr(
     beta_bs: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float
 ) -> np.ndarray:
-    """Eq. BSSensingSINR. beta_bs: (B,) complex; gt: (B, N+1). Returns (B,).
+    """Eq. BSSensingSINR per target. beta_bs: (B, K) complex; gt: (B, K, N+K). Returns (B, K).
 
-    Signal: the target beam's echo; interference: the UAV beams' echoes (k = 1..N).
+    Signal: target k's beam's echo; interference: every other beam's echo off target k.
     """
-    echo = np.abs(rcs * beta_bs[:, None] * gt) ** 2
-    return echo[:, -1] / (echo[:, :-1].sum(axis=1) + interference_w + noise_w)
+    n = gt.shape[-1] - gt.shape[1]
+    echo = np.abs(rcs * beta_bs[:, :, None] * gt) ** 2
+    signal, interference = _own_beam_share(echo[:, :, None, :], n)
+    return (signal / (interference + interference_w + noise_w))[:, :, 0]
 
 
 def uav_sensing_sinr(
     beta_un: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float
 ) -> np.ndarray:
-    """Eq. UAVSensingSINR. beta_un: (B, N) complex; gt: (B, N+1). Returns (B, N)."""
-    echo = np.abs(rcs * beta_un[:, :, None] * gt[:, None, :]) ** 2
-    return echo[..., -1] / (echo[..., :-1].sum(axis=-1) + interference_w + noise_w)
+    """Eq. UAVSensingSINR per target and UAV. beta_un: (B, K, N) complex; gt: (B, K, N+K).
+    Returns (B, K, N)."""
+    n = beta_un.shape[-1]
+    echo = np.abs(rcs * beta_un[:, :, :, None] * gt[:, :, None, :]) ** 2
+    signal, interference = _own_beam_share(echo, n)
+    return signal / (interference + interference_w + noise_w)
 
 
 def comm_sinr(
@@ -41,18 +69,23 @@ def comm_sinr(
 ) -> np.ndarray:
     """Eq. UAVCommSINR at every UAV, shape (B, N).
 
-    beta_c: (B, N) BS-UAV gains; gu: (B, N, N+1); beta_un: (B, N) BS-target-UAV gains;
-    gt: (B, N+1); beta_echo: (B, N, N) echo gains [b, n, i] off UAV i at UAV n (zero diagonal).
-    The direct interference runs over the other UAV beams k != n (plus the target beam's
-    leakage when ``count_target_leakage``); the target and UAV echoes over all N+1 beams.
+    beta_c: (B, N) BS-UAV gains; gu: (B, N, N+K); beta_un: (B, K, N) BS-target-UAV gains;
+    gt: (B, K, N+K); beta_echo: (B, N, N) echo gains [b, n, i] off UAV i at UAV n (zero
+    diagonal). The direct interference runs over the other UAV beams k != n (plus the target
+    beams' leakage when ``count_target_leakage``); the targets' and UAVs' echoes over all
+    N+K beams.
     """
     n = beta_c.shape[1]
-    direct = np.abs(beta_c[:, :, None] * gu) ** 2  # (B, N, N+1)
+    direct = np.abs(beta_c[:, :, None] * gu) ** 2  # (B, N, N+K)
     signal = np.einsum("bnn->bn", direct[:, :, :n])
     leak = direct[:, :, :n].sum(axis=-1) - signal
     if count_target_leakage:
-        leak = leak + direct[:, :, -1]
-    target_echo = np.abs(rcs_target * beta_un) ** 2 * (np.abs(gt) ** 2).sum(axis=-1)[:, None]
+        leak = leak + direct[:, :, n:].sum(axis=-1)
+    echoes = [
+        np.abs(rcs_target * beta_un[:, k]) ** 2 * (np.abs(gt[:, k]) ** 2).sum(axis=-1)[:, None]
+        for k in range(gt.shape[1])
+    ]
+    target_echo = sum(echoes[1:], echoes[0])
     beam_power_at_uav = (np.abs(gu) ** 2).sum(axis=-1)  # (B, N): sum_k |a_{u_i}^H w_k|^2
     uav_echo = np.einsum("bni,bi->bn", np.abs(rcs_uav * beta_echo) ** 2, beam_power_at_uav)
     return signal / (leak + target_echo + uav_echo + noise_w)

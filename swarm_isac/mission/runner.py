@@ -341,6 +341,7 @@ class MissionRunner:
                     "target_start_velocity_mps": tuple(truth0[3:]),
                     "target_acceleration_mps2": (0.0, 0.0, 0.0),
                     "target_family": None,
+                    "targets": None,
                 }
             )
         core = IsacCore(cfg, batch=1, seed=spec.seed, uav_positions=self._read_positions()[None])
@@ -370,7 +371,7 @@ class MissionRunner:
             positions = self._read_positions()
             truth = self._target_truth()
             result = core.step(
-                positions[None], action.beams, None if truth is None else truth[None]
+                positions[None], action.beams, None if truth is None else truth[None, None]
             )
             self.interventions += n_int
             self._slot = t

@@ -27,6 +27,7 @@ from swarm_isac.config import (
     build_config,
     format_validation_error,
 )
+from swarm_isac.config.motion import TargetList
 from swarm_isac.mission.links.forward import MAX_FORWARDS, ForwardTarget
 
 Vec3 = tuple[float, float, float]
@@ -66,8 +67,10 @@ class MissionSpec(BaseModel):
     (mavlink only)); for ``kinematic`` any label per UAV, e.g. ``["kinematic"] * N``.
     scenario: the named preset of the system (``swarm_isac.config.scenario_names``).
     config: SystemConfig overrides on the scenario (its ``n_uavs`` is len(vehicles), its
-    ``slots`` is ``slots``). signing_key: MAVLink 2 signing secret (64 hex digits = the
-    32-byte key, any other text is hashed with SHA-256); mavlink link only. forward:
+    ``slots`` is ``slots``). targets: the targets to track, each its start and true motion
+    (the configuration's ``targets``; null: the scenario's). signing_key: MAVLink 2 signing
+    secret (64 hex digits = the 32-byte key, any other text is hashed with SHA-256); mavlink
+    link only. forward:
     ``udpout:HOST:PORT`` endpoints that get a copy of the swarm's MAVLink (``links/forward.py``).
     """
 
@@ -83,6 +86,11 @@ class MissionSpec(BaseModel):
     slot_period_s: float = Field(1.0, gt=0, le=3600)
     time_scale: float = Field(1.0, gt=0, le=100000)
     config: dict[str, Any] = Field(default_factory=dict)
+    targets: TargetList | None = Field(
+        None,
+        description="the targets to track, each {start_position_m, start_velocity_mps, "
+        "acceleration_mps2, motion}; null: the scenario's target(s)",
+    )
     heartbeat_timeout_s: float = Field(3.0, gt=0, le=600)
     on_vehicle_lost: Literal["continue", "return_all"] = "continue"
     takeoff_altitude_m: float | None = Field(
@@ -143,7 +151,12 @@ class MissionSpec(BaseModel):
                 f"config.scenario: {named!r} differs from scenario {self.scenario!r} (give it "
                 "once, as scenario)"
             )
-        return build_config(self.config, {"n_uavs": n, "slots": self.slots, "scenario": named})
+        fixed: dict[str, Any] = {"n_uavs": n, "slots": self.slots, "scenario": named}
+        if self.targets is not None:
+            if "targets" in self.config:
+                raise ConfigError("config.targets: give the targets once, as targets")
+            fixed["targets"] = [t.model_dump() for t in self.targets]
+        return build_config(self.config, fixed)
 
     def check(self) -> SystemConfig:
         """Everything checkable before launch; returns the SystemConfig or raises ConfigError."""
@@ -173,6 +186,11 @@ class MissionSpec(BaseModel):
             )
         if self.signing_key is not None and self.link != "mavlink":
             raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
+        if self.target_vehicle is not None and cfg.n_targets > 1:
+            raise ConfigError(
+                f"target_vehicle: a target vehicle is the one target; this mission has "
+                f"{cfg.n_targets} targets"
+            )
         if self.target_vehicle is not None and self.target_vehicle in self.vehicles:
             raise ConfigError(
                 f"target_vehicle: {self.target_vehicle!r} is one of the vehicles; the target "

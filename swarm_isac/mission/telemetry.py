@@ -3,6 +3,11 @@
 Records are JSON-ready (lists and floats; a non-finite number becomes None). SINRs are
 linear, with a dB copy for display; positions in the mission ENU frame, m; ``time_s`` is
 mission-clock seconds since tracking began (wall-clock seconds times the time scale).
+
+Each slot record lists every target under ``targets`` (truth, the tracker's estimate and its
+6 x 6 covariance, trace(PCRB), sensing SINRs, fused CRB); the single-target keys
+(``target_truth``, ``target_estimate``, ``sinr_bs_sensing``, ``sinr_uav_sensing``,
+``crb_fused``) are the first target's, so that a K = 1 record reads as it always did.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env import SlotResult
+from swarm_isac.env.core import target_columns
 from swarm_isac.mission.links import VehicleLink
 from swarm_isac.mission.spec import MissionSpec, MissionState
 
@@ -87,6 +93,19 @@ def slot_record(
     """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload);
     ``tracking_error_m`` (N,): each vehicle's distance, m, from the waypoint it was sent."""
     links = res.links
+    targets = [
+        {
+            "truth": _nums(res.truth[0, k]),
+            "estimate": _nums(res.estimate[0, k]),
+            "covariance": _nums(res.covariance[0, k]),
+            "pcrb_trace": _num(res.target_pcrb_trace[0, k]),
+            "sinr_bs_sensing": _num(links.sinr_bs_sensing[0, k]),
+            "sinr_uav_sensing": _nums(links.sinr_uav_sensing[0, k]),
+            "crb_fused": _nums(links.crb_fused[0, k]),
+        }
+        for k in range(res.truth.shape[1])
+    ]
+    first = targets[0]
     return {
         "slot": int(res.slot),
         "time_s": float(time_s),
@@ -94,13 +113,14 @@ def slot_record(
         "reward": _num(res.reward[0]),
         "sinr_comm": _nums(links.sinr_comm[0]),
         "sinr_comm_db": _nums(linear_to_db(links.sinr_comm[0])),
-        "sinr_uav_sensing": _nums(links.sinr_uav_sensing[0]),
-        "sinr_bs_sensing": _num(links.sinr_bs_sensing[0]),
-        "crb_fused": _nums(links.crb_fused[0]),
+        "sinr_uav_sensing": first["sinr_uav_sensing"],
+        "sinr_bs_sensing": first["sinr_bs_sensing"],
+        "crb_fused": first["crb_fused"],
         "uav_positions": _nums(res.uav_positions[0]),
         "tracking_error_m": _nums(tracking_error_m),
-        "target_truth": _nums(res.truth[0]),
-        "target_estimate": _nums(res.estimate[0]),
+        "target_truth": first["truth"],
+        "target_estimate": first["estimate"],
+        "targets": targets,
         "beam_powers_w": _nums(np.sum(np.abs(res.beams[0]) ** 2, axis=0)),
         "violations": int(res.violations[0].sum()),
         "safety_interventions": int(interventions),
@@ -115,13 +135,17 @@ def summarise_mission(runner: MissionView) -> dict:
     (each one's departure: vehicle, connection, cause silent / mode / disarmed, mode, armed,
     status_texts, slot, phase, reason), missed_slots, tracking_error_m mean and p95 (distance
     of each vehicle from the waypoint it was sent, at the slot's end, m), slot latency p50/p99
-    in ms."""
+    in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace (K,)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
     rho = [r["pcrb_trace"] for r in records if r["pcrb_trace"] is not None]
     sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
     lat_ms = 1e3 * np.asarray(runner.latencies_s)
+    per_target = {}
+    if cfg.n_targets > 1 and records:
+        traces = np.array([[t["pcrb_trace"] for t in r["targets"]] for r in records], float)
+        per_target = {"per_target_mean_pcrb_trace": _nums(np.nanmean(traces, axis=0))}
     return {
         "state": runner.state.value,
         "reason": runner.reason,
@@ -132,7 +156,9 @@ def summarise_mission(runner: MissionView) -> dict:
         "seed": runner.spec.seed,
         "m0_scale": cfg.m0_scale,
         "slots_flown": len(records),
+        "n_targets": cfg.n_targets,
         "mean_pcrb_trace": float(np.mean(rho)) if rho else None,
+        **per_target,
         "violation_rate": float(np.mean(sinr < cfg.gamma_min)) if sinr.size else None,
         "safety_interventions": int(runner.interventions),
         "lost_vehicles": sorted(runner.lost),
@@ -146,30 +172,38 @@ def summarise_mission(runner: MissionView) -> dict:
 
 
 def write_mission_csv(records: list[dict], path: Path) -> None:
-    """One row per slot: trace(PCRB), SINRs in dB, UAV positions and tracking errors (m),
-    target truth/estimate."""
+    """One row per slot: trace(PCRB) (the objective), SINRs in dB, UAV positions and tracking
+    errors (m), then per target: its sensing SINR at the BS (dB), its trace(PCRB), truth,
+    estimate and the estimate's position variances (m^2); then the beam powers (W). With K > 1
+    targets each per-target column is suffixed _t0.._t{K-1} (``env.core.target_columns``)."""
     if not records:
         path.write_text("")
         return
-    n = len(records[0]["sinr_comm"])
+    n, k = len(records[0]["sinr_comm"]), len(records[0]["targets"])
     axes = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")
-    header = ["slot", "time_s", "pcrb_trace", "reward", "sinr_bs_sensing_db"]
+    header = ["slot", "time_s", "pcrb_trace", "reward"]
     header += [f"sinr_comm_db_u{i}" for i in range(n)]
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
     header += [f"tracking_error_m_u{i}" for i in range(n)]
-    header += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
-    header += [f"beam_power_w_{k}" for k in [*(f"u{i}" for i in range(n)), "target"]]
+    per_target = ["sinr_bs_sensing_db", "target_pcrb_trace"]
+    per_target += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
+    per_target += [f"estimate_var_{a}_m2" for a in "xyz"]
+    header += target_columns(per_target, k)
+    beams = [*(f"u{i}" for i in range(n)), *target_columns(["target"], k)]
+    header += [f"beam_power_w_{b}" for b in beams]
     header += ["safety_interventions", "lost_vehicles"]
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
         for r in records:
-            bs_db = linear_to_db(r["sinr_bs_sensing"] or 0.0)
             lost = ";".join(str(v["id"]) for v in r["vehicles"] if v["lost"])
-            row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], bs_db, *r["sinr_comm_db"]]
+            row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], *r["sinr_comm_db"]]
             row += [c for p in r["uav_positions"] for c in p]
             row += r["tracking_error_m"]
-            row += [*r["target_truth"], *r["target_estimate"], *r["beam_powers_w"]]
+            for t in r["targets"]:
+                row += [linear_to_db(t["sinr_bs_sensing"] or 0.0), t["pcrb_trace"]]
+                row += [*t["truth"], *t["estimate"], *(t["covariance"][i][i] for i in range(3))]
+            row += r["beam_powers_w"]
             writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
 
 

@@ -39,7 +39,7 @@ def action_decoder(cfg: SystemConfig, tcfg: TrainingConfig) -> ActionDecoder:
         make_policy(tcfg.reference, cfg),
         cfg.mx,
         cfg.my,
-        cfg.n_uavs + 1,
+        cfg.n_beams,
         cfg.power_w,
         tcfg.beam_offset_scale,
         tcfg.log_power_scale,
@@ -58,11 +58,12 @@ class LearnedPolicy:
             raise ValueError(f"policy {name}: not trained on the ISAC environment")
         trained = build_config(data["system_config"])
         self.cfg = cfg or trained
-        got = (self.cfg.n_uavs, self.cfg.mx, self.cfg.my)
-        want = (trained.n_uavs, trained.mx, trained.my)
+        got = (self.cfg.n_uavs, self.cfg.n_targets, self.cfg.mx, self.cfg.my)
+        want = (trained.n_uavs, trained.n_targets, trained.mx, trained.my)
         if got != want:
             raise ValueError(
-                f"policy {name}: trained for (n_uavs, mx, my) = {want}, the configuration has {got}"
+                f"policy {name}: trained for (n_uavs, targets, mx, my) = {want}, the "
+                f"configuration has {got}"
             )
         self.name = name
         self.training = TrainingConfig.model_validate(data["training_config"])

@@ -11,6 +11,12 @@ paper scenario it leaves ~0.1 % of UAV-slots under gamma_min for ~0.4 % more tra
 than a 0 dB margin (which leaves ~50 %), because the communication beams need little power.
 ``approach-zf``: the UAVs fly toward a standoff point near the predicted target instead of
 hovering, with hover-zf's beams and power control at the waypoints flown.
+
+K targets (``targets``): one beam per target, after the UAV beams; the zero-forcing UAV beams
+null every target and every other UAV, the target beams stay maximum-ratio, and the power the
+UAVs leave goes to the target beams in equal shares. approach-zf assigns the UAVs to the
+targets round robin (``assigned_targets``: UAV n follows target n mod K) and judges a step
+by the objective (sum, or max) of the targets' modelled range CRBs.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from typing import Literal
 import numpy as np
 
 from swarm_isac.config import SystemConfig, db_to_linear
-from swarm_isac.env.core import Action, Observation, safety_limits
+from swarm_isac.env.core import Action, Observation, objective, safety_limits
 from swarm_isac.env.safety import safe_waypoints
 from swarm_isac.isac import (
     Fading,
@@ -34,20 +40,20 @@ from swarm_isac.isac.channels import draw_fading
 from swarm_isac.tracking import modelled_pcrb_step, process_noise, transition_matrix
 
 
-def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"]) -> np.ndarray:
-    """Unit-norm beam columns [d_1..d_N, d_0], shape (B, M, N+1).
+def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"], n_uavs: int) -> np.ndarray:
+    """Unit-norm beam columns [d_1..d_N, d_t1..d_tK], shape (B, M, N+K).
 
-    steering: (B, N+1, M) for [u_1..u_N, target]. MRT: d = a / ||a||. ZF: the UAV columns of
-    A (A^H A)^+ with A = [a_1..a_N, a_t] (each orthogonal to every other steering vector),
-    normalised; the target column stays MRT.
+    steering: (B, N+K, M) for [u_1..u_N, t_1..t_K]. MRT: d = a / ||a||. ZF: the UAV columns
+    of A (A^H A)^+ with A = [a_1..a_N, a_t1..a_tK] (each orthogonal to every other steering
+    vector), normalised; the target columns stay MRT.
     """
-    a = np.swapaxes(steering, -1, -2)  # (B, M, N+1)
+    a = np.swapaxes(steering, -1, -2)  # (B, M, N+K)
     mrt = a / np.linalg.norm(a, axis=-2, keepdims=True)
     if kind == "mrt":
         return mrt
     zf = _zero_forcing(a)
     zf = zf / np.maximum(np.linalg.norm(zf, axis=-2, keepdims=True), 1e-30)
-    return np.concatenate([zf[..., :-1], mrt[..., -1:]], axis=-1)
+    return np.concatenate([zf[..., :n_uavs], mrt[..., n_uavs:]], axis=-1)
 
 
 def _zero_forcing(a: np.ndarray) -> np.ndarray:
@@ -65,24 +71,30 @@ def _zero_forcing(a: np.ndarray) -> np.ndarray:
 def min_power_allocation(
     cfg: SystemConfig, ch: LinkGains, directions: np.ndarray, sinr_target: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-beam powers p (B, N+1) in W, sum P: each UAV's SINR (eq. UAVCommSINR on the given
-    channel) exactly ``sinr_target``, the remainder on the target beam; and ``feasible`` (B,)
-    bool. Where that is infeasible the power is split evenly over all N+1 beams.
+    """Per-beam powers p (B, N+K) in W, sum P: each UAV's SINR (eq. UAVCommSINR on the given
+    channel) exactly ``sinr_target``, the remainder on the target beams in equal shares; and
+    ``feasible`` (B,) bool. Where that is infeasible the power is split evenly over all N+K
+    beams.
 
     Solves A p_uav = rhs with A_nk = c_nn delta_nk - G (c~_nk + e_nk - e_n0),
     rhs_n = G (sigma_0^2 + P e_n0), where c are the direct-path powers per unit beam power,
-    e the echo powers and p_0 = P - sum p_n.
+    e the echo powers, e_n0 the mean over the target beams of what one unit of target-beam
+    power puts on UAV n, and each target beam's power is (P - sum p_n) / K.
     """
-    n = cfg.n_uavs
+    n, k = cfg.n_uavs, cfg.n_targets
     gains = np.abs(array_gains(ch.steering, directions)) ** 2
-    gu, gt = gains[:, :n, :], gains[:, n, :]  # (B, N, N+1), (B, N+1)
+    gu, gt = gains[:, :n, :], gains[:, n:, :]  # (B, N, N+K), (B, K, N+K)
     direct = np.abs(ch.comm[:, :, None]) ** 2 * gu
-    echo = np.abs(cfg.rcs_target * ch.uav[:, :, None]) ** 2 * gt[:, None, :] + np.einsum(
+    target_echoes = [
+        np.abs(cfg.rcs_target * ch.uav[:, j, :, None]) ** 2 * gt[:, j, None, :] for j in range(k)
+    ]
+    echo = sum(target_echoes[1:], target_echoes[0]) + np.einsum(
         "bni,bik->bnk", np.abs(cfg.rcs_uav * ch.echo) ** 2, gu
     )
     eye = np.eye(n, dtype=bool)
     cross = np.where(eye, 0.0, direct[:, :, :n])
-    e0 = echo[:, :, n] + (direct[:, :, n] if cfg.comm_count_target_leakage else 0.0)
+    leak = direct[:, :, n:] if cfg.comm_count_target_leakage else 0.0
+    e0 = (echo[:, :, n:] + leak).sum(axis=-1) / k
     lhs = np.where(eye, direct[:, :, :n], 0.0) - sinr_target * (
         cross + echo[:, :, :n] - e0[:, :, None]
     )
@@ -91,29 +103,39 @@ def min_power_allocation(
     # the system turns singular; such an env then fails the feasibility check below
     p_uav = (np.linalg.pinv(lhs) @ rhs[..., None])[..., 0]
     feasible = np.all(p_uav >= 0, axis=-1) & (p_uav.sum(axis=-1) < cfg.power_w)
-    even = np.full_like(p_uav, cfg.power_w / (n + 1))
+    even = np.full_like(p_uav, cfg.power_w / (n + k))
     p_uav = np.where(feasible[:, None], p_uav, even)
-    powers = np.concatenate([p_uav, cfg.power_w - p_uav.sum(axis=-1, keepdims=True)], axis=-1)
-    return powers, feasible
+    p_target = (cfg.power_w - p_uav.sum(axis=-1, keepdims=True)) / k
+    return np.concatenate([p_uav, np.repeat(p_target, k, axis=-1)], axis=-1), feasible
 
 
 def model_beams(
     cfg: SystemConfig,
     uav_positions: np.ndarray,
-    target_position: np.ndarray,
+    target_positions: np.ndarray,
     kind: Literal["mrt", "zf"],
     sinr_target: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The baselines' beams for UAVs at (B, N, 3) m and the target believed at (B, 3) m, on
-    the line-of-sight channel: directions of ``kind`` scaled by ``min_power_allocation``.
+    """The baselines' beams for UAVs at (B, N, 3) m and the targets believed at (B, K, 3) m,
+    on the line-of-sight channel: directions of ``kind`` scaled by ``min_power_allocation``.
 
-    Returns (beams (B, M, N+1) complex with ||W||_F^2 = P, feasible (B,) bool).
+    Returns (beams (B, M, N+K) complex with ||W||_F^2 = P, feasible (B,) bool).
     """
     b, n, _ = uav_positions.shape
-    ch = link_gains(cfg, uav_positions, target_position, Fading.draw(None, b, n))
-    directions = beam_directions(ch.steering, kind)
+    ch = link_gains(cfg, uav_positions, target_positions, line_of_sight(cfg, b))
+    directions = beam_directions(ch.steering, kind, n)
     powers, feasible = min_power_allocation(cfg, ch, directions, sinr_target)
     return directions * np.sqrt(powers)[:, None, :], feasible
+
+
+def line_of_sight(cfg: SystemConfig, batch: int) -> Fading:
+    """No fading (g = 0 on every link): the channel the model-based beams are designed on."""
+    return Fading.draw(None, batch, cfg.n_uavs, cfg.n_targets)
+
+
+def assigned_targets(n_uavs: int, n_targets: int) -> np.ndarray:
+    """The target each UAV follows, round robin: UAV n -> target n mod K, shape (N,)."""
+    return np.arange(n_uavs) % n_targets
 
 
 class ModelBasedPolicy:
@@ -142,19 +164,19 @@ class ModelBasedPolicy:
         raise NotImplementedError
 
     def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
-        """The model's beams (B, M, N+1) for UAVs at ``waypoints`` (B, N, 3) m and the
-        predicted target, ||W||_F^2 = P."""
+        """The model's beams (B, M, N+K) for UAVs at ``waypoints`` (B, N, 3) m and the
+        predicted targets, ||W||_F^2 = P."""
         beams, _ = model_beams(
-            self.cfg, waypoints, obs.target_estimate[:, :3], self.kind, self.sinr_target
+            self.cfg, waypoints, obs.target_estimate[..., :3], self.kind, self.sinr_target
         )
         return beams
 
     def modelled_links(
         self, waypoints: np.ndarray, target: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The fused CRB (B, 4) on line of sight with the model's beams for UAVs at
-        ``waypoints`` (B, N, 3) m and the target at (B, 3) m, and whether the communication
-        constraint (gamma_min plus the margin) can be met there, (B,) bool."""
+        """Each target's fused CRB (B, K, 4) on line of sight with the model's beams for UAVs
+        at ``waypoints`` (B, N, 3) m and the targets at (B, K, 3) m, and whether the
+        communication constraint (gamma_min plus the margin) can be met there, (B,) bool."""
         beams, feasible = model_beams(self.cfg, waypoints, target, self.kind, self.sinr_target)
         return self._line_of_sight(waypoints, target, beams).crb_fused, feasible
 
@@ -162,16 +184,16 @@ class ModelBasedPolicy:
         self, waypoints: np.ndarray, target: np.ndarray, beams: np.ndarray
     ) -> LinkReport:
         """The radio model without fading (the channel the beams are designed on)."""
-        los = Fading.draw(None, *waypoints.shape[:2])
+        los = line_of_sight(self.cfg, waypoints.shape[0])
         return evaluate_links(self.cfg, waypoints, target, beams, los)
 
     def keeps_margin(
         self, obs: Observation, waypoints: np.ndarray, beams: np.ndarray, margin_db: float
     ) -> np.ndarray:
-        """Whether every UAV's communication SINR on line of sight, at the predicted target,
-        with UAVs at ``waypoints`` (B, N, 3) m and ``beams`` (B, M, N+1) (||W||_F^2 = P), is at
+        """Whether every UAV's communication SINR on line of sight, at the predicted targets,
+        with UAVs at ``waypoints`` (B, N, 3) m and ``beams`` (B, M, N+K) (||W||_F^2 = P), is at
         least gamma_min + ``margin_db``: (B,) bool."""
-        sinr = self._line_of_sight(waypoints, obs.target_estimate[:, :3], beams).sinr_comm
+        sinr = self._line_of_sight(waypoints, obs.target_estimate[..., :3], beams).sinr_comm
         return np.all(sinr >= db_to_linear(self.cfg.gamma_min_db + margin_db), axis=-1)
 
     def act(self, obs: Observation) -> Action:
@@ -194,7 +216,8 @@ class HoverPolicy(ModelBasedPolicy):
 
 class ApproachPolicy(ModelBasedPolicy):
     """``approach-zf``: each UAV flies at up to Delta u_max toward a standoff point
-    ``standoff_m`` from the EKF-predicted target (on the line from the target to the UAV),
+    ``standoff_m`` from the EKF-predicted target it is assigned (``assigned_targets``; on
+    the line from the target to the UAV),
     through the safety filter (speed, separation, altitude floor), with hover-zf's beams and
     power control (and margin) at the waypoints flown.
 
@@ -219,24 +242,27 @@ class ApproachPolicy(ModelBasedPolicy):
         self.name = f"approach-{kind}"
         self.standoff_m = standoff_m
 
-    def standoff_points(self, uav_positions: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """Where each UAV heads: (B, N, 3) m, ``standoff_m`` from the target (B, 3) m toward
-        the UAV (B, N, 3) m (straight above the target for a UAV exactly on it)."""
-        rel = uav_positions - target[:, None, :]
+    def standoff_points(self, uav_positions: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Where each UAV heads: (B, N, 3) m, ``standoff_m`` from its assigned target of
+        ``targets`` (B, K, 3) m toward the UAV (B, N, 3) m (straight above the target for a
+        UAV exactly on it)."""
+        target = targets[:, assigned_targets(uav_positions.shape[1], targets.shape[1])]
+        rel = uav_positions - target
         dist = np.linalg.norm(rel, axis=-1, keepdims=True)
         up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), rel.shape)
         unit = np.where(dist > 1e-9, rel / np.maximum(dist, 1e-9), up)
-        return target[:, None, :] + self.standoff_m * unit
+        return target + self.standoff_m * unit
 
     def _modelled_crb(self, waypoints: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """Fused range CRB (B,) m^2 on line of sight at the waypoints, inf where the
-        communication constraint cannot be met (the other entries scale with it)."""
+        """The objective (sum, or max) of the targets' fused range CRBs (B,) m^2 on line of
+        sight at the waypoints, inf where the communication constraint cannot be met (the
+        other entries scale with it)."""
         crb, feasible = self.modelled_links(waypoints, target)
-        return np.where(feasible, crb[:, 0], np.inf)
+        return np.where(feasible, objective(crb[..., 0], self.cfg), np.inf)
 
     def waypoints(self, obs: Observation) -> np.ndarray:
         uav = obs.uav_positions
-        target = obs.target_estimate[:, :3]
+        target = obs.target_estimate[..., :3]
         approach = safe_waypoints(uav, self.standoff_points(uav, target), self.limits)
         crb_approach = self._modelled_crb(approach, target)
         crb_hover = self._modelled_crb(uav, target)
@@ -248,8 +274,8 @@ class ApproachPolicy(ModelBasedPolicy):
 
 class ModelledPcrb:
     """The PCRB a planning policy keeps for itself: eq. PCRB driven by the fused CRB its own
-    actions are modelled to give (the GA and mpc-zf score candidates by it). ``pcrb``: (B, 6,
-    6), M_0 again at each slot 1 (None before the first)."""
+    actions are modelled to give (the GA and mpc-zf score candidates by it). ``pcrb``: (B, K,
+    6, 6), one per target, M_0 again at each slot 1 (None before the first)."""
 
     def __init__(self, cfg: SystemConfig) -> None:
         self.m0 = cfg.m0_scale * np.eye(6)
@@ -260,14 +286,22 @@ class ModelledPcrb:
 
     def start(self, obs: Observation) -> None:
         """Restart at M_0 on an episode's first slot (or for a batch of another size)."""
-        b = obs.uav_positions.shape[0]
+        b, k = obs.target_estimate.shape[:2]
         if self.pcrb is None or obs.slot == 1 or self.pcrb.shape[0] != b:
-            self.pcrb = np.broadcast_to(self.m0, (b, 6, 6)).copy()
+            self.pcrb = np.broadcast_to(self.m0, (b, k, 6, 6)).copy()
 
     def step(self, pcrb: np.ndarray, state: np.ndarray, crb: np.ndarray) -> np.ndarray:
-        """One recursion step from ``pcrb`` (K, 6, 6) at target states (K, 6) with fused
-        CRBs (K, 4); returns (K, 6, 6)."""
-        return modelled_pcrb_step(pcrb, self.f, self.q, state, self.bs, crb)
+        """One recursion step from ``pcrb`` (C, K, 6, 6) at target states (C, K, 6) with
+        fused CRBs (C, K, 4), for C candidates and K targets; returns (C, K, 6, 6)."""
+        flat = modelled_pcrb_step(
+            pcrb.reshape(-1, 6, 6),
+            self.f,
+            self.q,
+            state.reshape(-1, state.shape[-1]),
+            self.bs,
+            crb.reshape(-1, 4),
+        )
+        return flat.reshape(pcrb.shape)
 
 
 class RandomPolicy:
@@ -288,5 +322,5 @@ class RandomPolicy:
         direction = self.rng.standard_normal((b, n, 3))
         direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
         radius = self.cfg.max_step_m * self.rng.random((b, n, 1)) ** (1.0 / 3.0)
-        beams = draw_fading(self.rng, (b, self.cfg.n_antennas, n + 1))
+        beams = draw_fading(self.rng, (b, self.cfg.n_antennas, self.cfg.n_beams))
         return Action(obs.uav_positions + radius * direction, beams)

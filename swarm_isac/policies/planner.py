@@ -7,7 +7,9 @@ to move as the EKF predicts (constant velocity from zeta_{t|t-1}). At each plann
 UAVs get the model's zero-forcing beams with the power control of hover-zf (gamma_min plus
 ``margin_db`` on line of sight), and the fused CRB these give on line of sight drives the
 PCRB recursion (eq. PCRB, started from the planner's own PCRB, as the GA keeps it). The
-cost is the sum of trace(PCRB) over the horizon; a candidate whose first slot cannot meet
+cost is the sum over the horizon of the objective over the targets' trace(PCRB) (K
+targets: their sum, or the largest; the approach step is approach-zf's, UAVs assigned round
+robin); a candidate whose first slot cannot meet
 the communication constraint is out, and each later slot where it cannot adds
 ``INFEASIBLE_COST``. The candidates come from a cross-entropy search (``iterations`` rounds
 of ``candidates`` legs per environment, refitted to the best ``elites``) that always holds
@@ -24,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.env.core import Observation
+from swarm_isac.env.core import Observation, objective
 from swarm_isac.env.safety import clip_norm, safe_waypoints
 from swarm_isac.policies.model_based import ApproachPolicy, ModelledPcrb
 from swarm_isac.tracking import predict_state
@@ -69,29 +71,29 @@ class PlannerPolicy(ApproachPolicy):
         self.model.pcrb = None
 
     def _plan_cost(self, obs: Observation, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cost (B, K) of legs (B, K, N, 3) m per slot, and their first waypoints (B, K, N, 3)."""
+        """Cost (B, C) of legs (B, C, N, 3) m per slot, and their first waypoints (B, C, N, 3)."""
         b, k, n, _ = legs.shape
         flat_legs = legs.reshape(b * k, n, 3)
         positions = np.repeat(obs.uav_positions, k, axis=0)
-        zeta = np.repeat(obs.target_estimate, k, axis=0)
+        zeta = np.repeat(obs.target_estimate, k, axis=0)  # (B C, K targets, 6)
         pcrb = np.repeat(self.model.pcrb, k, axis=0)
         cost = np.zeros(b * k)
         first = positions
         for h in range(self.horizon):
             positions = safe_waypoints(positions, positions + flat_legs, self.limits)
-            crb, feasible = self.modelled_links(positions, zeta[:, :3])
+            crb, feasible = self.modelled_links(positions, zeta[..., :3])
             if h == 0:
                 first = positions
                 cost = np.where(feasible, cost, np.inf)
             else:
                 cost = cost + np.where(feasible, 0.0, INFEASIBLE_COST)
             pcrb = self.model.step(pcrb, zeta, crb)
-            cost = cost + np.trace(pcrb, axis1=-2, axis2=-1)
-            zeta = predict_state(zeta, self.model.f)
+            cost = cost + objective(np.trace(pcrb, axis1=-2, axis2=-1), self.cfg)
+            zeta = predict_state(zeta.reshape(-1, 6), self.model.f).reshape(zeta.shape)
         return cost.reshape(b, k), first.reshape(b, k, n, 3)
 
     def waypoints(self, obs: Observation) -> np.ndarray:
-        uav, target = obs.uav_positions, obs.target_estimate[:, :3]
+        uav, target = obs.uav_positions, obs.target_estimate[..., :3]
         b, n, _ = uav.shape
         step = self.limits.max_step_m
         self.model.start(obs)

@@ -96,6 +96,7 @@ GEOMETRY_KEYS = (
     "target_start_position_m",
     "target_start_velocity_mps",
     "target_acceleration_mps2",
+    "targets",
 )
 
 
@@ -107,7 +108,12 @@ def geometry(cfg: SystemConfig) -> dict[str, Any]:
     out: dict[str, Any] = {"scenario": cfg.scenario, "target_family": dump["target_family"]}
     for key in GEOMETRY_KEYS:
         out[key] = None if family is not None and key in TARGET_START_KEYS else dump[key]
-    if family is None:
+    if cfg.targets is not None:
+        starts = "; ".join(f"{list(t.start_position_m)} m" for t in cfg.targets)
+        out["description"] = (
+            f"one geometry: {cfg.n_targets} targets, from {starts} (scenario {cfg.scenario})"
+        )
+    elif family is None:
         pos, vel = out["target_start_position_m"], out["target_start_velocity_mps"]
         out["description"] = (
             f"one geometry: the target from {pos} m at {vel} m/s (scenario {cfg.scenario})"
@@ -140,15 +146,16 @@ def trained_geometry(manifest: dict[str, Any]) -> dict[str, Any] | None:
 
 def flies_geometry(manifest: dict[str, Any], cfg: SystemConfig) -> str | None:
     """``own`` if the manifest's policy was trained for exactly ``cfg``'s geometry (the same
-    fixed start, or the same family), ``family`` if it was trained for a family (so for any
-    geometry), else None."""
+    fixed start or starts, or the same family), ``family`` if it was trained for a family (so
+    for any geometry of one target), else None."""
     trained = trained_geometry(manifest)
     if trained is None:
         return None
     own = geometry(cfg)
     if all(trained[k] == own[k] for k in ("target_family", *GEOMETRY_KEYS)):
         return "own"
-    return "family" if trained["target_family"] is not None else None
+    one_target = own["targets"] is None
+    return "family" if trained["target_family"] is not None and one_target else None
 
 
 def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:

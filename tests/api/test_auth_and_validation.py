@@ -83,7 +83,8 @@ BAD_FIELDS = [
     (
         {"scenario": "nowhere"},
         "scenario",
-        "unknown name 'nowhere' (known: any-target, far-target, paper, turning-target)",
+        "unknown name 'nowhere' (known: any-target, far-target, paper, turning-target, "
+        "two-targets)",
     ),
     ({"scenario": 3}, "scenario", "valid string"),
     (
@@ -152,7 +153,9 @@ def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     assert "/docs-assets/swagger-ui-bundle.js" in page and "cdn" not in page.lower()
     assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
     request = schema["components"]["schemas"]["MissionCreate"]["properties"]
-    assert request["scenario"]["enum"] == ["any-target", "far-target", "paper", "turning-target"]
+    assert request["scenario"]["enum"] == [
+        "any-target", "far-target", "paper", "turning-target", "two-targets"
+    ]  # fmt: skip
     assert request["scenario"]["default"] == "paper"
     assert "trained for the mission's own geometry" in request["policy"]["description"]
     dashboard = httpx.get(f"{base}/").text

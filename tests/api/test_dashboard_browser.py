@@ -1,5 +1,6 @@
 """Headless Chromium opens the dashboard, enters the token, starts a mission (the random
-policy, whose UAVs wander) and sees the UAV markers move and the trace(PCRB) chart grow.
+policy, whose UAVs wander, on the two-targets scenario) and sees the UAV markers move, both
+targets' truth and estimate drawn and the trace(PCRB) chart grow, with a line per target.
 Needs /usr/bin/chromium (``make test`` installs it); without it this test fails, it does not
 skip."""
 
@@ -58,6 +59,7 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.wait_for_selector("#start-policy option[value='random']", state="attached")
 
             page.select_option("#start-policy", "random")  # the hover baselines stay put
+            page.fill("#start-scenario", "two-targets")
             page.fill("#start-vehicles", "2")
             page.fill("#start-slots", "80")
             page.fill("#start-time-scale", "8")
@@ -72,6 +74,15 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             later = uav_positions(page)
             assert len(later) == 2 and later != first_positions, (first_positions, later)
             assert page.text_content("#mission-state") == "tracking"
+            for kind in ("truth", "estimate"):
+                drawn = page.eval_on_selector_all(
+                    f"#view-top .{kind}", "es => es.map(e => Number(e.dataset.target))"
+                )
+                assert sorted(drawn) == [0, 1], (kind, drawn)
+            series = page.eval_on_selector_all(
+                "#chart-pcrb polyline.series", "ls => ls.map(l => l.dataset.series)"
+            )
+            assert series == ["pcrb", "t1", "t2"], series
             shot = tmp_path / "dashboard.png"
             page.screenshot(path=str(shot), full_page=True)
             if SCREENSHOT_COPY:

@@ -117,6 +117,35 @@ def test_a_mission_with_its_own_target_start_never_flies_a_policy_trained_elsewh
     assert listed["mpc-zf"]["kind"] == "baseline" and listed["mpc-zf"]["trained_geometry"] is None
 
 
+def test_a_mission_with_two_targets_streams_both_and_flies_no_single_target_policy(service, client):
+    targets = [
+        {"start_position_m": [60, 0, 60], "start_velocity_mps": [-1, 1, -1]},
+        {"start_position_m": [-40, 110, 80], "motion": {"model": "coordinated_turn"}},
+    ]
+    body = {"vehicles": {"stub": 2}, "link": "kinematic", "slots": 12, "time_scale": 50}
+    response = client.post("/missions", json={**body, "targets": targets})
+    assert response.status_code == 201, response.text
+    mission = response.json()
+    assert mission["policy"] == FALLBACK_POLICY  # no shipped policy flies these two targets
+    assert len(mission["system_config"]["targets"]) == 2
+    messages = watch(service, mission["id"])
+    assert messages[-1]["state"] == "completed", messages[-1]
+    records = [m["record"] for m in messages if m["type"] == "slot"]
+    assert len(records) == 12
+    for record in records:
+        assert [len(t["covariance"]) for t in record["targets"]] == [6, 6]
+        assert record["pcrb_trace"] == pytest.approx(
+            sum(t["pcrb_trace"] for t in record["targets"])
+        )
+    page = client.get(f"/missions/{mission['id']}/telemetry", params={"limit": 3}).json()
+    assert [len(r["targets"]) for r in page["items"]] == [2, 2, 2]
+    done = client.get(f"/missions/{mission['id']}").json()
+    assert len(done["summary"]["per_target_mean_pcrb_trace"]) == 2
+    bad = client.post("/missions", json={**body, "targets": [{"start_velocity_mps": [0, 0, 0]}]})
+    assert bad.status_code == 422
+    assert bad.json()["detail"][0]["loc"] == ["body", "targets", 0, "start_position_m"]
+
+
 def test_two_missions_at_once_on_separate_vehicles(service, client, stub_swarm):
     own = stub_swarm(2, speedup=20)
     first = client.post("/missions", json=MINIMAL).json()

@@ -97,7 +97,7 @@ def test_unknown_scenario_exits_2_with_one_line_naming_the_known_ones(tmp_path, 
     assert out.returncode == 2
     assert out.stderr.splitlines() == [
         "swarm-isac: error: scenario: unknown name 'nowhere' (known: any-target, far-target, "
-        "paper, turning-target)"
+        "paper, turning-target, two-targets)"
     ]
     assert list(tmp_path.iterdir()) == []  # nothing was run or written
 

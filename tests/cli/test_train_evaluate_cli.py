@@ -111,7 +111,7 @@ def test_evaluate_adopts_the_policys_n_and_says_its_trained_geometry(tmp_path, c
     assert "worst decile" in capsys.readouterr().out
     # an N that is asked for still wins, and the policy then refuses it
     assert main([*base, "--scenario", "paper", "--set", "n_uavs=2", "--out", str(fam)]) == 2
-    assert "trained for (n_uavs, mx, my) = (4, 8, 8)" in capsys.readouterr().err
+    assert "trained for (n_uavs, targets, mx, my) = (4, 1, 8, 8)" in capsys.readouterr().err
 
 
 def test_resume_refuses_a_scenario(tmp_path, capsys):

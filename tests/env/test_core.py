@@ -52,7 +52,9 @@ def _episode(cfg, seed, batch, slots=20, truth_noise=False):
     obs, out = core.observation(), []
     for _ in range(slots):
         res = core.step(obs.uav_positions, policy.act(obs).beams)
-        out.append(np.concatenate([res.pcrb_trace[:, None], res.estimate, res.links.sinr_comm], 1))
+        out.append(
+            np.concatenate([res.pcrb_trace[:, None], res.estimate[:, 0], res.links.sinr_comm], 1)
+        )
         obs = core.observation()
     return np.stack(out, axis=1)  # (B, slots, 1 + 6 + N)
 

@@ -18,7 +18,7 @@ def family_core():
 def test_draws_fill_the_ranges_and_keep_the_altitude_bounds(family_core):
     cfg, core = family_core
     fam = cfg.target_family
-    start = core.truth_path[:, 0]
+    start = core.truth_path[:, 0, 0]
     horizontal = np.linalg.norm(start[:, :2], axis=1)
     speed = np.linalg.norm(start[:, 3:], axis=1)
     assert fam.horizontal_distance_m == (30.0, 250.0) and fam.speed_mps == (0.0, 2.0)
@@ -35,10 +35,10 @@ def test_draws_fill_the_ranges_and_keep_the_altitude_bounds(family_core):
     azimuth = np.arctan2(start[:, 1], start[:, 0])
     assert np.histogram(azimuth, bins=4, range=(-np.pi, np.pi))[0].min() > 60
     # the whole episode stays within 20-150 m, and some episodes are pressed to the bounds
-    z = core.truth_path[:, :, 2]
+    z = core.truth_path[:, :, 0, 2]
     assert z.min() >= 20.0 - 1e-6 and z.max() <= 150.0 + 1e-6
     # about half the episodes accelerate: their truth is not a straight line
-    curvature = core.truth_path[:, 2, 3:] - core.truth_path[:, 1, 3:]
+    curvature = core.truth_path[:, 2, 0, 3:] - core.truth_path[:, 1, 0, 3:]
     accelerated = np.abs(curvature).max(axis=1) > 0
     assert 150 < accelerated.sum() < 250
     assert np.allclose(curvature[accelerated], cfg.target_acceleration_mps2)
@@ -61,12 +61,12 @@ def test_one_seed_for_the_batch_draws_per_environment():
     cfg = load_config(scenario="any-target")
     a, b = IsacCore(cfg, batch=8, seed=5), IsacCore(cfg, batch=8, seed=5)
     assert np.array_equal(a.truth_path, b.truth_path)
-    starts = a.truth_path[:, 0, :3]
+    starts = a.truth_path[:, 0, 0, :3]
     assert len({tuple(row) for row in starts.round(6)}) == 8
     # episode b's geometry under seed S is the same whatever the batch size
     assert np.array_equal(IsacCore(cfg, batch=3, seed=5).truth_path[:, 0], a.truth_path[:3, 0])
     a.reset()  # the next episode of the same seeds draws new geometries
-    assert not np.allclose(a.truth_path[:, 0, :3], starts)
+    assert not np.allclose(a.truth_path[:, 0, 0, :3], starts)
 
 
 def test_simulate_evaluate_mission_and_replay_draw_alike():
@@ -91,9 +91,11 @@ def test_simulate_evaluate_mission_and_replay_draw_alike():
     fixed = {
         "scenario": "paper",
         "target_family": None,
-        "target_start_position_m": records.truth[0, 0, :3].tolist(),
-        "target_start_velocity_mps": records.truth[0, 0, 3:].tolist(),
-        "target_acceleration_mps2": (records.truth[0, 2, 3:] - records.truth[0, 1, 3:]).tolist(),
+        "target_start_position_m": records.truth[0, 0, 0, :3].tolist(),
+        "target_start_velocity_mps": records.truth[0, 0, 0, 3:].tolist(),
+        "target_acceleration_mps2": (
+            records.truth[0, 2, 0, 3:] - records.truth[0, 1, 0, 3:]
+        ).tolist(),
     }
     assert moved == pytest.approx(replay({**data, "config": fixed})["mean_pcrb_trace"], rel=1e-9)
 
@@ -110,7 +112,7 @@ def test_ranges_are_keys_and_bad_ones_name_the_field():
         {"scenario": "any-target", "target_family": {"horizontal_distance_m": [100, 100]}}
     )
     core = IsacCore(narrow, batch=16, seed=0)
-    assert np.allclose(np.linalg.norm(core.truth_path[:, 0, :2], axis=1), 100.0)
+    assert np.allclose(np.linalg.norm(core.truth_path[:, 0, 0, :2], axis=1), 100.0)
     with pytest.raises(ConfigError, match=r"target_family.speed_mps: needs 0.0 <= low <= high"):
         build_config({"scenario": "any-target", "target_family": {"speed_mps": [3, 1]}})
     with pytest.raises(ConfigError, match="altitude_m: the start altitudes must lie within"):
@@ -122,7 +124,7 @@ def test_fixing_the_start_on_the_family_is_refused_but_paper_takes_it():
         load_config(scenario="any-target", sets=["target_start_position_m=[150, 80, 80]"])
     fixed = load_config(scenario="paper", sets=["target_start_position_m=[150, 80, 80]"])
     core = IsacCore(fixed, batch=2, seed=0)
-    assert np.allclose(core.truth_path[:, 0, :3], [150, 80, 80])
+    assert np.allclose(core.truth_path[:, 0, 0, :3], [150, 80, 80])
 
 
 def test_a_saved_family_config_loads_again(tmp_path):

@@ -104,7 +104,7 @@ def test_every_geometry_feature_reaches_the_actor():
     geo = observation_vector(obs, np.zeros(3), "geometry")
     assert geo.shape == (2, observation_dim(2, "geometry")) == (2, paper.shape[1] + 12)
     np.testing.assert_array_equal(geo[:, : paper.shape[1]], paper)
-    target = obs.target_estimate[0, :3]
+    target = obs.target_estimate[0, 0, :3]
     np.testing.assert_allclose(geo[0, 17], target[0] / np.linalg.norm(target), rtol=1e-6)
     x = torch.as_tensor(geo).requires_grad_()
     torch.manual_seed(0)

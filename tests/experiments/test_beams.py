@@ -85,7 +85,9 @@ def test_slot_measures_of_hover_zf_on_the_paper_system(cfg):
     core = IsacCore(cfg, batch=2, seed=[0, 1])
     obs = core.observation()
     action = load("hover-zf", cfg).act(obs)
-    out = slot_measures(core.step(action.waypoints, action.beams), obs.target_estimate[:, :3], cfg)
+    out = slot_measures(
+        core.step(action.waypoints, action.beams), obs.target_estimate[:, 0, :3], cfg
+    )
     assert np.all(out["pointing_error_dc"] < 1e-4)  # the MRT target beam
     np.testing.assert_allclose(out["target_gain_db"], 0.0, atol=1e-9)
     np.testing.assert_allclose(out["power_share"].sum(-1), 1.0)

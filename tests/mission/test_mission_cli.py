@@ -41,7 +41,7 @@ def test_an_any_target_mission_draws_its_target_from_its_seed(tmp_path, capsys):
     assert summary["scenario"] == "any-target" and summary["policy"] == default_policy(cfg)
     header, first = (tmp_path / "telemetry.csv").read_text().splitlines()[:2]
     row = dict(zip(header.split(","), first.split(","), strict=True))
-    truth = IsacCore(cfg, batch=1, seed=3).truth_path[0, 1]  # slot 1
+    truth = IsacCore(cfg, batch=1, seed=3).truth_path[0, 1, 0]  # slot 1
     assert float(row["target_x_m"]) == pytest.approx(truth[0], abs=1e-6)
     assert float(row["target_y_m"]) == pytest.approx(truth[1], abs=1e-6)
 

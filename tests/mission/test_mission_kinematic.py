@@ -160,7 +160,7 @@ def test_a_mission_tracks_a_turning_target_with_the_imm():
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
     truth = np.array([r["target_truth"] for r in rec.slots])
     estimate = np.array([r["target_estimate"] for r in rec.slots])
-    np.testing.assert_allclose(estimate, sim.estimate[0, 1:], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(estimate, sim.estimate[0, 1:, 0], rtol=1e-6, atol=1e-6)
     heading = np.degrees(
         np.arctan2(truth[-1, 4], truth[-1, 3]) - np.arctan2(truth[9, 4], truth[9, 3])
     )

@@ -21,7 +21,11 @@ def test_hover_power_control_meets_the_target_sinr_exactly_on_los(kind, n_uavs):
     np.testing.assert_allclose(np.linalg.norm(act.beams, axis=(1, 2)) ** 2, cfg.power_w)
     # evaluated where the policy believes the target is (its predicted state), on LoS
     rep = evaluate_links(
-        cfg, obs.uav_positions, obs.target_estimate[:, :3], act.beams, Fading.draw(None, 2, n_uavs)
+        cfg,
+        obs.uav_positions,
+        obs.target_estimate[..., :3],
+        act.beams,
+        Fading.draw(None, 2, n_uavs, 1),
     )
     np.testing.assert_allclose(rep.sinr_comm, db_to_linear(cfg.gamma_min_db + 2.0), rtol=1e-6)
 
@@ -29,8 +33,8 @@ def test_hover_power_control_meets_the_target_sinr_exactly_on_los(kind, n_uavs):
 def test_zero_forcing_beams_null_the_target_and_the_other_uavs():
     cfg = SystemConfig(n_uavs=3)
     uav = cfg.uav_positions0[None]
-    ch = link_gains(cfg, uav, np.array([[60.0, 0, 60]]), Fading.draw(None, 1, 3))
-    d = beam_directions(ch.steering, "zf")
+    ch = link_gains(cfg, uav, np.array([[[60.0, 0, 60]]]), Fading.draw(None, 1, 3, 1))
+    d = beam_directions(ch.steering, "zf", 3)
     gains = np.abs(np.einsum("bkm,bmj->bkj", ch.steering.conj(), d))[0]  # [point, beam]
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
     for n in range(3):
@@ -85,7 +89,7 @@ def test_approach_keeps_separation_floor_and_speed_and_closes_in(n_uavs):
     core = IsacCore(cfg, batch=3, seed=1)
     obs = core.observation()
     policy = ApproachPolicy(cfg)
-    start_gap = np.linalg.norm(obs.uav_positions - core.truth[:, None, :3], axis=-1)
+    start_gap = np.linalg.norm(obs.uav_positions - core.truth[:, None, 0, :3], axis=-1)
     for _ in range(cfg.slots):
         act = policy.act(obs)
         step = np.linalg.norm(act.waypoints - obs.uav_positions, axis=-1)
@@ -95,7 +99,7 @@ def test_approach_keeps_separation_floor_and_speed_and_closes_in(n_uavs):
         assert act.waypoints[..., 2].min() >= cfg.altitude_floor_m - 1e-9
         res = core.step(act.waypoints, act.beams)
         obs = core.observation()
-    end_gap = np.linalg.norm(res.uav_positions - res.truth[:, None, :3], axis=-1)
+    end_gap = np.linalg.norm(res.uav_positions - res.truth[:, None, 0, :3], axis=-1)
     assert end_gap.mean() < 0.75 * start_gap.mean()  # hovering: about 1
 
 
@@ -105,7 +109,7 @@ def test_approach_hovers_or_backs_off_where_the_constraint_cannot_be_met():
     cfg = SystemConfig(target_start_position_m=(200.0, 0.0, 80.0), gamma_min_db=60.0)
     obs = IsacCore(cfg, batch=2, seed=0).observation()
     moved = obs.uav_positions + np.array([10.0, 0.0, 0.0])  # 10 m off the start layout
-    obs = Observation(obs.comm_sinr, moved, obs.rho, obs.target_estimate, obs.slot)
+    obs = Observation(obs.comm_sinr, moved, obs.rho, obs.target_estimate, obs.slot, obs.target_rho)
     act = ApproachPolicy(cfg).act(obs)
     np.testing.assert_allclose(
         act.waypoints, moved - np.array([cfg.max_step_m, 0.0, 0.0]), atol=1e-9

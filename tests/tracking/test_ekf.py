@@ -101,7 +101,7 @@ class _Mrt:
     """Fixed maximum-ratio beams toward the predicted target, all power to it."""
 
     def beams(self, cfg, obs):
-        a = steering_vector(obs.target_estimate[:, :3], np.zeros(3), cfg.mx, cfg.my)
+        a = steering_vector(obs.target_estimate[:, 0, :3], np.zeros(3), cfg.mx, cfg.my)
         w = np.zeros((a.shape[0], cfg.n_antennas, cfg.n_uavs + 1), complex)
         w[:, :, -1] = a
         w[:, :, :-1] = 0.05 * a[:, :, None]
@@ -127,8 +127,8 @@ def position_nees(**overrides) -> np.ndarray:
     for _ in range(slots):
         res = core.step(obs.uav_positions, policy.beams(cfg, obs))
         obs = core.observation()
-        err = (res.estimate - res.truth)[:, :3]
-        cov = core.covariance[:, :3, :3]
+        err = (res.estimate - res.truth)[:, 0, :3]
+        cov = core.covariance[:, 0, :3, :3]
         nees.append(np.einsum("bi,bi->b", err, np.linalg.solve(cov, err[..., None])[..., 0]))
     return np.array(nees).mean(axis=1)
 

@@ -29,10 +29,10 @@ def test_constant_acceleration_is_the_papers_truth_bit_for_bit():
 def test_default_motion_leaves_the_papers_episode_unchanged(cfg):
     core = IsacCore(cfg, batch=2, seed=3)
     want = ground_truth(
-        cfg.target_state0, np.asarray(cfg.target_acceleration_mps2), cfg.slots, 1.0, 2
+        cfg.target_state0[0], np.asarray(cfg.target_acceleration_mps2), cfg.slots, 1.0, 2
     )
     assert isinstance(cfg.target_motion, ConstantAcceleration)
-    assert np.array_equal(core.truth_path, want)
+    assert np.array_equal(core.truth_path[:, :, 0], want)
 
 
 def test_coordinated_turn_turns_at_its_rate_in_its_slots_only():

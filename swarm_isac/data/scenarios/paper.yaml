@@ -15,6 +15,8 @@ target_start_velocity_mps: [-1.0, 1.0, -1.0]
 target_family: null  # one fixed start (any-target.yaml: a family of them)
 target_acceleration_mps2: [0.02, -0.02, 0.02]
 target_motion: {model: constant_acceleration}  # the paper's; or coordinated_turn, singer, waypoints
+targets: null  # one target, the keys above; or a list of K (two-targets.yaml)
+objective: sum  # rho over the targets: sum of their trace(PCRB), or max
 process_noise_intensity: 0.1
 
 # array and radio
