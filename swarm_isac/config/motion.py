@@ -18,10 +18,19 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 Vec3 = tuple[float, float, float]
 
 
+def _tag_required(schema: dict) -> None:
+    """In the JSON schema, ``model`` is required: a motion model over the wire must name
+    itself to be told apart (in Python each class fills its own tag)."""
+    schema["required"] = ["model", *schema.get("required", [])]
+
+
+MOTION_CONFIG = ConfigDict(extra="forbid", frozen=True, json_schema_extra=_tag_required)
+
+
 class ConstantAcceleration(BaseModel):
     """The paper's truth: zeta_0 and the constant ``target_acceleration_mps2``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = MOTION_CONFIG
     model: Literal["constant_acceleration"] = "constant_acceleration"
 
 
@@ -47,7 +56,7 @@ class CoordinatedTurn(BaseModel):
     """Constant velocity, with horizontal coordinated turns (constant speed, constant height
     rate) in the slots the ``turns`` name; the default is the issue's 3 deg/s for 30 slots."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = MOTION_CONFIG
     model: Literal["coordinated_turn"] = "coordinated_turn"
     turns: list[Turn] = Field(
         default_factory=lambda: [Turn(start_slot=20, stop_slot=50, rate_dps=3.0)],
@@ -73,7 +82,7 @@ class Singer(BaseModel):
     constant the velocity random-walks with intensity 2 sigma^2 tau: the defaults' 0.1
     m^2/s^3 is the paper's process_noise_intensity."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = MOTION_CONFIG
     model: Literal["singer"] = "singer"
     time_constant_s: float = Field(5.0, gt=0, le=1e4, description="manoeuvre time constant")
     acceleration_sigma_mps2: float = Field(
@@ -85,7 +94,7 @@ class WaypointPath(BaseModel):
     """A scripted path: from its start the target flies straight at ``speed_mps`` to each
     waypoint in turn and holds at the last one."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = MOTION_CONFIG
     model: Literal["waypoints"] = "waypoints"
     waypoints_m: list[Vec3] = Field(min_length=1, description="positions in the BS frame, m")
     speed_mps: float = Field(2.0, gt=0, le=100, description="ground speed along the path")

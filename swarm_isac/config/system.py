@@ -215,8 +215,8 @@ class SystemConfig(BaseModel):
             )
         if self.targets is not None and self.target_family is not None:
             raise ValueError(
-                "targets: a target_family draws one target per episode; set target_family=null "
-                "to fly a list of targets"
+                "targets: a target_family draws one target per episode (set "
+                "target_family=null to fly a list of targets)"
             )
         lat, lon, _ = self.bs_geodetic
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
@@ -405,8 +405,8 @@ def build_config(
     single = sorted(SINGLE_TARGET_KEYS & given)
     if single and merged.get("targets") is not None:
         raise ConfigError(
-            f"{single[0]}: this configuration lists its targets (targets); set each one's "
-            "start and motion there, or set targets=null for the single-target keys"
+            f"{single[0]}: this configuration lists its targets (targets), so set each "
+            "one's start and motion there, or set targets=null for the single-target keys"
         )
     try:
         return SystemConfig.model_validate(merged)

@@ -188,7 +188,7 @@ class MissionSpec(BaseModel):
             raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
         if self.target_vehicle is not None and cfg.n_targets > 1:
             raise ConfigError(
-                f"target_vehicle: a target vehicle is the one target; this mission has "
+                f"target_vehicle: a target vehicle is the one target, and this mission has "
                 f"{cfg.n_targets} targets"
             )
         if self.target_vehicle is not None and self.target_vehicle in self.vehicles:

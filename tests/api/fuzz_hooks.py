@@ -40,6 +40,10 @@ CROSS_FIELD_RULES = [
     ("forward", "give the mavsdk vehicles in pymavlink form"),
     ("forward", "is also a vehicle"),
     ("target_vehicle", "is one of the vehicles"),
+    ("target_vehicle", "a target vehicle is the one target"),  # it is K = 1
+    ("targets", "must be > start_slot"),  # a turn's stop_slot and start_slot
+    ("targets", "each turn must start at or after"),  # the turns of a target do not overlap
+    ("targets", "a target_family draws one target"),  # no list of targets on any-target
 ]
 
 
