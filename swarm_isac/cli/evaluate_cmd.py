@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         from swarm_isac.policies.learned import trained_config
 
         trained = trained_config(learned)
-        if args.config is None and args.scenario is None:
+        if args.config is None and args.scenario is None and not args.targets:
             cfg = build_config(trained.model_dump(), parse_sets(args.sets))
         else:  # another system, flown by the policy's own UAVs and array unless told
             given = set(parse_sets(args.sets)) | _file_keys(args.config)

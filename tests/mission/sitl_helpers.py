@@ -92,10 +92,15 @@ class MissionCli:
 
 
 def fly_cli(
-    connections: list[str], out: Path, slots: int, timeout_s: float, link: str = "mavlink"
+    connections: list[str],
+    out: Path,
+    slots: int,
+    timeout_s: float,
+    link: str = "mavlink",
+    extra: tuple[str, ...] = (),
 ) -> subprocess.CompletedProcess:
-    """Fly a whole mission and return how the CLI ended."""
-    return MissionCli(connections, out, slots, link).finish(timeout_s)
+    """Fly a whole mission (``extra``: more CLI arguments) and return how the CLI ended."""
+    return MissionCli(connections, out, slots, link, extra).finish(timeout_s)
 
 
 def phases(stderr: str) -> list[str]:

@@ -18,8 +18,11 @@ happened.
 
 from __future__ import annotations
 
+import csv
 import os
 import time
+
+import numpy as np
 
 from tests.mission.ardupilot_sitl import MISSION_S, SITL_MARKS, Copter
 from tests.mission.sitl_helpers import assert_landed_home, check_completed, fly_cli, landing_report
@@ -61,6 +64,23 @@ def _after_landing(copter: Copter) -> dict:
         return {**report, "landed_state": seen["EXTENDED_SYS_STATE"].landed_state}
     finally:
         conn.close()
+
+
+def test_two_copters_track_two_targets(copters, tmp_path):
+    """K = 2 (scenario two-targets): both targets tracked and reported, the copters home."""
+    out = tmp_path / "mission"
+    argv = ("--scenario", "two-targets")
+    run = fly_cli([c.connection for c in copters], out, SLOTS, MISSION_S, extra=argv)
+    logs = "\n".join(f"--- {c.connection} ---\n{c.log()[-1500:]}" for c in copters)
+    summary, report = check_completed(run, out, SLOTS, len(copters), logs)
+    assert summary["n_targets"] == 2 and len(summary["per_target_mean_pcrb_trace"]) == 2, report
+    rows = list(csv.DictReader((out / "telemetry.csv").open()))
+    for k in range(2):
+        truth = np.array([[float(r[f"target_{a}_m_t{k}"]) for a in "xyz"] for r in rows])
+        estimate = np.array([[float(r[f"estimate_{a}_m_t{k}"]) for a in "xyz"] for r in rows])
+        assert np.linalg.norm(truth[-1] - estimate[-1]) < 5.0, (k, truth[-1], estimate[-1])
+    for copter in copters:
+        assert_landed_home(_after_landing(copter), copter.connection, report)
 
 
 def test_mission_flies_two_sitl_copters_and_lands_them(copters, tmp_path):
