@@ -203,3 +203,19 @@ def test_a_k1_policy_refuses_a_k2_system():
     cfg = two_targets()
     with pytest.raises(ValueError, match=r"trained for \(n_uavs, targets, mx, my\) = \(2, 1"):
         load("c-happo-n2", cfg)
+
+
+def test_the_shipped_two_target_policy_flies_its_own_geometry_only():
+    from swarm_isac.policies import FALLBACK_POLICY, default_policy
+
+    own = build_config({"scenario": "two-targets", "n_uavs": 4})
+    assert default_policy(own) == "res-happo-k2-n4"
+    moved = build_config(
+        {"n_uavs": 4, "targets": [PAPER_TARGET, {"start_position_m": [0, 90, 70]}]}
+    )
+    assert default_policy(moved) == FALLBACK_POLICY  # another geometry of two targets
+    assert default_policy(build_config({"n_uavs": 4})) != "res-happo-k2-n4"  # one target
+    policy = load("res-happo-k2-n4", own)
+    obs = IsacCore(own, batch=3, seed=0).observation()
+    action = policy.act(obs)
+    assert action.waypoints.shape == (3, 4, 3) and action.beams.shape == (3, 64, 6)
