@@ -174,7 +174,8 @@ def summarise_mission(runner: MissionView) -> dict:
 def write_mission_csv(records: list[dict], path: Path) -> None:
     """One row per slot: trace(PCRB) (the objective), SINRs in dB, UAV positions and tracking
     errors (m), then per target: its sensing SINR at the BS (dB), its trace(PCRB), truth,
-    estimate and the estimate's position variances (m^2); then the beam powers (W). With K > 1
+    estimate and the variances of the estimate (the tracker covariance's diagonal, m^2 and
+    m^2/s^2); then the beam powers (W). With K > 1
     targets each per-target column is suffixed _t0.._t{K-1} (``env.core.target_columns``)."""
     if not records:
         path.write_text("")
@@ -188,6 +189,7 @@ def write_mission_csv(records: list[dict], path: Path) -> None:
     per_target = ["sinr_bs_sensing_db", "target_pcrb_trace"]
     per_target += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
     per_target += [f"estimate_var_{a}_m2" for a in "xyz"]
+    per_target += [f"estimate_var_v{a}_m2ps2" for a in "xyz"]
     header += target_columns(per_target, k)
     beams = [*(f"u{i}" for i in range(n)), *target_columns(["target"], k)]
     header += [f"beam_power_w_{b}" for b in beams]
@@ -202,7 +204,7 @@ def write_mission_csv(records: list[dict], path: Path) -> None:
             row += r["tracking_error_m"]
             for t in r["targets"]:
                 row += [linear_to_db(t["sinr_bs_sensing"] or 0.0), t["pcrb_trace"]]
-                row += [*t["truth"], *t["estimate"], *(t["covariance"][i][i] for i in range(3))]
+                row += [*t["truth"], *t["estimate"], *(t["covariance"][i][i] for i in range(6))]
             row += r["beam_powers_w"]
             writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
 

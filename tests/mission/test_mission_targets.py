@@ -82,5 +82,8 @@ def test_a_two_target_mission_flies_stub_vehicles(stub_swarm, tmp_path):
     for k in range(2):
         assert float(rows[-1][f"target_pcrb_trace_t{k}"]) == pytest.approx(final[k]["pcrb_trace"])
         assert float(rows[-1][f"estimate_x_m_t{k}"]) == pytest.approx(final[k]["estimate"][0])
-        assert float(rows[-1][f"estimate_var_x_m2_t{k}"]) > 0
+        variances = [rows[-1][f"estimate_var_{a}_t{k}"] for a in ("x_m2", "vz_m2ps2")]
+        assert [float(v) for v in variances] == pytest.approx(
+            [final[k]["covariance"][0][0], final[k]["covariance"][5][5]]
+        )
     assert "beam_power_w_target_t1" in rows[0] and "target_x_m" not in rows[0]
