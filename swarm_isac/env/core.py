@@ -194,7 +194,8 @@ class IsacCore:
         m0 = cfg.m0_scale * np.eye(6)
         state = start.reshape(b * k, 6).copy()
         if cfg.initial_estimate_error:
-            state = state + init_rng.standard_normal((b * k, 6)) @ np.linalg.cholesky(m0).T
+            draws = init_rng.standard_normal((b, k, 6)).reshape(b * k, 6)
+            state = state + draws @ np.linalg.cholesky(m0).T
         covariance = np.broadcast_to(m0, (b * k, 6, 6)).copy()
         self.imm_state = None if self.imm is None else imm_start(self.imm, state, covariance)
         self.estimate, self.covariance = self._per_target(state, covariance)

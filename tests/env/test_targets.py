@@ -123,6 +123,21 @@ def test_every_target_beam_counts_as_interference_everywhere(rng):
     assert rep.crb_fused.shape == (1, 2, 4)
 
 
+@pytest.mark.parametrize("seed", [3, [3, 4]])
+def test_two_targets_take_every_option_of_the_single_one(seed):
+    """Initial estimate errors, truth noise, the true-state PCRB and the IMM, per target,
+    under one seed for the batch and one per environment."""
+    keys = {"initial_estimate_error": True, "truth_process_noise": True, "slots": 10}
+    for extra in ({"pcrb_evaluate_at": "true"}, {"tracker": "imm"}):
+        cfg = two_targets(**keys, **extra)
+        core = IsacCore(cfg, batch=2, seed=seed)
+        start_error = core.estimate - core.truth_path[:, 0]
+        assert np.all(np.abs(start_error) > 0)  # every target's start estimate drawn
+        assert not np.allclose(start_error[:, 0], start_error[:, 1])
+        records = rollout(make_policy("hover-zf", cfg), cfg, 2, seed=seed)
+        assert np.all(np.isfinite(records.pcrb_trace)) and records.truth.shape[2] == 2
+
+
 def test_each_target_has_its_own_tracker_and_rho_is_the_objective():
     cfg = two_targets(slots=40)
     records = rollout(make_policy("approach-zf", cfg, 0), cfg, 4, seed=2)
