@@ -234,7 +234,8 @@ function draw() {
     const perTarget = k > 1 ? Array.from({ length: k }, (_, j) => ({
       name: `t${j + 1}`, points: recs.map((r) => [r.slot, targetsOf(r)[j].pcrb_trace]) })) : [];
     Plots.drawChart($("chart-pcrb"), [
-      { name: "pcrb", points: recs.map((r) => [r.slot, r.pcrb_trace]) }, ...perTarget],
+      { name: k > 1 ? "sum" : "pcrb", points: recs.map((r) => [r.slot, r.pcrb_trace]) },
+      ...perTarget],
       { log: true, yLabel: k > 1 ? "trace(PCRB): sum, per target" : "trace(PCRB)" });
     Plots.drawChart($("chart-sinr"), Array.from({ length: n }, (_, i) => ({
       name: `u${i + 1}`, points: recs.map((r) => [r.slot, r.sinr_comm_db[i]]) })),

@@ -138,6 +138,11 @@ const Plots = (() => {
     usable.forEach((s, i) => {
       el("polyline", { class: "series", "data-series": s.name, "data-points": s.points.length,
         stroke: PALETTE[i % PALETTE.length], points: path(s.points, f) }, svg);
+      if (usable.length > 1 && s.points.length) {  // name each line at its latest point
+        const [t, v] = s.points[s.points.length - 1];
+        el("text", { class: "axis-label series-label", x: f.x(t) + 3, y: f.y(v) - 3,
+          fill: PALETTE[i % PALETTE.length] }, svg).textContent = s.name;
+      }
     });
   }
 

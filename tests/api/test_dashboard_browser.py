@@ -82,7 +82,7 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             series = page.eval_on_selector_all(
                 "#chart-pcrb polyline.series", "ls => ls.map(l => l.dataset.series)"
             )
-            assert series == ["pcrb", "t1", "t2"], series
+            assert series == ["sum", "t1", "t2"], series
             shot = tmp_path / "dashboard.png"
             page.screenshot(path=str(shot), full_page=True)
             if SCREENSHOT_COPY:
