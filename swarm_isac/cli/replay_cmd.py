@@ -18,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="score a JSON sequence of UAV positions and beams (SPEC.md replay format)",
         description="Score any externally designed sequence of UAV positions and beams. "
         "Input: {config?, fading: 'los' | {seed}, evaluate_at: 'predicted' | 'true', "
-        "measurement_seed, slots: [{uav_positions: N x 3, beams: {re, im}: M x (N+1)}]}. "
+        "measurement_seed, slots: [{uav_positions: N x 3, beams: {re, im}: M x (N+1)}]}; "
+        "a config with K targets takes M x (N+K) beams and reports each target. "
         "Positions are applied as given, beams are power-normalised. Output: per-slot "
         "SINRs (linear), fused CRBs and trace(PCRB), their mean and the violation rate.",
     )

@@ -264,7 +264,7 @@ class IsacCore:
     def step(
         self, waypoints: np.ndarray, beams: np.ndarray, truth: np.ndarray | None = None
     ) -> SlotResult:
-        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+1).
+        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+K).
 
         truth: the targets' states this slot, (B, K, 6) m and m/s, where something outside the
         model knows them (a target that is itself a vehicle); None: the configuration's

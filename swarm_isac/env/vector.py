@@ -39,7 +39,7 @@ def decode_actions(
     obs: Observation, actions: list[np.ndarray], limits: SafetyLimits, decoder: ActionDecoder
 ) -> tuple[np.ndarray, np.ndarray]:
     """Raw per-agent actions [uav_0 (B, 3), .., bs (B, D)] -> (safe waypoints (B, N, 3) m,
-    power-normalised beams (B, M, N+1)). Training and the learned policy both decode here."""
+    power-normalised beams (B, M, N+K)). Training and the learned policy both decode here."""
     raw_uav = np.stack(actions[:-1], axis=1).astype(float)
     return decoder.decode(obs, raw_uav, actions[-1], limits)
 

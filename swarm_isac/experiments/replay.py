@@ -126,16 +126,20 @@ def replay(data: Any) -> dict[str, Any]:
             }
             for k in range(cfg.n_targets)
         ]
-        single = {key: targets[0][key] for key in ("sinr_bs_sensing", "sinr_uav_sensing")}
-        slots.append(
-            {
-                **(single if cfg.n_targets == 1 else {}),
-                "sinr_comm": links.sinr_comm[0].tolist(),
-                **({"crb_fused": targets[0]["crb_fused"]} if cfg.n_targets == 1 else {}),
-                "pcrb_trace": float(res.pcrb_trace[0]),
-                **({} if cfg.n_targets == 1 else {"targets": targets}),
-            }
-        )
+        comm, rho = links.sinr_comm[0].tolist(), float(res.pcrb_trace[0])
+        if cfg.n_targets == 1:  # SPEC.md's slot, its keys in its order
+            one = targets[0]
+            slots.append(
+                {
+                    "sinr_bs_sensing": one["sinr_bs_sensing"],
+                    "sinr_uav_sensing": one["sinr_uav_sensing"],
+                    "sinr_comm": comm,
+                    "crb_fused": one["crb_fused"],
+                    "pcrb_trace": rho,
+                }
+            )
+        else:
+            slots.append({"sinr_comm": comm, "pcrb_trace": rho, "targets": targets})
         violations.append(res.violations[0])
     return {
         "slots": slots,

@@ -89,7 +89,8 @@ def case_config(case: Case, tracker: str) -> SystemConfig:
 
 
 def measure_case(case: Case, tracker: str, policy: str, episodes: int, seed: int) -> dict:
-    """One row of the comparison, with the per-slot RMSE (T,) under ``rmse_by_slot``."""
+    """One row of the comparison, with the per-slot RMSE (T,) under ``rmse_by_slot`` (over
+    episodes and targets)."""
     cfg = case_config(case, tracker)
     records = rollout(make_policy(policy, cfg, seed), cfg, episodes, seed)
     err, nees = records.position_error_m(), records.nees(slice(0, 3))
@@ -108,7 +109,7 @@ def measure_case(case: Case, tracker: str, policy: str, episodes: int, seed: int
         "position_nees_median": float(np.median(nees)),
         "share_nees_under_bound": float(np.mean(nees < NEES_BOUND_95)),
         "violation_rate": records.violation_rate(cfg.gamma_min),
-        "rmse_by_slot": np.sqrt(np.mean(err**2, axis=0)),
+        "rmse_by_slot": np.sqrt(np.mean(err**2, axis=(0, 2))),
     }
 
 

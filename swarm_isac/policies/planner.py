@@ -72,12 +72,12 @@ class PlannerPolicy(ApproachPolicy):
 
     def _plan_cost(self, obs: Observation, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cost (B, C) of legs (B, C, N, 3) m per slot, and their first waypoints (B, C, N, 3)."""
-        b, k, n, _ = legs.shape
-        flat_legs = legs.reshape(b * k, n, 3)
-        positions = np.repeat(obs.uav_positions, k, axis=0)
-        zeta = np.repeat(obs.target_estimate, k, axis=0)  # (B C, K targets, 6)
-        pcrb = np.repeat(self.model.pcrb, k, axis=0)
-        cost = np.zeros(b * k)
+        b, c, n, _ = legs.shape
+        flat_legs = legs.reshape(b * c, n, 3)
+        positions = np.repeat(obs.uav_positions, c, axis=0)
+        zeta = np.repeat(obs.target_estimate, c, axis=0)  # (B C, K targets, 6)
+        pcrb = np.repeat(self.model.pcrb, c, axis=0)
+        cost = np.zeros(b * c)
         first = positions
         for h in range(self.horizon):
             positions = safe_waypoints(positions, positions + flat_legs, self.limits)
@@ -90,7 +90,7 @@ class PlannerPolicy(ApproachPolicy):
             pcrb = self.model.step(pcrb, zeta, crb)
             cost = cost + objective(np.trace(pcrb, axis1=-2, axis2=-1), self.cfg)
             zeta = predict_state(zeta.reshape(-1, 6), self.model.f).reshape(zeta.shape)
-        return cost.reshape(b, k), first.reshape(b, k, n, 3)
+        return cost.reshape(b, c), first.reshape(b, c, n, 3)
 
     def waypoints(self, obs: Observation) -> np.ndarray:
         uav, target = obs.uav_positions, obs.target_estimate[..., :3]

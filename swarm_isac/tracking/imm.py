@@ -19,7 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.tracking.ekf import ekf_update, innovation_covariance
+from swarm_isac.tracking.ekf import (
+    ekf_update,
+    innovation_covariance,
+    predict_covariance,
+    predict_state,
+)
 from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
 from swarm_isac.tracking.motion import (
     process_noise,
@@ -103,8 +108,7 @@ def imm_start(models: ImmModels, state: np.ndarray, cov: np.ndarray) -> ImmState
 def turn_jacobian(x: np.ndarray, dt_s: float) -> np.ndarray:
     """d f_CT / d x of the coordinated-turn step on the augmented state x (..., 7): (..., 7, 7)."""
     omega, vx, vy = x[..., 6], x[..., 3], x[..., 4]
-    sin_w, cos_w, d_sin_w, d_cos_w = turn_coefficients(omega, dt_s)
-    c, s = np.cos(omega * dt_s), np.sin(omega * dt_s)
+    s, c, sin_w, cos_w, d_sin_w, d_cos_w = turn_coefficients(omega, dt_s)
     jac = np.broadcast_to(np.eye(STATE_DIM), (*x.shape[:-1], STATE_DIM, STATE_DIM)).copy()
     jac[..., 0, 3], jac[..., 0, 4] = sin_w, -cos_w
     jac[..., 1, 3], jac[..., 1, 4] = cos_w, sin_w
@@ -131,8 +135,8 @@ def imm_predict(models: ImmModels, post: ImmState) -> ImmState:
     x0, p0 = _mixture(mixing, post.x, post.p)
     x, p = np.empty_like(x0), np.empty_like(p0)
     cv, ct = 0, 1
-    x[:, cv] = x0[:, cv] @ models.cv_f.T
-    p[:, cv] = models.cv_f @ p0[:, cv] @ models.cv_f.T + models.cv_q
+    x[:, cv] = predict_state(x0[:, cv], models.cv_f)
+    p[:, cv] = predict_covariance(p0[:, cv], models.cv_f, models.cv_q)
     jac = turn_jacobian(x0[:, ct], models.dt_s)
     x[:, ct, :6] = turn_step(x0[:, ct, :6], x0[:, ct, 6], models.dt_s)
     x[:, ct, 6] = x0[:, ct, 6]

@@ -48,8 +48,9 @@ def ground_truth(
 
 
 def turn_coefficients(omega: np.ndarray, dt_s: float) -> tuple[np.ndarray, ...]:
-    """sin(wT)/w, (1 - cos wT)/w and their derivatives in w, each shaped as ``omega`` (rad/s);
-    by their series where |wT| < 1e-4, so that w = 0 is the straight line exactly."""
+    """sin(wT), cos(wT), sin(wT)/w, (1 - cos wT)/w and the last two's derivatives in w, each
+    shaped as ``omega`` (rad/s); the quotients by their series where |wT| < 1e-4, so that
+    w = 0 is the straight line exactly."""
     wt = omega * dt_s
     small = np.abs(wt) < 1e-4
     w = np.where(small, 1.0, omega)
@@ -60,15 +61,14 @@ def turn_coefficients(omega: np.ndarray, dt_s: float) -> tuple[np.ndarray, ...]:
     d_cos_w = np.where(
         small, 0.5 * dt_s**2 * (1.0 - wt**2 / 4.0), (dt_s * s * w - (1.0 - c)) / w**2
     )
-    return sin_w, cos_w, d_sin_w, d_cos_w
+    return s, c, sin_w, cos_w, d_sin_w, d_cos_w
 
 
 def turn_step(state: np.ndarray, omega: np.ndarray, dt_s: float) -> np.ndarray:
     """One slot of a horizontal coordinated turn at rate ``omega`` (...,) rad/s (positive:
     counter-clockwise seen from above; 0: straight), constant speed and vertical velocity.
     state: (..., 6) [x, y, z, vx, vy, vz]. Returns (..., 6)."""
-    sin_w, cos_w, _, _ = turn_coefficients(omega, dt_s)
-    c, s = np.cos(omega * dt_s), np.sin(omega * dt_s)
+    s, c, sin_w, cos_w, _, _ = turn_coefficients(omega, dt_s)
     x, y, z, vx, vy, vz = np.moveaxis(state, -1, 0)
     return np.stack(
         [
