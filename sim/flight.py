@@ -72,9 +72,9 @@ class FlightModes:
         if not self.armed or (not self.airborne and self.target is None):
             return
         b.limits = self._flight_limits(landing)
-        sub = max(1, math.ceil(dt_s / 0.05))
-        for _ in range(sub):
-            b.step(dt_s / sub, self.target, self.target_velocity)
+        moved = b.step(dt_s, self.target, self.target_velocity)
+        if self.target is not None:
+            self.target = moved  # a position-and-velocity target moves along its velocity
         at_altitude = self.target is not None and np.allclose(
             b.position_ned_m, self.target, atol=0.1
         )

@@ -2,11 +2,12 @@
 
 It streams HEARTBEAT, SYS_STATUS, GPS_GLOBAL_ORIGIN, HOME_POSITION, GLOBAL_POSITION_INT,
 LOCAL_POSITION_NED and ATTITUDE (``sim.telemetry``) at rates set by REQUEST_DATA_STREAM or
-MAV_CMD_SET_MESSAGE_INTERVAL (wall-clock), answers MAV_CMD_REQUEST_MESSAGE, the parameter
-and mission protocols and MAVFTP (``sim.params``), sends STATUSTEXT, and flies
-(``sim.motion``) on simulated time that runs ``speedup`` times the wall clock (slower when a
-loaded host cannot tick every 40 ms: the sim never jumps, as lockstep SITL); its
-time_boot_ms counts that simulated time, as SITL's does under SIM_SPEEDUP.
+MAV_CMD_SET_MESSAGE_INTERVAL (in simulated time, as SITL's), answers
+MAV_CMD_REQUEST_MESSAGE, the parameter and mission protocols and MAVFTP (``sim.params``),
+sends STATUSTEXT, and flies (``sim.motion``) on simulated time that runs ``speedup`` times
+the wall clock (slower when a loaded host cannot tick every 40 ms: the sim never jumps, as
+lockstep SITL); its time_boot_ms counts that simulated time, as SITL's does under
+SIM_SPEEDUP.
 
 Boot: the EKF origin (and home) is set ``origin_delay_s`` (wall) after start; before that
 there is no position, arming fails its pre-arm check and the modes that need a position are
@@ -63,6 +64,7 @@ from swarm_isac.mission.modes import (
     encode_mode,
     mode_from_set_mode,
 )
+from swarm_isac.vehicles import response_params
 
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 FAILED, UNSUPPORTED = mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_UNSUPPORTED
@@ -74,6 +76,7 @@ STREAM_GROUPS = {  # REQUEST_DATA_STREAM id -> message ids
     mavlink.MAV_DATA_STREAM_EXTRA1: ["ATTITUDE"],
 }
 TICK_S, PREARM_REPORT_S = 0.01, 30.0
+FLAVOUR_RESPONSES = {"ardupilot": "arducopter", "px4": "px4"}  # the response model it flies
 MAX_TICK_S = 0.04  # wall time one tick may simulate: a slower host slows the sim, as lockstep SITL
 ARMABLE = {
     "ardupilot": {"STABILIZE", "GUIDED", "LOITER"},
@@ -127,7 +130,7 @@ class StubVehicle(FlightModes):
         self.gcs_failsafe_s = gcs_failsafe_s
         self.params = ParamStore(self.mav, flavour, params, self._param_changed)
         self.limits = limits or MotionLimits()
-        self.body = PointMass(self.limits)
+        self.body = PointMass(self.limits, response_params(FLAVOUR_RESPONSES[flavour]))
         self.wind = Wind(seed=system_id)
         self._param_changed("", 0.0)
         self.mode = "STABILIZE" if flavour == "ardupilot" else "AUTO.LOITER"
@@ -176,13 +179,13 @@ class StubVehicle(FlightModes):
             now = time.monotonic()
             if self.io.new_peer:  # greet a new ground station at once, not at the next second
                 self.io.new_peer = False
-                self.next_send["HEARTBEAT"] = now
+                self.next_send["HEARTBEAT"] = self.sim_s
             self._boot(now)
             dt_s = min(now - last, MAX_TICK_S) * self.speedup
             self.sim_s += dt_s
             self.fly(dt_s, now)
             last = now
-            self.stream(now)
+            self.stream(self.sim_s)
             self.io.flush()
             die = self.io.faults.die_after_s
             if die is not None and self.armed_at is not None and now - self.armed_at > die:
@@ -198,7 +201,7 @@ class StubVehicle(FlightModes):
         """The EKF origin once its delay has passed; pre-arm failures every 30 s to a GCS."""
         if not self.origin_ready and now - self.boot >= self.origin_delay_s:
             self.origin_ready = True
-            self.next_send["GPS_GLOBAL_ORIGIN"] = self.next_send["HOME_POSITION"] = now
+            self.next_send["GPS_GLOBAL_ORIGIN"] = self.next_send["HOME_POSITION"] = self.sim_s
             if self.flavour == "ardupilot":
                 self.text("EKF3 IMU0 origin set")
         failure = self.prearm_failure()
@@ -221,11 +224,13 @@ class StubVehicle(FlightModes):
     def custom_mode(self) -> int:
         return encode_mode(self.flavour, self.mode)
 
-    def stream(self, now: float) -> None:
+    def stream(self, sim_s: float) -> None:
+        """Each stream at its rate in simulated time, as SITL's scheduler runs them (at a
+        speed-up, the ground station hears them that much faster; at most once a tick)."""
         for name, interval in self.intervals.items():
-            if interval > 0 and now >= self.next_send[name]:
+            if interval > 0 and sim_s >= self.next_send[name]:
                 self.send(name)
-                self.next_send[name] = now + interval
+                self.next_send[name] = sim_s + interval
 
     def send(self, name: str) -> None:
         telemetry.send(self, name)
@@ -312,7 +317,7 @@ class StubVehicle(FlightModes):
             us = p[1]
             interval = DEFAULT_INTERVALS_S[name] if us == 0 else max(us, 0) * 1e-6
             self.intervals[name] = interval
-            self.next_send[name] = min(self.next_send[name], time.monotonic() + interval)
+            self.next_send[name] = min(self.next_send[name], self.sim_s + interval)
             return ACCEPTED
         if cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
             if int(p[0]) not in names:
@@ -383,15 +388,14 @@ class StubVehicle(FlightModes):
             wanted = base + [msg.x, msg.y, msg.z]
         else:
             return
-        if mask & IGNORE_POSITION != IGNORE_POSITION:
-            keep = self.target if self.target is not None else base
+        v = [0.0 if mask & (8 << i) else float(x) for i, x in enumerate((msg.vx, msg.vy, msg.vz))]
+        velocity = None if mask & IGNORE_VELOCITY == IGNORE_VELOCITY else np.array(v)
+        if mask & IGNORE_POSITION != IGNORE_POSITION:  # a position, with any velocity as its
+            keep = self.target if self.target is not None else base  # feed-forward
             self.target = np.array([keep[i] if mask & (1 << i) else wanted[i] for i in range(3)])
-            self.target_velocity = None
-        elif mask & IGNORE_VELOCITY != IGNORE_VELOCITY:
-            v = [
-                0.0 if mask & (8 << i) else float(x) for i, x in enumerate((msg.vx, msg.vy, msg.vz))
-            ]
-            self.target, self.target_velocity = None, np.array(v)
+            self.target_velocity = velocity
+        elif velocity is not None:
+            self.target, self.target_velocity = None, velocity
         if self.flavour == "px4" and self.target is not None and self.target[2] < -0.05:
             self.airborne, self.ground_since = True, None
 

@@ -183,6 +183,13 @@ def run(args: argparse.Namespace) -> int:
         f"{result['violation_rate'] or 0:.1%}, safety interventions "
         f"{result['safety_interventions']}, lost vehicles {result['lost_vehicles']}"
     )
+    closest, error = result["closest_target_approach_m"], result["tracking_error_m_mean"]
+    print(
+        f"vehicles predicted as {result['vehicle_response']}: tracking error "
+        f"{'-' if error is None else f'{error:.2f} m'} (mean), closest approach to a target "
+        f"{'-' if closest is None else f'{closest:.1f} m'} (standoff "
+        f"{result['min_target_standoff_m']:g} m)"
+    )
     for departure in result["out_of_mission"]:
         print(f"out of the mission at slot {departure['slot']}: {departure['reason']}")
     if result["state"] != MissionState.completed.value:

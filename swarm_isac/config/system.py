@@ -27,6 +27,7 @@ from swarm_isac.config.motion import (
     TargetMotion,
     TargetSpec,
 )
+from swarm_isac.vehicles.response import ResponseName
 
 Vec3 = tuple[float, float, float]
 
@@ -124,6 +125,21 @@ class SystemConfig(BaseModel):
     max_speed_mps: float = Field(5.0, gt=0, description="Delta u_max per slot duration")
     min_separation_m: float = Field(5.0, ge=0, description="Delta d_min between any two UAVs")
     altitude_floor_m: float = Field(10.0, description="lowest altitude a UAV may be sent to")
+    min_target_standoff_m: float = Field(
+        0.0,
+        ge=0,
+        le=1000,
+        description="closest a UAV may come to a target's predicted position, plus "
+        "target_standoff_sigmas sigma of it (0: none, the paper's; missions default to 20 m)",
+    )
+    target_standoff_lookahead_s: float = Field(
+        3.0, ge=0, le=60, description="the standoff is kept about where each target's "
+        "predicted velocity takes it within this many s too, so that a UAV gives way in time"
+    )  # fmt: skip
+    target_standoff_sigmas: float = Field(
+        3.0, ge=0, le=10, description="k: sigmas of the target's predicted position added to "
+        "min_target_standoff_m"
+    )  # fmt: skip
     target_start_position_m: Vec3 = Field(
         (60.0, 0.0, 60.0), description="the target's start; not used while target_family is set"
     )
@@ -176,6 +192,18 @@ class SystemConfig(BaseModel):
     # time
     slots: int = Field(100, ge=1, le=100000, description="episode length T in slots")
     slot_duration_s: float = Field(1.0, gt=0)
+    vehicle_response: ResponseName = Field(
+        "ideal",
+        description="how the UAVs fly to their waypoints (swarm_isac.vehicles): ideal = at "
+        "each waypoint at once (the paper's); arducopter = fitted to ArduCopter SITL; px4 = "
+        "PX4's position-control defaults. Missions default to their link's autopilot",
+    )
+    velocity_feedforward: bool = Field(
+        False,
+        description="send each waypoint with its leg's velocity as feed-forward "
+        "(vehicles.response.command), so that a lagging autopilot flies the leg in the slot; "
+        "no effect on ideal vehicles",
+    )
 
     # reward (eq. Reward)
     lambda_s: float = Field(1.0, ge=0)
@@ -244,6 +272,8 @@ class SystemConfig(BaseModel):
                 f"uav_start_positions_m: every altitude must be >= altitude_floor_m = "
                 f"{self.altitude_floor_m} m"
             )
+        if self.target_family is None:
+            self._check_target_starts(pos)
         if self.n_uavs > 1:
             dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
             closest = dist[np.triu_indices(self.n_uavs, 1)].min()
@@ -253,6 +283,26 @@ class SystemConfig(BaseModel):
                     f"allowed range is >= min_separation_m = {self.min_separation_m} m"
                 )
         return self
+
+    def _check_target_starts(self, uav_starts: np.ndarray) -> None:
+        """A fixed target starts at or above the altitude floor and outside every UAV start's
+        standoff (a geometry that cannot be flown is refused, naming the field)."""
+        field = "targets" if self.targets is not None else "target_start_position_m"
+        for k, spec in enumerate(self.target_specs):
+            where = f"{field}.{k}.start_position_m" if self.targets is not None else field
+            start = np.asarray(spec.start_position_m, dtype=float)
+            if start[2] < self.altitude_floor_m:
+                raise ValueError(
+                    f"{where}: the target starts at {start[2]:.4g} m, below altitude_floor_m "
+                    f"(allowed range: >= {self.altitude_floor_m} m)"
+                )
+            gap = np.linalg.norm(uav_starts - start, axis=-1).min()
+            if gap < self.min_target_standoff_m:
+                raise ValueError(
+                    f"{where}: the target starts {gap:.3g} m from a UAV start, inside "
+                    f"min_target_standoff_m (allowed range: >= {self.min_target_standoff_m} m "
+                    "from every UAV start)"
+                )
 
     # SI views
     @property

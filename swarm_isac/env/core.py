@@ -21,7 +21,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env.family import target_starts
-from swarm_isac.env.safety import SafetyLimits
+from swarm_isac.env.safety import KeepOut, SafetyLimits, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
 from swarm_isac.tracking import (
@@ -36,6 +36,7 @@ from swarm_isac.tracking import (
 )
 from swarm_isac.tracking.imm import ImmModels, imm_predict, imm_start, imm_update
 from swarm_isac.tracking.truth import truth_path
+from swarm_isac.vehicles import Motion, fly, response_params
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,12 @@ class Observation:
     comm_sinr: (B, N) linear, of the previous slot (0 before the first); uav_positions:
     (B, N, 3) m; rho: (B,) the objective over the targets' trace(PCRB) of the previous slot
     (of M_0 before the first); target_estimate: (B, K, 6) each tracker's predicted state
-    zeta_{t|t-1}; slot: 1-based index; target_rho: (B, K) each target's trace(PCRB).
+    zeta_{t|t-1}; slot: 1-based index; target_rho: (B, K) each target's trace(PCRB);
+    uav_velocities: (B, N, 3) m/s as flown (``vehicle_response``; None: ideal vehicles, at
+    rest at their waypoints); keep_out: the spheres about the predicted targets the UAVs
+    stay out of (``min_target_standoff_m`` plus ``target_standoff_sigmas`` sigma of each
+    predicted position, swept ``target_standoff_lookahead_s`` along its velocity; None: no
+    standoff).
     """
 
     comm_sinr: np.ndarray
@@ -54,6 +60,8 @@ class Observation:
     target_estimate: np.ndarray
     slot: int
     target_rho: np.ndarray
+    uav_velocities: np.ndarray | None = None
+    keep_out: KeepOut | None = None
 
 
 @dataclass(frozen=True)
@@ -123,6 +131,27 @@ def safety_limits(cfg: SystemConfig) -> SafetyLimits:
     return SafetyLimits(cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m)
 
 
+def reach_model(cfg: SystemConfig, obs: Observation):
+    """waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after being sent them,
+    by ``vehicle_response`` (None for ideal vehicles: at the waypoints)."""
+    params = response_params(cfg.vehicle_response)
+    if params.ideal:
+        return None
+    start = Motion.at_rest(obs.uav_positions, obs.uav_velocities)
+    duration, feedforward = cfg.slot_duration_s, cfg.velocity_feedforward
+    return lambda waypoints: fly(params, start, waypoints, duration, feedforward).position_m
+
+
+def fly_filter(
+    cfg: SystemConfig, obs: Observation, candidate: np.ndarray, limits: SafetyLimits
+) -> np.ndarray:
+    """The waypoints (B, N, 3) m flown in the slot of ``obs`` for ``candidate`` (B, N, 3):
+    ``safe_waypoints`` from the UAVs' positions, with the target standoff kept by the
+    positions the vehicles reach (``vehicle_response``)."""
+    reach = None if obs.keep_out is None else reach_model(cfg, obs)
+    return safe_waypoints(obs.uav_positions, candidate, limits, obs.keep_out, reach)
+
+
 class IsacCore:
     """B independent episodes of the paper's system, stepped slot by slot.
 
@@ -145,6 +174,7 @@ class IsacCore:
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
         self.imm = ImmModels.from_config(cfg) if cfg.tracker == "imm" else None
+        self.response = response_params(cfg.vehicle_response)
         self._seeds: BatchSeeds | None = None
         self.reset(seed, uav_positions)
 
@@ -191,6 +221,7 @@ class IsacCore:
         self.truth_path = np.stack(paths, axis=2)  # (B, T+1, K, 6)
         starts = cfg.uav_positions0 if uav_positions is None else np.asarray(uav_positions, float)
         self.uav_positions = np.broadcast_to(starts, (b, cfg.n_uavs, 3)).copy()
+        self.motion = Motion.at_rest(self.uav_positions)  # hovering at the starts
         m0 = cfg.m0_scale * np.eye(6)
         state = start.reshape(b * k, 6).copy()
         if cfg.initial_estimate_error:
@@ -259,13 +290,32 @@ class IsacCore:
             self.state_pred.copy(),
             self.slot + 1,
             self.target_rho.copy(),
+            None if self.response.ideal else self.motion.velocity_mps.copy(),
+            self._keep_out(),
         )
 
-    def step(
-        self, waypoints: np.ndarray, beams: np.ndarray, truth: np.ndarray | None = None
-    ) -> SlotResult:
-        """Play one slot with the UAVs at ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+K).
+    def _keep_out(self) -> KeepOut | None:
+        """The standoff about each predicted target (None: no standoff)."""
+        cfg = self.cfg
+        ahead = np.arange(0.0, cfg.target_standoff_lookahead_s + 1e-9, cfg.slot_duration_s)
+        return KeepOut.around(
+            self.state_pred, self.cov_pred[..., :3, :3], cfg.min_target_standoff_m,
+            cfg.target_standoff_sigmas, tuple(ahead.tolist()),
+        )  # fmt: skip
 
+    def step(
+        self,
+        waypoints: np.ndarray,
+        beams: np.ndarray,
+        truth: np.ndarray | None = None,
+        flown: Motion | None = None,
+    ) -> SlotResult:
+        """Play one slot with the UAVs sent to ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+K).
+
+        The UAVs fly toward the waypoints for one slot as ``vehicle_response`` has them (ideal:
+        they are at them), and the slot's links are those at the end of that flight.
+        flown: where the UAVs really were at the slot's end and how fast they moved, (B, N, 3)
+        each (a mission's telemetry), instead of the response model.
         truth: the targets' states this slot, (B, K, 6) m and m/s, where something outside the
         model knows them (a target that is itself a vehicle); None: the configuration's
         motion models (``truth_path``). Either way it is recorded in ``truth_path``."""
@@ -276,7 +326,13 @@ class IsacCore:
         if truth is not None:
             self.truth_path[:, self.slot] = np.asarray(truth, dtype=float)
         truth = self.truth_path[:, self.slot]
-        self.uav_positions = np.asarray(waypoints, dtype=float).copy()
+        if flown is None:
+            flown = fly(
+                self.response, self.motion, waypoints, cfg.slot_duration_s,
+                cfg.velocity_feedforward,
+            )  # fmt: skip
+        self.motion = flown.copy()
+        self.uav_positions = self.motion.position_m
         w = normalise_power(np.asarray(beams, dtype=complex), cfg.power_w)
         fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs, cfg.n_targets)
 

@@ -136,6 +136,10 @@ class Reference(Protocol):
         """Beams (B, M, N+K) complex for UAVs at ``waypoints`` (B, N, 3) m."""
         ...
 
+    def transmit_positions(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
+        """Where UAVs sent to ``waypoints`` (B, N, 3) m are when the beams are used."""
+        ...
+
     def keeps_margin(
         self, obs: Observation, waypoints: np.ndarray, beams: np.ndarray, margin_db: float
     ) -> np.ndarray:
@@ -210,10 +214,11 @@ class ResidualDecoder:
             obs.uav_positions, nominal + speed_mapping(raw_uav, limits.max_step_m), limits
         )
         raw = np.asarray(raw_bs, dtype=float).reshape(-1, self.n_beams, 3)
-        reference = self.reference.beams(obs, waypoints)
+        at = self.reference.transmit_positions(obs, waypoints)  # where the beams find the UAVs
+        reference = self.reference.beams(obs, at)
         beams = steer_beams(reference, self.offset_scale * raw[..., :2], self.mx, self.my)
         beams = reweight_powers(beams, self.log_power_scale * raw[..., 2], self.power_w)
         if self.shield_db is None:
             return waypoints, beams
-        keep = self.reference.keeps_margin(obs, waypoints, beams, self.shield_db)
+        keep = self.reference.keeps_margin(obs, at, beams, self.shield_db)
         return waypoints, np.where(keep[:, None, None], beams, reference)

@@ -1,14 +1,24 @@
-"""Waypoint safety: speed limit, minimum separation, altitude floor and an optional box.
+"""Waypoint safety: speed limit, minimum separation, altitude floor, an optional box, and a
+standoff from every target.
 
 Every limit holds for the returned waypoints whatever the candidates were, provided the
 previous positions satisfied them (the invariant the environment and the mission keep).
+The target standoff (``KeepOut``: a sphere about each target's predicted position, of the
+standoff plus k sigma of its position covariance, swept a few seconds along the target's
+velocity) is kept last, by pushing a waypoint out
+along the ray from the target; given ``reach`` (where the vehicles will be at the slot's end
+when sent given waypoints, from the vehicle response model), it is kept by the positions the
+vehicles reach, not only by the waypoints sent.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+STANDOFF_ROUNDS = 10  # corrections of the waypoints for where the vehicles will really be
 
 
 @dataclass(frozen=True)
@@ -21,6 +31,82 @@ class SafetyLimits:
     altitude_floor_m: float
     box_min_m: tuple[float, float, float] | None = None
     box_max_m: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """Spheres the UAVs stay out of: about each target's predicted position centres_m (B, K, 3)
+    m, and where its velocity velocities_mps (B, K, 3) m/s takes it at each of ``ahead_s``
+    (s from now; the sweep lets a UAV give way before a target that flies at it, as it cannot
+    stop at once), of radius radii_m (B, K) m."""
+
+    centres_m: np.ndarray
+    velocities_mps: np.ndarray
+    radii_m: np.ndarray
+    ahead_s: tuple[float, ...] = (0.0,)
+
+    @classmethod
+    def around(
+        cls, state: np.ndarray, position_cov_m2: np.ndarray, standoff_m: float, sigmas: float,
+        ahead_s: tuple[float, ...] = (0.0,),
+    ) -> KeepOut | None:  # fmt: skip
+        """The standoff ``standoff_m`` plus ``sigmas`` times sqrt(trace) of each target's
+        position covariance (B, K, 3, 3) m^2 about its predicted ``state`` (B, K, 6) (position
+        m, velocity m/s), swept ``ahead_s``; None for a zero standoff."""
+        if standoff_m <= 0:
+            return None
+        spread = np.sqrt(np.maximum(np.trace(position_cov_m2, axis1=-2, axis2=-1), 0.0))
+        state = np.asarray(state, dtype=float)
+        return cls(state[..., :3], state[..., 3:6], standoff_m + sigmas * spread, ahead_s)
+
+    def spheres(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every sphere of the sweep: centres (B, S, 3) m and radii (B, S) m, S = K len(ahead_s)."""
+        centres = np.concatenate(
+            [self.centres_m + t * self.velocities_mps for t in self.ahead_s], axis=1
+        )
+        return centres, np.tile(self.radii_m, (1, len(self.ahead_s)))
+
+    def distance_m(self, points: np.ndarray) -> np.ndarray:
+        """How far (B, N) each point (B, N, 3) is outside its nearest sphere (< 0: inside)."""
+        centres, radii = self.spheres()
+        gap = np.linalg.norm(points[:, :, None] - centres[:, None], axis=-1)
+        return (gap - radii[:, None]).min(axis=-1)
+
+
+def push_out(points: np.ndarray, keep_out: KeepOut, ref: np.ndarray | None = None) -> np.ndarray:
+    """Points (B, N, 3) moved out of every sphere: along the ray from its centre through the
+    point ``ref`` (B, N, 3) (default the point itself), far enough that ``ref`` would be on
+    the sphere; straight up for a point at a centre."""
+    ref = points if ref is None else ref
+    out = points.copy()
+    centres, radii = keep_out.spheres()
+    for k in range(radii.shape[1]):
+        centre, radius = centres[:, None, k], radii[:, None, k, None] * 1.0001
+        rel = ref - centre
+        dist = np.linalg.norm(rel, axis=-1, keepdims=True)
+        unit = np.where(dist > 1e-9, rel / np.maximum(dist, 1e-9), np.array([0.0, 0.0, 1.0]))
+        shift = np.where(dist < radius, unit * (radius - dist), 0.0)
+        out, ref = out + shift, ref + shift
+    return out
+
+
+def keep_standoff(
+    waypoints: np.ndarray,
+    keep_out: KeepOut,
+    reach: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """Waypoints (B, N, 3) outside every sphere; with ``reach`` (waypoints -> where the
+    vehicles are at the slot's end, both (B, N, 3)) also the positions reached: a waypoint
+    whose vehicle would end inside is pushed out by the depth, ``STANDOFF_ROUNDS`` times."""
+    out = push_out(waypoints, keep_out)
+    if reach is None:
+        return out
+    for _ in range(STANDOFF_ROUNDS):
+        reached = reach(out)
+        if not (keep_out.distance_m(reached) < 0).any():
+            break
+        out = push_out(push_out(out, keep_out, ref=reached), keep_out)
+    return out
 
 
 def clip_norm(vectors: np.ndarray, max_norm: float) -> np.ndarray:
@@ -87,9 +173,16 @@ def _safe_fraction(previous: np.ndarray, proposed: np.ndarray, min_sep: float) -
     return np.where(closing, 0.0, alpha).min(axis=(1, 2))
 
 
-def safe_waypoints(previous: np.ndarray, candidate: np.ndarray, limits: SafetyLimits) -> np.ndarray:
+def safe_waypoints(
+    previous: np.ndarray,
+    candidate: np.ndarray,
+    limits: SafetyLimits,
+    keep_out: KeepOut | None = None,
+    reach: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
     """The waypoints actually flown: speed clip, region clamp, separation projection, then, if
-    the projection broke a limit, the largest safe fraction of the way from ``previous``.
+    the projection broke a limit, the largest safe fraction of the way from ``previous``;
+    last, the target standoff (``keep_standoff``, with ``reach`` if given).
 
     previous, candidate: (B, N, 3) m. Returns (B, N, 3).
     """
@@ -101,6 +194,8 @@ def safe_waypoints(previous: np.ndarray, candidate: np.ndarray, limits: SafetyLi
         )
         alpha = _safe_fraction(previous, proposed, limits.min_separation_m)
         proposed = previous + alpha[:, None, None] * (proposed - previous)
+    if keep_out is not None:
+        proposed = keep_standoff(proposed, keep_out, reach)
     return proposed
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.env.core import IsacCore, Observation, safety_limits
+from swarm_isac.env.core import IsacCore, Observation, fly_filter, safety_limits
 from swarm_isac.env.decoders import BeamDecoder, ResidualDecoder
 from swarm_isac.env.features import (
     ObservationKind,
@@ -116,6 +116,8 @@ class IsacVectorEnv:
         When ``done`` and ``autoreset``, observations and state are the next episode's first
         and the episode's last are in ``final_obs`` and ``final_state``."""
         waypoints, beams = decode_actions(self._obs, actions, self.limits, self.decoder)
+        if self._obs.keep_out is not None:  # the standoff, kept where the UAVs fly
+            waypoints = fly_filter(self.cfg, self._obs, waypoints, self.limits)
         res = self.core.step(waypoints, beams)
         self._obs = self.core.observation()
         obs, state = self._vectors(self._obs)

@@ -11,8 +11,8 @@ import numpy as np
 from scipy import stats
 
 from swarm_isac.config import SystemConfig, linear_to_db
-from swarm_isac.env import IsacCore, safe_waypoints, safety_limits
-from swarm_isac.env.core import target_columns
+from swarm_isac.env import IsacCore, safety_limits
+from swarm_isac.env.core import fly_filter, target_columns
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.policies import Policy
 
@@ -70,6 +70,12 @@ class EpisodeRecords:
             "nees_mean": float(self.nees().mean()),
         }
 
+    def closest_target_approach_m(self) -> float:
+        """The smallest distance, m, of any UAV from any target's true position over slots
+        1..T of every episode."""
+        gaps = self.uav_positions[:, 1:, :, None] - self.truth[:, 1:, None, :, :3]
+        return float(np.linalg.norm(gaps, axis=-1).min())
+
     @property
     def mean_return(self) -> float:
         """Mean over episodes of the episode's sum of eq. Reward."""
@@ -84,7 +90,8 @@ def rollout(
     on_slot: Callable[[int], None] | None = None,
 ) -> EpisodeRecords:
     """K episodes in one batch of the environment core, seed ``seed``; the policy's waypoints
-    pass the safety filter (speed, separation, altitude floor) before they are flown."""
+    pass the safety filter (speed, separation, altitude floor, target standoff) before they
+    are flown."""
     core = IsacCore(cfg, batch=episodes, seed=seed)
     obs = core.observation()
     policy.reset(seed)
@@ -98,7 +105,7 @@ def rollout(
     done = False
     while not done:
         action = policy.act(obs)
-        flown = safe_waypoints(obs.uav_positions, action.waypoints, limits)
+        flown = fly_filter(cfg, obs, action.waypoints, limits)
         interventions += count_interventions(action.waypoints, flown)
         res = core.step(flown, action.beams)
         obs = core.observation()
@@ -184,6 +191,9 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "n_uavs": cfg.n_uavs,
         "n_targets": cfg.n_targets,
         "objective": cfg.objective,
+        "vehicle_response": cfg.vehicle_response,
+        "min_target_standoff_m": cfg.min_target_standoff_m,
+        "closest_target_approach_m": records.closest_target_approach_m(),
         "slots": cfg.slots,
         "m0_scale": cfg.m0_scale,
         "mean_pcrb_trace": mean,

@@ -56,6 +56,10 @@ class VehicleFrame:
         """Positions (..., 3) LOCAL_NED m -> (..., 3) mission ENU m."""
         return np.asarray(ned_m, dtype=float) @ self.rotation.T + self.offset_m
 
+    def ned_velocity_to_mission(self, ned_mps: np.ndarray) -> np.ndarray:
+        """Velocities (..., 3) LOCAL_NED m/s -> (..., 3) mission ENU m/s (the rotation alone)."""
+        return np.asarray(ned_mps, dtype=float) @ self.rotation.T
+
     def mission_to_ned(self, enu_m: np.ndarray) -> np.ndarray:
         """Positions (..., 3) mission ENU m -> (..., 3) LOCAL_NED m (the rotation's inverse is
         its transpose)."""

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
+from swarm_isac.env.core import fly_filter
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links, wait_for
@@ -54,6 +55,7 @@ from swarm_isac.mission.phases import (
 from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
 from swarm_isac.mission.telemetry import slot_record, summarise_mission
 from swarm_isac.policies import load as load_policy
+from swarm_isac.vehicles import Motion, command, response_params
 
 LOG = logging.getLogger(__name__)
 WALL_SLACK_S = 5.0  # wall s on top of each flight timeout: commands and telemetry over a radio
@@ -81,6 +83,7 @@ class MissionRunner:
         self.log_dir = log_dir
         self.cfg = spec.check()
         self.policy = load_policy(spec.policy, self.cfg, spec.seed)
+        self.response = response_params(self.cfg.vehicle_response)
         self.listener = listener
         self.limits = SafetyLimits(
             self.cfg.max_step_m,
@@ -105,6 +108,7 @@ class MissionRunner:
         self.missed_slots = 0
         self.interventions = 0
         self.positions_m = np.zeros((len(spec.vehicles), 3))
+        self.velocities_mps = np.zeros((len(spec.vehicles), 3))  # mission ENU, as reported
         self.homes_m: np.ndarray | None = None  # (N, 3) where each stood before take-off
         self.speeds: list[FlightSpeeds] = []
         self.takeoff_retries = [0] * len(spec.vehicles)
@@ -357,9 +361,9 @@ class MissionRunner:
                 raise _Failure(
                     f"policy {spec.policy} failed at slot {t}: {type(err).__name__}: {err}"
                 ) from None
-            flown = safe_waypoints(obs.uav_positions, action.waypoints, self.limits)
+            flown = fly_filter(cfg, obs, action.waypoints, self.limits)
             n_int = count_interventions(action.waypoints, flown)
-            self._send(flown[0])
+            self._send(flown[0], cfg.velocity_feedforward)
             self.latencies_s.append(time.monotonic() - read_at)
             if pending is not None:
                 self._emit(*pending)
@@ -370,8 +374,9 @@ class MissionRunner:
             read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
             truth = self._target_truth()
+            reached = Motion.at_rest(positions[None], self.velocities_mps[None])
             result = core.step(
-                positions[None], action.beams, None if truth is None else truth[None, None]
+                flown, action.beams, None if truth is None else truth[None, None], reached
             )
             self.interventions += n_int
             self._slot = t
@@ -432,12 +437,19 @@ class MissionRunner:
         if seconds > 0 and self._abort.wait(seconds):
             self._check_abort()
 
-    def _send(self, waypoints: np.ndarray) -> None:
-        """Position targets (N, 3) mission ENU m to every live vehicle."""
+    def _send(self, waypoints: np.ndarray, feedforward: bool = False) -> None:
+        """Position targets (N, 3) mission ENU m to every live vehicle, each with its leg's
+        velocity feed-forward (``vehicles.command``) if ``feedforward``."""
         out = set(self.lost)
+        targets, velocities = command(
+            self.response, self.positions_m, waypoints, self.cfg.slot_duration_s, feedforward
+        )
         for i, link in enumerate(self.links):
-            if i not in out:
-                link.send_position(self.frames[i].mission_to_ned(waypoints[i]))
+            if i in out:
+                continue
+            frame = self.frames[i]
+            velocity = None if velocities is None else velocities[i] @ frame.rotation
+            link.send_position(frame.mission_to_ned(targets[i]), velocity)
 
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
         """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
@@ -453,6 +465,8 @@ class MissionRunner:
                 continue
             if st.position_ned_m is not None and i < len(self.frames):
                 self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
+            if st.velocity_ned_mps is not None and i < len(self.frames):
+                self.velocities_mps[i] = self.frames[i].ned_velocity_to_mission(st.velocity_ned_mps)
             self._check_control(i, link.track_mode, st, before_tracking)
         return self.positions_m.copy()
 

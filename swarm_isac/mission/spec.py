@@ -31,6 +31,10 @@ from swarm_isac.config.motion import TargetList
 from swarm_isac.mission.links.forward import MAX_FORWARDS, ForwardTarget
 
 Vec3 = tuple[float, float, float]
+# The vehicle response a link's vehicles fly by default (config.vehicle_response): the stub
+# and SITL speak ArduCopter over mavlink, MAVSDK flies PX4; kinematic predicts ArduCopter.
+LINK_RESPONSES = {"kinematic": "arducopter", "mavlink": "arducopter", "mavsdk": "px4"}
+MISSION_STANDOFF_M = 20.0  # config.min_target_standoff_m of a mission unless it sets one
 
 
 class MissionState(enum.StrEnum):
@@ -152,11 +156,26 @@ class MissionSpec(BaseModel):
                 "once, as scenario)"
             )
         fixed: dict[str, Any] = {"n_uavs": n, "slots": self.slots, "scenario": named}
+        flight = {  # what a flight defaults to, unless config says otherwise
+            "vehicle_response": LINK_RESPONSES[self.link],
+            "min_target_standoff_m": MISSION_STANDOFF_M,
+        }
         if self.targets is not None:
             if "targets" in self.config:
                 raise ConfigError("config.targets: give the targets once, as targets")
             fixed["targets"] = [t.model_dump() for t in self.targets]
-        return build_config(self.config, fixed)
+        try:
+            return build_config({**flight, **self.config}, fixed)
+        except ConfigError as err:  # a problem of a config key is the request's config.KEY
+            raise ConfigError(
+                "; ".join(
+                    f"config.{part}"
+                    if part.split(":")[0].split(".")[0] in self.config
+                    or part.split(":")[0] in flight
+                    else part
+                    for part in str(err).split("; ")
+                )
+            ) from None
 
     def check(self) -> SystemConfig:
         """Everything checkable before launch; returns the SystemConfig or raises ConfigError."""
@@ -178,6 +197,17 @@ class MissionSpec(BaseModel):
                 "config.uav_start_positions_m: every start position must lie inside the "
                 f"geofence {tuple(lo)} .. {tuple(hi)} m"
             )
+        for k, target in enumerate(cfg.target_specs if cfg.target_family is None else []):
+            start = np.asarray(target.start_position_m)
+            if np.any(start < lo) or np.any(start > hi):
+                where = (
+                    f"targets.{k}.start_position_m" if cfg.targets is not None
+                    else "config.target_start_position_m"
+                )  # fmt: skip
+                raise ConfigError(
+                    f"{where}: the target must start inside the geofence "
+                    f"{tuple(lo)} .. {tuple(hi)} m, got {tuple(start)}"
+                )
         if self.takeoff_altitude_m is not None and not (
             cfg.altitude_floor_m <= self.takeoff_altitude_m <= hi[2]
         ):

@@ -135,7 +135,9 @@ def summarise_mission(runner: MissionView) -> dict:
     (each one's departure: vehicle, connection, cause silent / mode / disarmed, mode, armed,
     status_texts, slot, phase, reason), missed_slots, tracking_error_m mean and p95 (distance
     of each vehicle from the waypoint it was sent, at the slot's end, m), slot latency p50/p99
-    in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace (K,)."""
+    in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace (K,); the
+    vehicle_response the mission predicted its vehicles with, its min_target_standoff_m and
+    the closest_target_approach_m (any UAV to any target's truth, at the slots' ends)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -157,6 +159,9 @@ def summarise_mission(runner: MissionView) -> dict:
         "m0_scale": cfg.m0_scale,
         "slots_flown": len(records),
         "n_targets": cfg.n_targets,
+        "vehicle_response": cfg.vehicle_response,
+        "min_target_standoff_m": cfg.min_target_standoff_m,
+        "closest_target_approach_m": closest_approach_m(records),
         "mean_pcrb_trace": float(np.mean(rho)) if rho else None,
         **per_target,
         "violation_rate": float(np.mean(sinr < cfg.gamma_min)) if sinr.size else None,
@@ -169,6 +174,17 @@ def summarise_mission(runner: MissionView) -> dict:
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
     }
+
+
+def closest_approach_m(records: list[dict]) -> float | None:
+    """The smallest distance, m, between any UAV and any target's true position over the
+    slot records (None before any slot)."""
+    if not records:
+        return None
+    uavs = np.array([r["uav_positions"] for r in records], dtype=float)  # (T, N, 3)
+    targets = np.array([[t["truth"][:3] for t in r["targets"]] for r in records], float)
+    gaps = np.linalg.norm(uavs[:, :, None] - targets[:, None], axis=-1)
+    return float(np.nanmin(gaps))
 
 
 def write_mission_csv(records: list[dict], path: Path) -> None:

@@ -3,9 +3,11 @@
 ``hover-mrt``: maximum-ratio beams a/sqrt(M) toward each UAV and the predicted target.
 ``hover-zf``: zero-forcing communication beams that null the predicted target and the other
 UAVs; the target beam stays maximum-ratio.
-Both give each UAV the least power that meets gamma_min plus ``margin_db`` on the
-line-of-sight channel (a linear power-control system, solved exactly), the rest to the
-target beam. Where that is infeasible the power is split evenly over all N+1 beams.
+Both steer at where the UAVs will be when the beams are used: the waypoints for ideal
+vehicles, else the positions the vehicle response model flies them to in the slot
+(``transmit_positions``). Both give each UAV the least power that meets gamma_min plus
+``margin_db`` on the line-of-sight channel (a linear power-control system, solved exactly),
+the rest to the target beam. Where that is infeasible the power is split evenly over all N+1 beams.
 The default margin, 10 dB, covers the Rician (K = 10) fades of the paper's channel: on the
 paper scenario it leaves ~0.1 % of UAV-slots under gamma_min for ~0.4 % more trace(PCRB)
 than a 0 dB margin (which leaves ~50 %), because the communication beams need little power.
@@ -26,7 +28,7 @@ from typing import Literal
 import numpy as np
 
 from swarm_isac.config import SystemConfig, db_to_linear
-from swarm_isac.env.core import Action, Observation, objective, safety_limits
+from swarm_isac.env.core import Action, Observation, objective, reach_model, safety_limits
 from swarm_isac.env.safety import safe_waypoints
 from swarm_isac.isac import (
     Fading,
@@ -196,9 +198,16 @@ class ModelBasedPolicy:
         sinr = self._line_of_sight(waypoints, obs.target_estimate[..., :3], beams).sinr_comm
         return np.all(sinr >= db_to_linear(self.cfg.gamma_min_db + margin_db), axis=-1)
 
+    def transmit_positions(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
+        """Where the UAVs will be when the slot's beams are used (its end), (B, N, 3) m: the
+        waypoints for ideal vehicles, else where ``vehicle_response`` has them fly from
+        their reported state."""
+        reach = reach_model(self.cfg, obs)
+        return waypoints if reach is None else reach(waypoints)
+
     def act(self, obs: Observation) -> Action:
         waypoints = self.waypoints(obs)
-        return Action(waypoints, self.beams(obs, waypoints))
+        return Action(waypoints, self.beams(obs, self.transmit_positions(obs, waypoints)))
 
 
 class HoverPolicy(ModelBasedPolicy):

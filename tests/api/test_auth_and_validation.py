@@ -93,6 +93,21 @@ BAD_FIELDS = [
         "known: any-target, far-target, paper, turning-target",
     ),
     ({"config": {"scenario": "far-target"}}, "config.scenario", "differs from scenario"),
+    (
+        {"config": {"target_start_position_m": [180, 90, -10]}},
+        "config.target_start_position_m",
+        "below altitude_floor_m (allowed range: >= 10.0 m)",
+    ),
+    (
+        {"config": {"target_start_position_m": [40, 10, 75]}},
+        "config.target_start_position_m",
+        "inside min_target_standoff_m (allowed range: >= 20.0 m",
+    ),
+    (
+        {"targets": [{"start_position_m": [5000, 0, 70], "start_velocity_mps": [0, 0, 0]}]},
+        "targets.0.start_position_m",
+        "must start inside the geofence",
+    ),
 ]
 
 

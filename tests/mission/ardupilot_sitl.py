@@ -89,14 +89,16 @@ def free_instances(count: int) -> list[int]:
 class Copter:
     """One ``arducopter`` process in its own working directory."""
 
-    def __init__(self, instance: int, sysid: int, home: tuple, folder: Path) -> None:
+    def __init__(
+        self, instance: int, sysid: int, home: tuple, folder: Path, speedup: float = 1.0
+    ) -> None:
         self.instance, self.port, self.home = instance, 5760 + 10 * instance, home
         folder.mkdir(parents=True)
         self.log_path = folder / "arducopter.log"
         self._log = self.log_path.open("wb")
         self.proc = subprocess.Popen(
             [
-                SITL_BIN, "--model", "+", "--speedup", "1", "--instance", str(instance),
+                SITL_BIN, "--model", "+", "--speedup", f"{speedup:g}", "--instance", str(instance),
                 "--sysid", str(sysid), "--home", ",".join(f"{v}" for v in (*home, 0)),
                 "--defaults", str(_defaults()),
             ],

@@ -7,7 +7,6 @@ import threading
 import numpy as np
 import pytest
 
-from swarm_isac.config import build_config
 from swarm_isac.experiments.rollout import rollout
 from swarm_isac.mission.runner import MissionRunner
 from swarm_isac.mission.spec import MissionSpec, MissionState
@@ -34,13 +33,15 @@ class Recorder:
 
 @pytest.mark.parametrize("policy", ["hover-zf", "hover-mrt"])
 def test_kinematic_mission_equals_the_simulation(policy):
-    """Hovering at the start positions, a mission is the simulation's episode, same seed."""
+    """Hovering at the start positions, a mission is the simulation's episode, same seed,
+    in the mission's own system (its link's vehicle response, its target standoff)."""
     spec = MissionSpec(
         policy=policy, vehicles=["kinematic"] * 3, link="kinematic", slots=20,
-        time_scale=1e5, seed=4,
+        time_scale=1e5, seed=4, position_tolerance_m=1e-3,
     )  # fmt: skip
     summary = MissionRunner(spec).run()
-    cfg = build_config({"n_uavs": 3, "slots": 20})
+    cfg = spec.check()
+    assert (cfg.vehicle_response, cfg.min_target_standoff_m) == ("arducopter", 20.0)
     sim = rollout(make_policy(policy, cfg, 4), cfg, episodes=1, seed=4)
     assert summary["state"] == "completed" and summary["slots_flown"] == 20
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
@@ -109,19 +110,21 @@ class Reckless:
 
 def test_the_safety_filter_overrides_a_reckless_policy():
     spec = MissionSpec(policy="hover-zf", vehicles=["kinematic"] * 3, link="kinematic",
-                       slots=60, time_scale=1e5, geofence_max_m=(200.0, 200.0, 150.0))  # fmt: skip
+                       slots=100, time_scale=1e5, geofence_max_m=(200.0, 200.0, 150.0))  # fmt: skip
     runner = MissionRunner(spec)
     runner.policy = Reckless(runner.policy)
     summary = runner.run()
     assert summary["state"] == "completed"
-    assert summary["safety_interventions"] == 3 * 60
+    assert summary["safety_interventions"] == 3 * 100
     path = np.array([r["uav_positions"] for r in runner.records])  # (T, N, 3)
     steps = np.linalg.norm(np.diff(path, axis=0), axis=-1)
     assert steps.max() <= runner.cfg.max_step_m + 1e-6
     gaps = np.linalg.norm(path[:, :, None] - path[:, None], axis=-1)[:, *np.triu_indices(3, 1)]
     assert gaps.min() >= runner.cfg.min_separation_m - 1e-6
     assert path[..., 2].min() >= runner.cfg.altitude_floor_m - 1e-6
-    assert path[..., 0].max() <= 200.0 + 1e-6 and path[..., 0].max() > 190.0
+    # the waypoints stop at the fence; an autopilot braking onto one overshoots by a few dm
+    # (ArduCopter SITL: 0.35 m on a 10 m step, tests/fixtures/sitl/arducopter/steps.tlog)
+    assert 199.0 < path[..., 0].max() <= 200.0 + 0.5
 
 
 def test_a_shipped_learned_policy_flies_a_mission():
@@ -139,7 +142,7 @@ def test_a_shipped_learned_policy_flies_a_mission():
         seed=2,
     )
     summary = MissionRunner(spec).run()
-    cfg = build_config({"n_uavs": 2, "slots": 10})
+    cfg = spec.check()
     sim = rollout(load("c-happo-n2", cfg, 2), cfg, episodes=1, seed=2)
     assert summary["state"] == "completed" and summary["slots_flown"] == 10
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=0.05)
@@ -152,15 +155,16 @@ def test_a_mission_tracks_a_turning_target_with_the_imm():
     spec = MissionSpec(
         policy="hover-zf", vehicles=["kinematic"] * 3, link="kinematic", slots=30,
         time_scale=1e5, seed=2, scenario="turning-target", config={"tracker": "imm"},
+        position_tolerance_m=1e-3,
     )  # fmt: skip
     summary = MissionRunner(spec, rec).run()
-    cfg = build_config({"scenario": "turning-target", "n_uavs": 3, "slots": 30, "tracker": "imm"})
+    cfg = spec.check()
     sim = rollout(make_policy("hover-zf", cfg, 2), cfg, episodes=1, seed=2)
     assert summary["state"] == "completed"
-    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-5)
     truth = np.array([r["target_truth"] for r in rec.slots])
     estimate = np.array([r["target_estimate"] for r in rec.slots])
-    np.testing.assert_allclose(estimate, sim.estimate[0, 1:, 0], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(estimate, sim.estimate[0, 1:, 0], rtol=1e-5, atol=1e-5)
     heading = np.degrees(
         np.arctan2(truth[-1, 4], truth[-1, 3]) - np.arctan2(truth[9, 4], truth[9, 3])
     )

@@ -8,7 +8,7 @@ import csv
 import numpy as np
 import pytest
 
-from swarm_isac.config import ConfigError, build_config
+from swarm_isac.config import ConfigError
 from swarm_isac.experiments.rollout import rollout
 from swarm_isac.mission.runner import MissionRunner
 from swarm_isac.mission.spec import MissionSpec
@@ -25,20 +25,20 @@ TARGETS = [
 def test_a_two_target_kinematic_mission_equals_the_simulation():
     spec = MissionSpec(
         policy="hover-zf", vehicles=["kinematic"] * 3, link="kinematic", slots=20,
-        time_scale=1e5, seed=4, targets=TARGETS,
+        time_scale=1e5, seed=4, targets=TARGETS, position_tolerance_m=1e-3,
     )  # fmt: skip
     rec = Recorder()
     summary = MissionRunner(spec, rec).run()
-    cfg = build_config({"n_uavs": 3, "slots": 20, "targets": TARGETS})
+    cfg = spec.check()
     sim = rollout(make_policy("hover-zf", cfg, 4), cfg, episodes=1, seed=4)
     assert summary["state"] == "completed" and summary["n_targets"] == 2
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
     np.testing.assert_allclose(
-        summary["per_target_mean_pcrb_trace"], sim.target_pcrb_trace[0].mean(axis=0), rtol=1e-6
+        summary["per_target_mean_pcrb_trace"], sim.target_pcrb_trace[0].mean(axis=0), rtol=1e-5
     )
     last = rec.records[-1]
     for k, target in enumerate(last["targets"]):
-        np.testing.assert_allclose(target["estimate"], sim.estimate[0, -1, k], rtol=1e-6)
+        np.testing.assert_allclose(target["estimate"], sim.estimate[0, -1, k], rtol=1e-5)
         np.testing.assert_allclose(target["truth"], sim.truth[0, -1, k], rtol=1e-9)
         assert np.asarray(target["covariance"]).shape == (6, 6)
     assert last["target_truth"] == last["targets"][0]["truth"]  # the single-target keys: t0

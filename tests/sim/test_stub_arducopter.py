@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 
@@ -176,7 +177,7 @@ def test_climb_and_land_speeds_follow_the_parameters(gcs_for):
     assert g.set_mode(LAND) == ACCEPTED
     landing = _track(g, lambda m: m.z > -0.01, timeout=10.0)
     high = [m.vz for m in landing if m.z < -10.5]
-    low = [m.vz for m in landing if m.z > -9.5]
+    low = [m.vz for m in landing if m.z > -8.0]  # WPNAV_ACCEL_Z's 1 m/s^2 slows it by then
     assert max(high) == pytest.approx(1.5, abs=0.01)  # LAND_SPEED_HIGH 0: WPNAV_SPEED_DN
     assert max(low) == pytest.approx(0.5, abs=0.01)  # LAND_SPEED below LAND_ALT_LOW
     assert disarmed(g, timeout=5.0) is not None
@@ -192,7 +193,8 @@ def test_rtl_climbs_to_rtl_alt_hovers_over_home_and_lands(gcs_for):
     assert g.set_mode(RTL) == ACCEPTED
     path = _track(g, lambda m: m.z > -0.01, timeout=15.0)
     assert min(m.z for m in path) == pytest.approx(-6.0, abs=0.1)  # up to RTL_ALT first
-    hover = [m for m in path if abs(m.x) < 0.01 and abs(m.z + 6.0) < 0.05]
+    # over home: within the 0.1 m at which the stub's return ends, still at RTL_ALT
+    hover = [m for m in path if math.hypot(m.x, m.y) < 0.1 and abs(m.z + 6.0) < 0.05]
     hover_s = (hover[-1].time_boot_ms - hover[0].time_boot_ms) * 1e-3  # simulated time
     assert hover_s == pytest.approx(2.0, abs=0.6)  # RTL_LOIT_TIME over home, then down
     assert disarmed(g, timeout=5.0) is not None

@@ -10,6 +10,9 @@ uav_start_positions_m: null  # default_uav_positions(N): [30, +-10, 70] for N = 
 max_speed_mps: 5.0
 min_separation_m: 5.0
 altitude_floor_m: 10.0
+min_target_standoff_m: 0.0  # none offline (the paper); missions default to 20 m
+target_standoff_sigmas: 3.0  # k: the standoff grows by k sigma of the predicted target position
+target_standoff_lookahead_s: 3.0  # and about where the target will be within 3 s
 target_start_position_m: [60.0, 0.0, 60.0]
 target_start_velocity_mps: [-1.0, 1.0, -1.0]
 target_family: null  # one fixed start (any-target.yaml: a family of them)
@@ -42,6 +45,8 @@ rcs_uav: 0.9
 # time
 slots: 100
 slot_duration_s: 1.0
+vehicle_response: ideal  # at each waypoint at once (the paper); arducopter, px4: fitted vehicles
+velocity_feedforward: false  # waypoints alone; true: with the leg velocity as feed-forward
 
 # reward (eq. Reward)
 lambda_s: 1.0

@@ -10,6 +10,7 @@ from swarm_isac.mission.frames import home_layout_enu_m, origin_offset_geodetic
 from swarm_isac.mission.links.base import LinkError, VehicleLink, VehicleState, wait_for
 from swarm_isac.mission.links.kinematic import KinematicLink
 from swarm_isac.mission.links.tap import make_taps
+from swarm_isac.vehicles import response_params
 
 if TYPE_CHECKING:
     from swarm_isac.mission.spec import MissionSpec
@@ -27,8 +28,11 @@ def make_links(
     taps = make_taps(spec, log_dir)
     if spec.link == "kinematic":
         homes = home_layout_enu_m(len(spec.vehicles))
+        response = response_params(cfg.vehicle_response)
         return [
-            KinematicLink(conn, origin_offset_geodetic(cfg.bs_geodetic, home))
+            KinematicLink(
+                conn, origin_offset_geodetic(cfg.bs_geodetic, home), response, cfg.slot_duration_s
+            )
             for conn, home in zip(spec.vehicles, homes, strict=True)
         ]
     if spec.link == "mavlink":

@@ -148,8 +148,9 @@ class VehicleLink(Protocol):
         """Start climbing to ``altitude_m`` above the origin (returns once accepted, or once
         seen climbing when only the answer to a resent copy, judged again, was a refusal)."""
 
-    def send_position(self, ned_m: np.ndarray) -> None:
-        """Position target (3,) LOCAL_NED m; non-blocking."""
+    def send_position(self, ned_m: np.ndarray, velocity_ned_mps: np.ndarray | None = None) -> None:
+        """Position target (3,) LOCAL_NED m, with a velocity feed-forward (3,) m/s if given;
+        non-blocking."""
 
     def state(self) -> VehicleState:
         """A snapshot of the latest telemetry."""

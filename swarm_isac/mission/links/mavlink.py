@@ -47,6 +47,7 @@ from swarm_isac.mission.modes import (  # noqa: E402
 
 mavlink = mavutil.mavlink
 POSITION_ONLY_MASK = 0x0DF8  # ignore velocity, acceleration, yaw and yaw rate
+POSITION_VELOCITY_MASK = 0x0DC0  # position and velocity; ignore acceleration, yaw, yaw rate
 TELEMETRY = (  # message ids streamed at the mission's telemetry rate
     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
     mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
@@ -109,7 +110,7 @@ class MavlinkLink:
         self._home: Geodetic | None = None
         self.flavour: Flavour = "ardupilot"
         self._system = 0
-        self._setpoint: np.ndarray | None = None
+        self._setpoint: tuple[np.ndarray, np.ndarray | None] | None = None  # NED m, m/s
         self._wanted_mode: str | None = None
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -354,7 +355,7 @@ class MavlinkLink:
             self._take_off_guided(altitude_m, timeout_s)
             return
         here = self.state().position_ned_m
-        self._setpoint = np.array([here[0], here[1], -altitude_m])
+        self._setpoint = (np.array([here[0], here[1], -altitude_m]), None)
         time.sleep(0.3)  # OFFBOARD is entered only under a setpoint stream
         self.set_mode(ROLES["px4"]["track"], timeout_s)
 
@@ -379,21 +380,22 @@ class MavlinkLink:
         now = self._state.position_ned_m
         return now is not None and start[2] - now[2] > by_m
 
-    def _send_target(self, ned_m: np.ndarray) -> None:
-        n, e, d = (float(v) for v in ned_m)
+    def _send_target(self, setpoint: tuple[np.ndarray, np.ndarray | None]) -> None:
+        (n, e, d), velocity = (float(v) for v in setpoint[0]), setpoint[1]
+        vn, ve, vd = (0.0, 0.0, 0.0) if velocity is None else (float(v) for v in velocity)
         self._send(
             "set_position_target_local_ned_send",
             0,
             self._system,
             1,
             mavlink.MAV_FRAME_LOCAL_NED,
-            POSITION_ONLY_MASK,
+            POSITION_ONLY_MASK if velocity is None else POSITION_VELOCITY_MASK,
             n,
             e,
             d,
-            0,
-            0,
-            0,
+            vn,
+            ve,
+            vd,
             0,
             0,
             0,
@@ -401,8 +403,9 @@ class MavlinkLink:
             0,
         )
 
-    def send_position(self, ned_m: np.ndarray) -> None:
-        self._setpoint = np.asarray(ned_m, dtype=float).copy()
+    def send_position(self, ned_m: np.ndarray, velocity_ned_mps: np.ndarray | None = None) -> None:
+        velocity = None if velocity_ned_mps is None else np.asarray(velocity_ned_mps, float).copy()
+        self._setpoint = (np.asarray(ned_m, dtype=float).copy(), velocity)
         self._send_target(self._setpoint)
 
     def state(self) -> VehicleState:

@@ -21,7 +21,7 @@ import time
 import numpy as np
 from mavsdk import ComponentType, Configuration, ConnectionResult, LogLevel, Mavsdk, log_subscribe
 from mavsdk.plugins.action import Action, ActionError
-from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw
+from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw, VelocityNedYaw
 from mavsdk.plugins.telemetry import Telemetry, TelemetryError
 
 from swarm_isac.mission.frames import Geodetic
@@ -183,10 +183,16 @@ class MavsdkLink:
         except OffboardError as err:
             raise LinkError(f"{self.connection}: offboard start refused: {err}") from None
 
-    def send_position(self, ned_m: np.ndarray) -> None:
+    def send_position(self, ned_m: np.ndarray, velocity_ned_mps: np.ndarray | None = None) -> None:
         n, e, d = (float(v) for v in ned_m)
         with contextlib.suppress(OffboardError):  # a lost setpoint: the next slot sends anew
-            self._offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+            if velocity_ned_mps is None:
+                self._offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+            else:
+                vn, ve, vd = (float(v) for v in velocity_ned_mps)
+                self._offboard.set_position_velocity_ned(
+                    PositionNedYaw(n, e, d, 0.0), VelocityNedYaw(vn, ve, vd, 0.0)
+                )
 
     def state(self) -> VehicleState:
         with self._lock:

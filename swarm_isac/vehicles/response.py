@@ -1,0 +1,288 @@
+"""The vehicle response model: where a multirotor is after flying toward position targets.
+
+One model of a multirotor, batched over any leading axes, that every part of the project
+moves its vehicles with: the environment core (training, evaluate, simulate), mpc-zf's
+prediction, the in-process ``kinematic`` link and the built-in stub vehicle. It is the
+jerk-limited kinematic shaping of an autopilot's guided-mode position controller (as
+ArduPilot's AC_PosControl shapes its position, velocity and acceleration targets), seen from
+outside, horizontally and vertically alike:
+
+- position error e -> velocity demand, a square-root controller (gain 0.5 jerk / accel near
+  the target, sqrt(accel |e|) far from it: braking at half the acceleration limit stops on
+  it), capped at the speed limit (climb and descent apart), plus the velocity feed-forward
+  sent with the target;
+- velocity error -> acceleration demand, a square-root controller (gain jerk / accel,
+  second-order limit the jerk), capped at the acceleration limit;
+- the acceleration moves toward its demand at most ``jerk`` per second;
+- a target sent with a velocity moves on at that velocity (ArduCopter integrates its guided
+  position-and-velocity target; ``feedforward_moves_target``).
+
+It integrates with a fixed step ``step_s`` whatever the caller's time step, so a
+trajectory depends on the commands and their times only (the stub flies the same at any
+speed-up). Frames: z is up (the mission's ENU; NED callers flip their third axis).
+
+``ideal`` is the paper's vehicle: at its target the moment it gets it, velocity zero
+(``advance`` returns the target itself, bit for bit). ``arducopter`` is fitted to ArduCopter
+SITL (``tests/fixtures/sitl/arducopter``, ``benchmarks/response_fit.py``); ``px4`` holds PX4's
+multicopter position-control defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+ResponseName = Literal["ideal", "arducopter", "px4"]
+RESPONSE_NAMES: tuple[str, ...] = ("ideal", "arducopter", "px4")
+
+
+@dataclass(frozen=True)
+class ResponseParams:
+    """A multirotor's guided-mode response (SI units; see the module doc).
+
+    speed_h_mps, speed_up_mps, speed_down_mps: speed limits (ArduCopter WPNAV_SPEED,
+    WPNAV_SPEED_UP, WPNAV_SPEED_DN; PX4 MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP, MPC_Z_VEL_MAX_DN);
+    accel_h_mps2, accel_z_mps2: acceleration limits (WPNAV_ACCEL, WPNAV_ACCEL_Z; MPC_ACC_HOR,
+    MPC_ACC_UP_MAX); jerk_h_mps3, jerk_z_mps3: jerk limits (PSC_JERK_XY, PSC_JERK_Z;
+    MPC_JERK_AUTO); step_s: the integration step.
+    """
+
+    name: str
+    speed_h_mps: float = 10.0
+    speed_up_mps: float = 2.5
+    speed_down_mps: float = 1.5
+    accel_h_mps2: float = 2.5
+    accel_z_mps2: float = 1.0
+    jerk_h_mps3: float = 5.0
+    jerk_z_mps3: float = 5.0
+    feedforward_moves_target: bool = True
+    step_s: float = 0.05
+
+    @property
+    def ideal(self) -> bool:
+        return self.name == "ideal"
+
+    def with_speeds(self, **speeds: float) -> ResponseParams:
+        """The same vehicle with other limits (a landing's descent speed, RTL_SPEED)."""
+        return dataclasses.replace(self, **speeds)
+
+
+# ArduCopter V4.7.0-dev SITL (copter.parm): WPNAV_SPEED 1000 cm/s, WPNAV_SPEED_UP 250,
+# WPNAV_SPEED_DN 150; accelerations and jerks fitted to the SITL fixtures
+# (benchmarks/response_fit.py; WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z 100, PSC_JERK_XY 5 m/s^3
+# and PSC_JERK_Z 5 as read from SITL).
+ARDUCOPTER = ResponseParams("arducopter")
+# PX4 main (mc_pos_control defaults): MPC_XY_VEL_MAX 12, MPC_Z_VEL_MAX_UP 3, MPC_Z_VEL_MAX_DN
+# 1.5, MPC_ACC_HOR 3, MPC_ACC_UP_MAX 4; the jerk limits give its MPC_XY_P 0.95 and
+# MPC_XY_VEL_P_ACC 1.8 as the shaping's gains (0.5 j / a, j / a); an offboard position and
+# velocity setpoint is followed as sent, not integrated forward. Not fitted to PX4 SITL.
+PX4 = ResponseParams(
+    "px4",
+    speed_h_mps=12.0,
+    speed_up_mps=3.0,
+    speed_down_mps=1.5,
+    accel_h_mps2=3.0,
+    accel_z_mps2=4.0,
+    jerk_h_mps3=5.4,
+    jerk_z_mps3=7.2,
+    feedforward_moves_target=False,
+)
+IDEAL = ResponseParams("ideal")
+RESPONSES: dict[str, ResponseParams] = {"ideal": IDEAL, "arducopter": ARDUCOPTER, "px4": PX4}
+
+
+def response_params(name: str) -> ResponseParams:
+    """The named response; a clear error naming the allowed ones otherwise."""
+    try:
+        return RESPONSES[name]
+    except KeyError:
+        raise ValueError(
+            f"vehicle_response: unknown {name!r}, allowed: {', '.join(RESPONSE_NAMES)}"
+        ) from None
+
+
+@dataclass
+class Motion:
+    """The flown state of vehicles, (..., 3) each: position_m, velocity_mps,
+    acceleration_mps2 (z up)."""
+
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    acceleration_mps2: np.ndarray
+
+    @classmethod
+    def at_rest(cls, position_m: np.ndarray, velocity_mps: np.ndarray | None = None) -> Motion:
+        """Vehicles at ``position_m`` (..., 3), moving at ``velocity_mps`` (default still)."""
+        p = np.array(position_m, dtype=float)
+        v = np.zeros_like(p) if velocity_mps is None else np.array(velocity_mps, dtype=float)
+        return cls(p, v, np.zeros_like(p))
+
+    def copy(self) -> Motion:
+        return Motion(self.position_m.copy(), self.velocity_mps.copy(),
+                      self.acceleration_mps2.copy())  # fmt: skip
+
+
+NED_TO_UP = np.array([1.0, 1.0, -1.0])  # LOCAL_NED (..., 3) * this = the model's z-up frame
+
+
+def sqrt_controller(error: np.ndarray, gain_per_s: float, limit: float) -> np.ndarray:
+    """ArduPilot's square-root controller on the magnitude of ``error`` (..., D): the demand
+    (..., D) along it, gain |e| within limit / gain^2 of zero, sqrt(2 limit (|e| - limit /
+    (2 gain^2))) beyond (so that ``limit`` is the demand's own rate of change)."""
+    dist = np.sqrt(np.einsum("...i,...i->...", error, error))[..., None]
+    linear = limit / gain_per_s**2
+    far = np.sqrt(2.0 * limit * np.maximum(dist - 0.5 * linear, 0.0))
+    speed = np.where(dist > linear, far, gain_per_s * dist)
+    return error * (speed / np.maximum(dist, 1e-12))
+
+
+def _cap_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
+    norm = np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
+    return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
+
+
+def _shape_axis(
+    error: np.ndarray | None,
+    feedforward: np.ndarray,
+    velocity: np.ndarray,
+    accel: np.ndarray,
+    speed_cap,
+    accel_max: float,
+    jerk_max: float,
+    dt: float,
+) -> np.ndarray:
+    """One axis group's new acceleration (..., D): position error (None: a velocity
+    target) -> velocity demand -> acceleration demand -> jerk-limited change."""
+    if error is None:
+        demand = speed_cap(feedforward)
+    else:
+        demand = speed_cap(feedforward + speed_cap(
+            sqrt_controller(error, 0.5 * jerk_max / accel_max, 0.5 * accel_max)))  # fmt: skip
+    wanted = _cap_norm(
+        sqrt_controller(demand - velocity, jerk_max / accel_max, jerk_max), accel_max
+    )
+    return accel + _cap_norm(wanted - accel, jerk_max * dt)
+
+
+def step(
+    p: ResponseParams,
+    motion: Motion,
+    target_m: np.ndarray | None,
+    feedforward_mps: np.ndarray,
+) -> Motion:
+    """One integration step of ``p.step_s`` toward ``target_m`` (..., 3) with velocity
+    feed-forward (..., 3); no target (None): follow ``feedforward_mps`` as a velocity target.
+    Returns the new Motion (the target's own motion is the caller's)."""
+    dt = p.step_s
+    pos, vel, acc = motion.position_m, motion.velocity_mps, motion.acceleration_mps2
+    pos = pos + vel * dt + 0.5 * acc * dt * dt  # project forward, then shape
+    vel = vel + acc * dt
+    err = None if target_m is None else target_m - pos
+    new = np.empty_like(acc)
+    new[..., :2] = _shape_axis(
+        None if err is None else err[..., :2], feedforward_mps[..., :2], vel[..., :2],
+        acc[..., :2], lambda v: _cap_norm(v, p.speed_h_mps), p.accel_h_mps2, p.jerk_h_mps3, dt,
+    )  # fmt: skip
+    new[..., 2:] = _shape_axis(
+        None if err is None else err[..., 2:], feedforward_mps[..., 2:], vel[..., 2:],
+        acc[..., 2:], lambda v: np.clip(v, -p.speed_down_mps, p.speed_up_mps), p.accel_z_mps2,
+        p.jerk_z_mps3, dt,
+    )  # fmt: skip
+    return Motion(pos, vel, new)
+
+
+def advance(
+    p: ResponseParams,
+    motion: Motion,
+    target_m: np.ndarray,
+    duration_s: float,
+    target_velocity_mps: np.ndarray | None = None,
+) -> Motion:
+    """Where vehicles in ``motion`` are ``duration_s`` after being sent ``target_m`` (..., 3)
+    m (with ``target_velocity_mps`` (..., 3) m/s feed-forward, default none).
+
+    ``ideal``: at the target, at rest (the target array itself, copied). Otherwise
+    round(duration / step_s) fixed steps (at least one)."""
+    target = np.asarray(target_m, dtype=float)
+    if p.ideal:
+        return Motion.at_rest(target)
+    ff = np.zeros_like(target) if target_velocity_mps is None else np.asarray(
+        target_velocity_mps, dtype=float)  # fmt: skip
+    steps = max(1, round(duration_s / p.step_s))
+    for _ in range(steps):
+        motion = step(p, motion, target, ff)
+        if p.feedforward_moves_target and target_velocity_mps is not None:
+            target = target + ff * p.step_s
+    return motion
+
+
+def command(
+    p: ResponseParams,
+    position_m: np.ndarray,
+    waypoint_m: np.ndarray,
+    duration_s: float,
+    feedforward: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The position target (..., 3) and velocity feed-forward (..., 3) m/s (None: none) that
+    send vehicles at ``position_m`` (..., 3) to ``waypoint_m`` (..., 3) within ``duration_s``.
+
+    Without feed-forward, the waypoint alone. With it, the leg's velocity (waypoint - position)
+    / duration: for an autopilot that moves such a target along its velocity (ArduCopter) the
+    target starts where the vehicle is and arrives at the waypoint at the slot's end; for one
+    that does not (PX4) the target is the waypoint and the velocity its feed-forward."""
+    waypoint = np.asarray(waypoint_m, dtype=float)
+    if not feedforward or p.ideal:
+        return waypoint, None
+    position = np.asarray(position_m, dtype=float)
+    velocity = (waypoint - position) / duration_s
+    return (position.copy() if p.feedforward_moves_target else waypoint), velocity
+
+
+def fly(
+    p: ResponseParams,
+    motion: Motion,
+    waypoint_m: np.ndarray,
+    duration_s: float,
+    feedforward: bool = False,
+) -> Motion:
+    """Where vehicles in ``motion`` are after ``duration_s`` of flying to ``waypoint_m``
+    (..., 3) as ``command`` sends them (ideal: at the waypoint, at rest)."""
+    if p.ideal:
+        return Motion.at_rest(waypoint_m)
+    target, velocity = command(p, motion.position_m, waypoint_m, duration_s, feedforward)
+    return advance(p, motion, target, duration_s, velocity)
+
+
+class ResponseClock:
+    """A response model driven by a clock of any step: it keeps the fixed-step remainder, so
+    that the flown path depends on the commands and their times only, not on how finely the
+    caller ticks (the stub's wall-clock ticks at any speed-up)."""
+
+    def __init__(self, params: ResponseParams) -> None:
+        self.params = params
+        self._pending_s = 0.0
+
+    def run(
+        self,
+        motion: Motion,
+        dt_s: float,
+        target_m: np.ndarray | None,
+        feedforward_mps: np.ndarray | None = None,
+    ) -> tuple[Motion, np.ndarray | None, int]:
+        """Advance ``dt_s`` of simulated time: whole ``step_s`` steps, the rest kept for the
+        next call. Returns (motion, the target moved by its feed-forward, steps taken)."""
+        p = self.params
+        self._pending_s += dt_s
+        steps = math.floor(self._pending_s / p.step_s + 1e-9)
+        self._pending_s -= steps * p.step_s
+        ff = np.zeros(3) if feedforward_mps is None else np.asarray(feedforward_mps, float)
+        target = None if target_m is None else np.asarray(target_m, dtype=float)
+        for _ in range(steps):
+            motion = step(p, motion, target, ff)
+            if target is not None and feedforward_mps is not None and p.feedforward_moves_target:
+                target = target + ff * p.step_s
+        return motion, target, steps

@@ -1,0 +1,89 @@
+"""The target standoff: waypoints and the positions the vehicles reach stay outside the
+sphere about each predicted target (and where it is heading), and a geometry that cannot be
+flown is refused naming its field."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarm_isac.config import ConfigError, build_config
+from swarm_isac.env.core import IsacCore, fly_filter, reach_model, safety_limits
+from swarm_isac.env.safety import KeepOut, keep_standoff, push_out
+from swarm_isac.mission.spec import MissionSpec
+from swarm_isac.policies import load
+
+
+def _keep_out(rng, b=6, k=2) -> KeepOut:
+    state = np.concatenate([rng.uniform(-50, 50, (b, k, 3)), rng.normal(0, 2, (b, k, 3))], -1)
+    return KeepOut.around(state, np.broadcast_to(np.eye(3), (b, k, 3, 3)), 20.0, 3.0, (0.0, 2.0))
+
+
+def test_push_out_leaves_every_point_outside_every_sphere(rng):
+    keep_out = _keep_out(rng)
+    points = rng.uniform(-60, 60, (6, 5, 3))
+    assert (keep_out.distance_m(points) < 0).any()
+    assert (keep_out.distance_m(push_out(points, keep_out)) >= 0).all()
+    centres, radii = keep_out.spheres()
+    assert centres.shape == (6, 4, 3) and np.allclose(radii, 20.0 + 3.0 * np.sqrt(3.0))
+
+
+def test_the_standoff_is_kept_where_the_vehicles_arrive(rng):
+    """With the response model the reached positions, not only the waypoints, are outside."""
+    cfg = build_config({"n_uavs": 3, "vehicle_response": "arducopter",
+                        "min_target_standoff_m": 20.0})  # fmt: skip
+    core = IsacCore(cfg, batch=4, seed=1)
+    obs = core.observation()
+    moving = rng.normal(0, 1, (4, 3, 3))  # drifting (not so fast that they cannot stop)
+    obs = type(obs)(**{**obs.__dict__, "uav_velocities": moving})
+    targets = obs.target_estimate[..., :3]
+    candidate = np.repeat(targets, 3, axis=1) + rng.normal(0, 1, (4, 3, 3))  # at the target
+    reach = reach_model(cfg, obs)
+    flown = keep_standoff(candidate, obs.keep_out, reach)
+    assert (obs.keep_out.distance_m(reach(flown)) >= -1e-6).all()
+    assert (obs.keep_out.distance_m(flown) >= 0).all()
+
+
+def test_no_standoff_leaves_the_paper_filter_as_it_was(rng, cfg):
+    core = IsacCore(cfg, batch=3, seed=2)
+    obs = core.observation()
+    assert obs.keep_out is None and obs.uav_velocities is None
+    candidate = obs.uav_positions + rng.normal(0, 4, obs.uav_positions.shape)
+    from swarm_isac.env import safe_waypoints
+
+    np.testing.assert_array_equal(
+        fly_filter(cfg, obs, candidate, safety_limits(cfg)),
+        safe_waypoints(obs.uav_positions, candidate, safety_limits(cfg)),
+    )
+
+
+@pytest.mark.parametrize("policy", ["hover-zf", "approach-zf", "mpc-zf"])
+def test_a_target_flying_straight_at_the_uavs_never_comes_inside_the_standoff(policy):
+    """Offline, in a mission's system: the UAVs give way to a 3 m/s intruder."""
+    spec = MissionSpec(
+        policy=policy, vehicles=["k"] * 2, link="kinematic", slots=50,
+        targets=[{"start_position_m": [100.0, 0.0, 70.0], "start_velocity_mps": [-3.0, 0, 0]}],
+    )  # fmt: skip
+    cfg = spec.check()
+    from swarm_isac.experiments.rollout import rollout
+
+    rec = rollout(load(policy, cfg, 0), cfg, episodes=1, seed=0)
+    assert rec.closest_target_approach_m() >= cfg.min_target_standoff_m
+    assert rec.truth[0, -1, 0, 0] < 30.0 - 50.0  # it flew through where the UAVs started
+
+
+def test_geometries_that_cannot_be_flown_are_refused():
+    with pytest.raises(ValueError, match=r"target_start_position_m: the target starts at -10 m"):
+        build_config({"target_start_position_m": [180, 90, -10]})
+    with pytest.raises(ValueError, match=r"targets\.1\.start_position_m: the target starts 3"):
+        build_config({"min_target_standoff_m": 20, "targets": [
+            {"start_position_m": [60, 0, 60]}, {"start_position_m": [33, 10, 70]}]})  # fmt: skip
+    base = {"policy": "hover-zf", "vehicles": ["k"] * 2, "link": "kinematic"}
+    with pytest.raises(
+        ConfigError, match=r"inside min_target_standoff_m \(allowed range: >= 20.0 m"
+    ):
+        MissionSpec(**base, config={"target_start_position_m": [40, 10, 75]}).check()
+    with pytest.raises(ConfigError, match="config.target_start_position_m: the target must start"):
+        MissionSpec(**base, config={"target_start_position_m": [1500, 0, 70]}).check()
+    # offline, the paper's own standoff of 0 takes a target near the UAVs
+    assert build_config({"target_start_position_m": [40, 10, 75]}).min_target_standoff_m == 0
