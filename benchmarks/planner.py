@@ -32,9 +32,13 @@ def settings(text: str) -> tuple[int, int, int]:
     return horizon, candidates, iterations
 
 
-def cost(n_uavs: int, batch: int, slots: int, setting: tuple[int, int, int]) -> dict:
+def cost(
+    n_uavs: int, batch: int, slots: int, setting: tuple[int, int, int], sets: list[str]
+) -> dict:
     """Median and max wall ms of one planner ``act`` over an any-target episode."""
-    cfg = load_config(None, [f"n_uavs={n_uavs}", f"slots={slots + 1}"], scenario="any-target")
+    cfg = load_config(
+        None, [f"n_uavs={n_uavs}", f"slots={slots + 1}", *sets], scenario="any-target"
+    )
     core = IsacCore(cfg, batch=batch, seed=list(range(batch)))
     horizon, candidates, iterations = setting
     policy = PlannerPolicy(cfg, 0, horizon, candidates, iterations)
@@ -72,6 +76,9 @@ def main() -> int:
     parser.add_argument("--geometries", nargs="*", default=["family", "off-axis"],
                         choices=sorted(GEOMETRIES))  # fmt: skip
     parser.add_argument("--episodes", type=int, default=8, help="--quality episodes (8)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a configuration override (repeatable), e.g. "
+                        "vehicle_response=arducopter")  # fmt: skip
     args = parser.parse_args()
     print("| horizon, candidates, iterations | N | B | median ms/slot | max ms/slot |")
     print("|---|---|---|---|---|")
@@ -79,7 +86,7 @@ def main() -> int:
     for setting in args.settings:
         for n in args.uavs:
             for b in args.batch:
-                row = {**cost(n, b, args.slots, setting), "setting": list(setting)}
+                row = {**cost(n, b, args.slots, setting, args.set), "setting": list(setting)}
                 rows.append(row)
                 print(f"| {setting} | {n} | {b} | {row['median_ms']:.1f} | {row['max_ms']:.1f} |",
                       flush=True)  # fmt: skip

@@ -43,7 +43,8 @@ def rms(errors: np.ndarray) -> float:
 
 
 def lag_m(flight: Flight) -> float:
-    """SITL's own mean distance from the waypoint at each slot's end (the tracking error)."""
+    """SITL's own mean distance, m, at each slot's end from the position target it was sent
+    (a mission's tracking error)."""
     at = flight.position_at(slot_ends(flight))
     return float(np.linalg.norm(at - flight.target_m, axis=-1).mean())
 
@@ -65,7 +66,7 @@ def main() -> None:
         models["refitted"] = fit(shipped, train)
         fitted = {n: round(getattr(models["refitted"], n), 3) for n in FITTED}
         print(f"refitted on {[f.name for f in train]}: {fitted}")
-    print("| fixture | slots | SITL tracking error mean (m) | "
+    print("| fixture | slots | SITL from the target sent, mean (m) | "
           + " | ".join(f"{m} RMS / max (m)" for m in models) + " |")  # fmt: skip
     print("|---|---|---|" + "---|" * len(models))
     for f in flights:

@@ -16,8 +16,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run N stub vehicles (MAVLink 2, ArduCopter- or PX4-SITL-like) until Ctrl-C",
         description="Start N built-in stub vehicles on loopback, one process, system id "
         "(1..N) and port each, and print for each the connection string a ground station "
-        "passes to `swarm-isac mission --vehicle`. Motion runs SPEEDUP times the wall clock; "
-        "telemetry rates and failsafe timeouts stay wall-clock.",
+        "passes to `swarm-isac mission --vehicle`. Motion and telemetry streams run SPEEDUP "
+        "times the wall clock, as SITL's; failsafe timeouts stay wall-clock. The vehicles fly "
+        "the project's response model (ArduCopter's or PX4's, by --flavour).",
     )
     parser.add_argument("--vehicles", type=positive_int, default=2, help="how many (2)")
     parser.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")

@@ -27,7 +27,7 @@ from swarm_isac.config.motion import (
     TargetMotion,
     TargetSpec,
 )
-from swarm_isac.vehicles.response import ResponseName
+from swarm_isac.vehicles.response import ResponseName, WaypointCommand
 
 Vec3 = tuple[float, float, float]
 
@@ -198,11 +198,12 @@ class SystemConfig(BaseModel):
         "each waypoint at once (the paper's); arducopter = fitted to ArduCopter SITL; px4 = "
         "PX4's position-control defaults. Missions default to their link's autopilot",
     )
-    velocity_feedforward: bool = Field(
-        False,
-        description="send each waypoint with its leg's velocity as feed-forward "
-        "(vehicles.response.command), so that a lagging autopilot flies the leg in the slot; "
-        "no effect on ideal vehicles",
+    waypoint_command: WaypointCommand = Field(
+        "position",
+        description="how each slot's waypoints are sent (vehicles.response.command): "
+        "position = the waypoints; lead = position targets placed so that the modelled "
+        "vehicle ends the slot at its waypoint; feedforward = with the leg's velocity (a "
+        "trial: not reproduced by the model). No effect on ideal vehicles",
     )
 
     # reward (eq. Reward)

@@ -21,7 +21,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.env.family import target_starts
-from swarm_isac.env.safety import KeepOut, SafetyLimits, safe_waypoints
+from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
 from swarm_isac.tracking import (
@@ -131,15 +131,22 @@ def safety_limits(cfg: SystemConfig) -> SafetyLimits:
     return SafetyLimits(cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m)
 
 
-def reach_model(cfg: SystemConfig, obs: Observation):
+def reach_model(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | None = None):
     """waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after being sent them,
-    by ``vehicle_response`` (None for ideal vehicles: at the waypoints)."""
+    by ``vehicle_response`` and ``waypoint_command`` (lead targets kept inside ``limits``'
+    floor and box; default the configuration's). None for ideal vehicles: at the waypoints."""
     params = response_params(cfg.vehicle_response)
     if params.ideal:
         return None
     start = Motion.at_rest(obs.uav_positions, obs.uav_velocities)
-    duration, feedforward = cfg.slot_duration_s, cfg.velocity_feedforward
-    return lambda waypoints: fly(params, start, waypoints, duration, feedforward).position_m
+    duration, how = cfg.slot_duration_s, cfg.waypoint_command
+    bounds = region_bounds(safety_limits(cfg) if limits is None else limits)
+    return lambda waypoints: fly(params, start, waypoints, duration, how, bounds).position_m
+
+
+def region_bounds(limits: SafetyLimits):
+    """targets (..., 3) -> the same clamped to ``limits``' altitude floor and geofence."""
+    return lambda targets: clamp_region(targets, limits)
 
 
 def fly_filter(
@@ -148,8 +155,15 @@ def fly_filter(
     """The waypoints (B, N, 3) m flown in the slot of ``obs`` for ``candidate`` (B, N, 3):
     ``safe_waypoints`` from the UAVs' positions, with the target standoff kept by the
     positions the vehicles reach (``vehicle_response``)."""
-    reach = None if obs.keep_out is None else reach_model(cfg, obs)
+    reach = None if obs.keep_out is None else reach_model(cfg, obs, limits)
     return safe_waypoints(obs.uav_positions, candidate, limits, obs.keep_out, reach)
+
+
+# How far a modelled vehicle's end of slot may be from where the model, knowing only its
+# position and velocity, predicts it (the autopilot's acceleration is not reported; against
+# ArduCopter SITL the model is 0.19-0.27 m RMS, 0.85 m at most, per slot): the standoff's
+# margin for vehicles that are not ideal.
+REACH_MARGIN_M = 1.0
 
 
 class IsacCore:
@@ -175,6 +189,7 @@ class IsacCore:
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
         self.imm = ImmModels.from_config(cfg) if cfg.tracker == "imm" else None
         self.response = response_params(cfg.vehicle_response)
+        self._bounds = region_bounds(safety_limits(cfg))  # where lead targets may go
         self._seeds: BatchSeeds | None = None
         self.reset(seed, uav_positions)
 
@@ -298,9 +313,10 @@ class IsacCore:
         """The standoff about each predicted target (None: no standoff)."""
         cfg = self.cfg
         ahead = np.arange(0.0, cfg.target_standoff_lookahead_s + 1e-9, cfg.slot_duration_s)
+        margin = 0.0 if self.response.ideal else REACH_MARGIN_M
         return KeepOut.around(
             self.state_pred, self.cov_pred[..., :3, :3], cfg.min_target_standoff_m,
-            cfg.target_standoff_sigmas, tuple(ahead.tolist()),
+            cfg.target_standoff_sigmas, tuple(ahead.tolist()), margin,
         )  # fmt: skip
 
     def step(
@@ -327,9 +343,10 @@ class IsacCore:
             self.truth_path[:, self.slot] = np.asarray(truth, dtype=float)
         truth = self.truth_path[:, self.slot]
         if flown is None:
+            known = Motion.at_rest(self.motion.position_m, self.motion.velocity_mps)
             flown = fly(
                 self.response, self.motion, waypoints, cfg.slot_duration_s,
-                cfg.velocity_feedforward,
+                cfg.waypoint_command, self._bounds, known,
             )  # fmt: skip
         self.motion = flown.copy()
         self.uav_positions = self.motion.position_m

@@ -48,16 +48,17 @@ class KeepOut:
     @classmethod
     def around(
         cls, state: np.ndarray, position_cov_m2: np.ndarray, standoff_m: float, sigmas: float,
-        ahead_s: tuple[float, ...] = (0.0,),
+        ahead_s: tuple[float, ...] = (0.0,), margin_m: float = 0.0,
     ) -> KeepOut | None:  # fmt: skip
         """The standoff ``standoff_m`` plus ``sigmas`` times sqrt(trace) of each target's
-        position covariance (B, K, 3, 3) m^2 about its predicted ``state`` (B, K, 6) (position
-        m, velocity m/s), swept ``ahead_s``; None for a zero standoff."""
+        position covariance (B, K, 3, 3) m^2, plus ``margin_m``, about its predicted ``state``
+        (B, K, 6) (position m, velocity m/s), swept ``ahead_s``; None for a zero standoff."""
         if standoff_m <= 0:
             return None
         spread = np.sqrt(np.maximum(np.trace(position_cov_m2, axis1=-2, axis2=-1), 0.0))
         state = np.asarray(state, dtype=float)
-        return cls(state[..., :3], state[..., 3:6], standoff_m + sigmas * spread, ahead_s)
+        radii = standoff_m + sigmas * spread + margin_m
+        return cls(state[..., :3], state[..., 3:6], radii, ahead_s)
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:
         """Every sphere of the sweep: centres (B, S, 3) m and radii (B, S) m, S = K len(ahead_s)."""

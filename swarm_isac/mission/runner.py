@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
-from swarm_isac.env.core import fly_filter
+from swarm_isac.env.core import fly_filter, region_bounds
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links, wait_for
@@ -55,7 +55,7 @@ from swarm_isac.mission.phases import (
 from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
 from swarm_isac.mission.telemetry import slot_record, summarise_mission
 from swarm_isac.policies import load as load_policy
-from swarm_isac.vehicles import Motion, command, response_params
+from swarm_isac.vehicles import Motion, WaypointCommand, command, response_params
 
 LOG = logging.getLogger(__name__)
 WALL_SLACK_S = 5.0  # wall s on top of each flight timeout: commands and telemetry over a radio
@@ -363,7 +363,7 @@ class MissionRunner:
                 ) from None
             flown = fly_filter(cfg, obs, action.waypoints, self.limits)
             n_int = count_interventions(action.waypoints, flown)
-            self._send(flown[0], cfg.velocity_feedforward)
+            self._send(flown[0], cfg.waypoint_command)
             self.latencies_s.append(time.monotonic() - read_at)
             if pending is not None:
                 self._emit(*pending)
@@ -437,13 +437,16 @@ class MissionRunner:
         if seconds > 0 and self._abort.wait(seconds):
             self._check_abort()
 
-    def _send(self, waypoints: np.ndarray, feedforward: bool = False) -> None:
-        """Position targets (N, 3) mission ENU m to every live vehicle, each with its leg's
-        velocity feed-forward (``vehicles.command``) if ``feedforward``."""
+    def _send(self, waypoints: np.ndarray, how: WaypointCommand = "position") -> None:
+        """Each slot's waypoints (N, 3) mission ENU m to every live vehicle, sent as ``how``
+        has it (``vehicles.command``: the waypoints, lead targets, or with feed-forward) from
+        the vehicles' last reported state."""
         out = set(self.lost)
+        state = Motion.at_rest(self.positions_m, self.velocities_mps)
         targets, velocities = command(
-            self.response, self.positions_m, waypoints, self.cfg.slot_duration_s, feedforward
-        )
+            self.response, state, waypoints, self.cfg.slot_duration_s, how,
+            region_bounds(self.limits),
+        )  # fmt: skip
         for i, link in enumerate(self.links):
             if i in out:
                 continue

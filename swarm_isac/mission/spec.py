@@ -35,6 +35,8 @@ Vec3 = tuple[float, float, float]
 # and SITL speak ArduCopter over mavlink, MAVSDK flies PX4; kinematic predicts ArduCopter.
 LINK_RESPONSES = {"kinematic": "arducopter", "mavlink": "arducopter", "mavsdk": "px4"}
 MISSION_STANDOFF_M = 20.0  # config.min_target_standoff_m of a mission unless it sets one
+# and config.waypoint_command "lead": position targets placed so that the modelled vehicle
+# ends each slot at its waypoint (measured on SITL: docs/results.md, "The flight gap")
 
 
 class MissionState(enum.StrEnum):
@@ -159,6 +161,7 @@ class MissionSpec(BaseModel):
         flight = {  # what a flight defaults to, unless config says otherwise
             "vehicle_response": LINK_RESPONSES[self.link],
             "min_target_standoff_m": MISSION_STANDOFF_M,
+            "waypoint_command": "lead",
         }
         if self.targets is not None:
             if "targets" in self.config:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.env.core import Observation, objective
+from swarm_isac.env.core import Observation, objective, region_bounds
 from swarm_isac.env.safety import KeepOut, clip_norm, safe_waypoints
 from swarm_isac.policies.model_based import ApproachPolicy, ModelledPcrb
 from swarm_isac.tracking import predict_state
@@ -69,6 +69,7 @@ class PlannerPolicy(ApproachPolicy):
         self.draws = np.random.default_rng(0 if seed is None else seed).standard_normal(shape)
         self.model = ModelledPcrb(cfg)
         self.response = response_params(cfg.vehicle_response)
+        self.bounds = region_bounds(self.limits)
 
     def reset(self, seed: int | None = None) -> None:
         """Deterministic: only the planner's PCRB restarts (at the next slot 1)."""
@@ -95,7 +96,7 @@ class PlannerPolicy(ApproachPolicy):
             )
             waypoints = safe_waypoints(positions, positions + flat_legs, self.limits, keep_out)
             motion = fly(self.response, motion, waypoints, self.cfg.slot_duration_s,
-                         self.cfg.velocity_feedforward)  # fmt: skip
+                         self.cfg.waypoint_command, self.bounds)  # fmt: skip
             positions = motion.position_m  # where the vehicles fly (ideal: the waypoints)
             crb, feasible = self.modelled_links(positions, zeta[..., :3])
             if keep_out is not None:  # flown inside the standoff: as bad as breaking SINR

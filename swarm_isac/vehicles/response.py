@@ -31,12 +31,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 ResponseName = Literal["ideal", "arducopter", "px4"]
+WaypointCommand = Literal["position", "lead", "feedforward"]
+LEAD_ROUNDS = 2  # corrections of a lead target for the model's predicted shortfall
+LEAD_GAIN = 2.0  # each correction moves the target twice the shortfall (the response is
+# sub-linear in the target's distance: 2 over-relaxed rounds end nearer than 3 plain ones)
+LEAD_MAX_M = 10.0  # the farthest a lead target is placed from its waypoint
 RESPONSE_NAMES: tuple[str, ...] = ("ideal", "arducopter", "px4")
 
 
@@ -60,7 +66,7 @@ class ResponseParams:
     jerk_h_mps3: float = 5.0
     jerk_z_mps3: float = 5.0
     feedforward_moves_target: bool = True
-    step_s: float = 0.05
+    step_s: float = 0.1
 
     @property
     def ideal(self) -> bool:
@@ -222,24 +228,41 @@ def advance(
 
 def command(
     p: ResponseParams,
-    position_m: np.ndarray,
+    motion: Motion,
     waypoint_m: np.ndarray,
     duration_s: float,
-    feedforward: bool,
+    how: WaypointCommand = "position",
+    bounds: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The position target (..., 3) and velocity feed-forward (..., 3) m/s (None: none) that
-    send vehicles at ``position_m`` (..., 3) to ``waypoint_m`` (..., 3) within ``duration_s``.
+    send vehicles in ``motion`` to ``waypoint_m`` (..., 3) within ``duration_s``.
 
-    Without feed-forward, the waypoint alone. With it, the leg's velocity (waypoint - position)
-    / duration: for an autopilot that moves such a target along its velocity (ArduCopter) the
-    target starts where the vehicle is and arrives at the waypoint at the slot's end; for one
-    that does not (PX4) the target is the waypoint and the velocity its feed-forward."""
+    - ``position``: the waypoint itself (what the paper's vehicle needs, and a lagging one
+      ends the slot metres short of);
+    - ``lead``: a position target placed so that the vehicle, flown by this model from its
+      state, ends the slot at the waypoint: moved on by ``LEAD_GAIN`` times the predicted
+      shortfall, ``LEAD_ROUNDS`` times, at most ``LEAD_MAX_M`` from the waypoint and kept
+      inside ``bounds`` (the safety filter's floor and geofence: targets -> targets) --
+      position targets alone, the commands the model is fitted to;
+    - ``feedforward``: the leg's velocity (waypoint - position) / duration with a target
+      that starts at the vehicle where the autopilot moves it along (ArduCopter), else at the
+      waypoint (PX4). Measured on ArduCopter SITL it lags more than ``position``
+      (docs/sitl.md), and this model does not reproduce it: kept for trials only.
+    """
     waypoint = np.asarray(waypoint_m, dtype=float)
-    if not feedforward or p.ideal:
+    if how == "position" or p.ideal:
         return waypoint, None
-    position = np.asarray(position_m, dtype=float)
-    velocity = (waypoint - position) / duration_s
-    return (position.copy() if p.feedforward_moves_target else waypoint), velocity
+    if how == "feedforward":
+        velocity = (waypoint - motion.position_m) / duration_s
+        start = motion.position_m.copy() if p.feedforward_moves_target else waypoint
+        return start, velocity
+    target = waypoint
+    for _ in range(LEAD_ROUNDS):
+        short = waypoint - advance(p, motion, target, duration_s).position_m
+        target = waypoint + _cap_norm(target - waypoint + LEAD_GAIN * short, LEAD_MAX_M)
+        if bounds is not None:
+            target = bounds(target)
+    return target, None
 
 
 def fly(
@@ -247,13 +270,19 @@ def fly(
     motion: Motion,
     waypoint_m: np.ndarray,
     duration_s: float,
-    feedforward: bool = False,
+    how: WaypointCommand = "position",
+    bounds: Callable[[np.ndarray], np.ndarray] | None = None,
+    known: Motion | None = None,
 ) -> Motion:
     """Where vehicles in ``motion`` are after ``duration_s`` of flying to ``waypoint_m``
-    (..., 3) as ``command`` sends them (ideal: at the waypoint, at rest)."""
+    (..., 3) as ``command`` sends them, the command made from what the ground station knows
+    of them (``known``, default ``motion``; telemetry tells positions and velocities, not the
+    autopilot's acceleration). Ideal: at the waypoint, at rest."""
     if p.ideal:
         return Motion.at_rest(waypoint_m)
-    target, velocity = command(p, motion.position_m, waypoint_m, duration_s, feedforward)
+    target, velocity = command(
+        p, motion if known is None else known, waypoint_m, duration_s, how, bounds
+    )
     return advance(p, motion, target, duration_s, velocity)
 
 

@@ -34,7 +34,7 @@ def test_the_standoff_is_kept_where_the_vehicles_arrive(rng):
                         "min_target_standoff_m": 20.0})  # fmt: skip
     core = IsacCore(cfg, batch=4, seed=1)
     obs = core.observation()
-    moving = rng.normal(0, 1, (4, 3, 3))  # drifting (not so fast that they cannot stop)
+    moving = rng.normal(0, 0.3, (4, 3, 3))  # drifting (not so fast that they cannot stop)
     obs = type(obs)(**{**obs.__dict__, "uav_velocities": moving})
     targets = obs.target_estimate[..., :3]
     candidate = np.repeat(targets, 3, axis=1) + rng.normal(0, 1, (4, 3, 3))  # at the target

@@ -64,7 +64,7 @@ SITL_MARKS = [
 ]
 
 
-def _port_free(port: int) -> bool:
+def port_free(port: int) -> bool:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -79,7 +79,7 @@ def free_instances(count: int) -> list[int]:
     instance) are all free, so a copter already running here is left alone."""
     found = []
     for instance in range(20):
-        if all(_port_free(5760 + 10 * instance + k) for k in (0, 2, 3, 5, 6, 7, 8)):
+        if all(port_free(5760 + 10 * instance + k) for k in (0, 2, 3, 5, 6, 7, 8)):
             found.append(instance)
             if len(found) == count:
                 return found

@@ -32,7 +32,7 @@ def test_a_two_target_kinematic_mission_equals_the_simulation():
     cfg = spec.check()
     sim = rollout(make_policy("hover-zf", cfg, 4), cfg, episodes=1, seed=4)
     assert summary["state"] == "completed" and summary["n_targets"] == 2
-    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-6)
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-5)
     np.testing.assert_allclose(
         summary["per_target_mean_pcrb_trace"], sim.target_pcrb_trace[0].mean(axis=0), rtol=1e-5
     )

@@ -77,5 +77,5 @@ def test_a_target_with_velocity_moves_on_for_arducopter_not_for_px4():
         p = response_params(name)
         clock = ResponseClock(p)
         _, target, steps = clock.run(Motion.at_rest(np.zeros(3)), 1.0, np.zeros(3), v)
-        assert steps == 20
+        assert steps == round(1.0 / p.step_s)
         np.testing.assert_allclose(target, v * 1.0 if moves else np.zeros(3), atol=1e-12)

@@ -46,7 +46,7 @@ rcs_uav: 0.9
 slots: 100
 slot_duration_s: 1.0
 vehicle_response: ideal  # at each waypoint at once (the paper); arducopter, px4: fitted vehicles
-velocity_feedforward: false  # waypoints alone; true: with the leg velocity as feed-forward
+waypoint_command: position  # the waypoints; lead: placed so that the modelled vehicle ends on them
 
 # reward (eq. Reward)
 lambda_s: 1.0
