@@ -153,9 +153,13 @@ def main() -> None:
                     base = mission_spec(args, "hover-zf", geometry, n, vehicles=["k"] * n,
                                         link="kinematic")  # fmt: skip
                     policy = default_policy(base.check()) if name == "default" else name
+                    if name == "default" and policy in args.policies:
+                        print(f"default is {policy} for {geometry}, N = {n}: flown above")
+                        continue
                     spec = base.model_copy(update={"policy": policy})
                     runs = [("ideal", offline, (spec, True)), ("model", offline, (spec, False))]
                     flies = not args.no_stub and (args.fly is None or name in args.fly)
+                    flies = flies or (name == "default" and args.fly is not None)
                     for s in args.speedup if flies else []:
                         runs.append((f"stub-x{s:g}", on_stub, (args, policy, geometry, n, s)))
                         if sitl:

@@ -154,9 +154,15 @@ def fly_filter(
 ) -> np.ndarray:
     """The waypoints (B, N, 3) m flown in the slot of ``obs`` for ``candidate`` (B, N, 3):
     ``safe_waypoints`` from the UAVs' positions, with the target standoff kept by the
-    positions the vehicles reach (``vehicle_response``)."""
-    reach = None if obs.keep_out is None else reach_model(cfg, obs, limits)
-    return safe_waypoints(obs.uav_positions, candidate, limits, obs.keep_out, reach)
+    positions the vehicles reach (``vehicle_response``), checked where a slot's flight at
+    the vehicles' top speed could end inside a sphere."""
+    keep_out, reach = obs.keep_out, None
+    if keep_out is not None:
+        params = response_params(cfg.vehicle_response)
+        farthest_m = max(params.speed_h_mps, params.speed_up_mps, params.speed_down_mps)
+        if (keep_out.distance_m(obs.uav_positions) <= farthest_m * cfg.slot_duration_s).any():
+            reach = reach_model(cfg, obs, limits)  # a slot's flight may end inside: check it
+    return safe_waypoints(obs.uav_positions, candidate, limits, keep_out, reach)
 
 
 # How far a modelled vehicle's end of slot may be from where the model, knowing only its

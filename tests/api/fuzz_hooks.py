@@ -44,6 +44,9 @@ CROSS_FIELD_RULES = [
     ("targets", "must be > start_slot"),  # a turn's stop_slot and start_slot
     ("targets", "each turn must start at or after"),  # the turns of a target do not overlap
     ("targets", "a target_family draws one target"),  # no list of targets on any-target
+    ("targets", "below altitude_floor_m"),  # a target starts at or above the floor
+    ("targets", "inside min_target_standoff_m"),  # and outside every UAV start's standoff
+    ("targets", "must start inside the geofence"),
 ]
 
 

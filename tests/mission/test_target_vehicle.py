@@ -12,6 +12,9 @@ from swarm_isac.mission.modes import ARDUCOPTER_MODES
 from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
 from tests.sim.gcs import Gcs, mavlink
 
+# 25, not SCALE: a 40 ms slot holds the ground station's own work (hover-zf with the vehicle
+# response model, ~15 ms), so the slots keep their 1 s of mission time the EKF predicts
+TARGET_SCALE = 25.0
 VELOCITY_ONLY = 0x0DC7  # SET_POSITION_TARGET_LOCAL_NED: ignore position, accel, yaw
 WEST_MPS, HEIGHT_M = 2.0, 60.0  # away from the BS: never over it (the azimuth's pole)
 
@@ -31,12 +34,15 @@ def head_west(g: Gcs) -> None:
 
 
 def test_the_target_vehicle_is_the_truth_and_is_never_commanded(stub_swarm):
-    uavs = stub_swarm(2, speedup=SCALE, origin_delay_s=0.0)
-    target = stub_swarm(1, speedup=SCALE, origin_delay_s=0.0, takeoff_refusal_s=0.0)
+    uavs = stub_swarm(2, speedup=TARGET_SCALE, origin_delay_s=0.0)
+    target = stub_swarm(1, speedup=TARGET_SCALE, origin_delay_s=0.0, takeoff_refusal_s=0.0)
     script = Gcs(target.connection_strings[0])
     climb(script)
     rec = Recorder(lambda record: record["slot"] == 1 and head_west(script))
-    spec = stub_spec(uavs.connection_strings, slots=40, target_vehicle=target.connection_strings[0])
+    spec = stub_spec(
+        uavs.connection_strings, slots=40, target_vehicle=target.connection_strings[0],
+        time_scale=TARGET_SCALE,
+    )  # fmt: skip
     summary = fly(spec, rec)
     assert summary["state"] == "completed", summary["reason"]
     truth = np.array([r["target_truth"] for r in rec.records])  # (40, 6) mission ENU
@@ -47,8 +53,10 @@ def test_the_target_vehicle_is_the_truth_and_is_never_commanded(stub_swarm):
     assert truth[:, 1] == pytest.approx(home[1], abs=0.05)
     assert truth[0, 0] == pytest.approx(home[0], abs=0.05)  # hovering over home at slot 1
     assert truth[5:, 3:] == pytest.approx(np.tile([-WEST_MPS, 0.0, 0.0], (35, 1)), abs=0.02)
-    west_per_slot = -np.diff(truth[5:, 0])
-    assert west_per_slot.mean() == pytest.approx(WEST_MPS * 1.0, rel=0.1)  # 1 s slots
+    # its speed over the slots' own mission times (a slot late on a loaded host is longer)
+    times = np.array([r["time_s"] for r in rec.records])
+    west_mps = -np.diff(truth[5:, 0]) / np.diff(times[5:])
+    assert west_mps.mean() == pytest.approx(WEST_MPS, rel=0.1)
     # the EKF follows that truth (not the paper's model target, which starts elsewhere)
     assert np.linalg.norm(estimate[-10:, :3] - truth[-10:, :3], axis=-1).max() < 3.0
     # never commanded: still GUIDED, armed and flying its script's velocity, not our targets

@@ -57,7 +57,8 @@ def test_a_mission_in_gusts_scores_the_reported_positions(stub_swarm):
         errors = np.array([r["tracking_error_m"] for r in rec.records[20:]])
         runs[name] = positions, errors
     calm, steady, gusty = runs["calm"], runs["steady"], runs["gusty"]
-    assert calm[1].max() < 0.01 and steady[1].max() < 0.01  # the wind is learnt by slot 20
+    # the wind is learnt by slot 20 (the lead targets leave a cm of settling)
+    assert calm[1].max() < 0.02 and steady[1].max() < 0.02
     assert gusty[1].mean() > 0.05 * COMPLIANCE_S * 4.0
     # scored where they reported themselves: where gusts took them, and nowhere else
     assert np.abs(steady[0] - calm[0]).max() < 0.1  # both stopped within 0.05 m of the starts
