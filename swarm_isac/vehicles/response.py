@@ -211,19 +211,12 @@ def advance(
     """Where vehicles in ``motion`` are ``duration_s`` after being sent ``target_m`` (..., 3)
     m (with ``target_velocity_mps`` (..., 3) m/s feed-forward, default none).
 
-    ``ideal``: at the target, at rest (the target array itself, copied). Otherwise
-    round(duration / step_s) fixed steps (at least one)."""
+    ``ideal``: at the target, at rest (the target array itself, copied). Otherwise the
+    whole ``step_s`` steps in ``duration_s`` (``ResponseClock``)."""
     target = np.asarray(target_m, dtype=float)
     if p.ideal:
         return Motion.at_rest(target)
-    ff = np.zeros_like(target) if target_velocity_mps is None else np.asarray(
-        target_velocity_mps, dtype=float)  # fmt: skip
-    steps = max(1, round(duration_s / p.step_s))
-    for _ in range(steps):
-        motion = step(p, motion, target, ff)
-        if p.feedforward_moves_target and target_velocity_mps is not None:
-            target = target + ff * p.step_s
-    return motion
+    return ResponseClock(p).run(motion, duration_s, target, target_velocity_mps)[0]
 
 
 def command(
