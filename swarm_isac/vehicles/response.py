@@ -30,6 +30,7 @@ multicopter position-control defaults.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -135,70 +136,107 @@ class Motion:
 NED_TO_UP = np.array([1.0, 1.0, -1.0])  # LOCAL_NED (..., 3) * this = the model's z-up frame
 
 
-def sqrt_controller(error: np.ndarray, gain_per_s: float, limit: float) -> np.ndarray:
-    """ArduPilot's square-root controller on the magnitude of ``error`` (..., D): the demand
-    (..., D) along it, gain |e| within limit / gain^2 of zero, sqrt(2 limit (|e| - limit /
-    (2 gain^2))) beyond (so that ``limit`` is the demand's own rate of change)."""
-    dist = np.sqrt(np.einsum("...i,...i->...", error, error))[..., None]
-    linear = limit / gain_per_s**2
-    far = np.sqrt(2.0 * limit * np.maximum(dist - 0.5 * linear, 0.0))
-    speed = np.where(dist > linear, far, gain_per_s * dist)
-    return error * (speed / np.maximum(dist, 1e-12))
+# Horizontal (x, y) and vertical (z) are shaped apart, each by the norm of its own group:
+# (v * v) @ _GROUPS gives every component its group's squared norm, so that one elementwise
+# pass over (M, 3) shapes both groups at once.
+_GROUPS = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _cap_norm(vectors: np.ndarray, limit: float) -> np.ndarray:
-    norm = np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
-    return vectors * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
+def _group_norm(vectors: np.ndarray) -> np.ndarray:
+    """Each component's group norm (M, 3): |(x, y)| for x and y, |z| for z."""
+    return np.sqrt(np.dot(vectors * vectors, _GROUPS))
 
 
-def _shape_axis(
-    error: np.ndarray | None,
-    feedforward: np.ndarray,
-    velocity: np.ndarray,
-    accel: np.ndarray,
-    speed_cap,
-    accel_max: float,
-    jerk_max: float,
-    dt: float,
-) -> np.ndarray:
-    """One axis group's new acceleration (..., D): position error (None: a velocity
-    target) -> velocity demand -> acceleration demand -> jerk-limited change."""
-    if error is None:
-        demand = speed_cap(feedforward)
-    else:
-        demand = speed_cap(feedforward + speed_cap(
-            sqrt_controller(error, 0.5 * jerk_max / accel_max, 0.5 * accel_max)))  # fmt: skip
-    wanted = _cap_norm(
-        sqrt_controller(demand - velocity, jerk_max / accel_max, jerk_max), accel_max
-    )
-    return accel + _cap_norm(wanted - accel, jerk_max * dt)
+@dataclass(frozen=True)
+class SqrtController:
+    """ArduPilot's square-root controller, per component (3,) or for all: on each group's
+    magnitude |e| of an error, a demand along it of gain |e| within linear = limit / gain^2 of
+    zero and sqrt(2 limit (|e| - linear / 2)) beyond, so that ``limit`` is the demand's own
+    rate of change."""
+
+    gain_per_s: np.ndarray | float
+    limit: np.ndarray | float
+
+    def __post_init__(self) -> None:
+        linear = self.limit / np.square(self.gain_per_s)
+        object.__setattr__(self, "_constants", (linear, 0.5 * linear, 2.0 * self.limit))
+
+    def __call__(self, error: np.ndarray) -> np.ndarray:
+        """The demand (M, 3) for ``error`` (M, 3)."""
+        linear, half_linear, twice_limit = self._constants
+        dist = _group_norm(error)
+        far = np.sqrt(twice_limit * np.maximum(dist - half_linear, 0.0))
+        ratio = np.where(dist > linear, far / np.maximum(dist, 1e-12), self.gain_per_s)
+        return error * ratio
+
+
+def _cap_norm(vectors: np.ndarray, limit) -> np.ndarray:
+    """Each group of ``vectors`` (M, 3) scaled down to norm ``limit`` (scalar or (3,))
+    where longer."""
+    return vectors * np.minimum(1.0, limit / np.maximum(_group_norm(vectors), 1e-12))
+
+
+@dataclass(frozen=True)
+class _Shaping:
+    """A response's shaping per component (3,), x and y taking the horizontal limits: the
+    speed caps above and below zero (z: the climb and descent rates), m/s; the position
+    controller (gain 0.5 jerk / accel, limit 0.5 accel) and the velocity controller (gain
+    jerk / accel, limit jerk); accel m/s^2; the jerk of one step, m/s^2."""
+
+    speed_up: np.ndarray
+    speed_down: np.ndarray
+    position: SqrtController
+    velocity: SqrtController
+    accel: np.ndarray
+    jerk_step: np.ndarray
+
+    @classmethod
+    @functools.cache
+    def of(cls, p: ResponseParams) -> _Shaping:
+        accel = np.array([p.accel_h_mps2, p.accel_h_mps2, p.accel_z_mps2])
+        jerk = np.array([p.jerk_h_mps3, p.jerk_h_mps3, p.jerk_z_mps3])
+        return cls(
+            np.array([p.speed_h_mps, p.speed_h_mps, p.speed_up_mps]),
+            np.array([p.speed_h_mps, p.speed_h_mps, p.speed_down_mps]),
+            SqrtController(0.5 * jerk / accel, 0.5 * accel),
+            SqrtController(jerk / accel, jerk),
+            accel,
+            jerk * p.step_s,
+        )
+
+    def cap_speed(self, velocity: np.ndarray) -> np.ndarray:
+        """The speed limits: the horizontal speed, and the climb or descent rate."""
+        return _cap_norm(velocity, np.where(velocity > 0, self.speed_up, self.speed_down))
 
 
 def step(
     p: ResponseParams,
     motion: Motion,
     target_m: np.ndarray | None,
-    feedforward_mps: np.ndarray,
+    feedforward_mps: np.ndarray | None = None,
 ) -> Motion:
     """One integration step of ``p.step_s`` toward ``target_m`` (..., 3) with velocity
-    feed-forward (..., 3); no target (None): follow ``feedforward_mps`` as a velocity target.
-    Returns the new Motion (the target's own motion is the caller's)."""
-    dt = p.step_s
-    pos, vel, acc = motion.position_m, motion.velocity_mps, motion.acceleration_mps2
-    pos = pos + vel * dt + 0.5 * acc * dt * dt  # project forward, then shape
+    feed-forward (..., 3) (None: none); no target (None): follow ``feedforward_mps`` as a
+    velocity target. Returns the new Motion (the target's own motion is the caller's):
+    position error -> velocity demand -> acceleration demand -> jerk-limited change, the
+    horizontal and vertical groups apart."""
+    dt, s, shape = p.step_s, _Shaping.of(p), motion.position_m.shape
+    pos, vel, acc = (
+        a.reshape(-1, 3) for a in (motion.position_m, motion.velocity_mps, motion.acceleration_mps2)
+    )
+    ff = None if feedforward_mps is None else np.broadcast_to(feedforward_mps, shape).reshape(-1, 3)
+    pos = pos + vel * dt + acc * (0.5 * dt * dt)  # project forward, then shape
     vel = vel + acc * dt
-    err = None if target_m is None else target_m - pos
-    new = np.empty_like(acc)
-    new[..., :2] = _shape_axis(
-        None if err is None else err[..., :2], feedforward_mps[..., :2], vel[..., :2],
-        acc[..., :2], lambda v: _cap_norm(v, p.speed_h_mps), p.accel_h_mps2, p.jerk_h_mps3, dt,
-    )  # fmt: skip
-    new[..., 2:] = _shape_axis(
-        None if err is None else err[..., 2:], feedforward_mps[..., 2:], vel[..., 2:],
-        acc[..., 2:], lambda v: np.clip(v, -p.speed_down_mps, p.speed_up_mps), p.accel_z_mps2,
-        p.jerk_z_mps3, dt,
-    )  # fmt: skip
-    return Motion(pos, vel, new)
+    if target_m is None:
+        demand = s.cap_speed(np.zeros_like(pos) if ff is None else ff)
+    else:
+        error = np.broadcast_to(target_m, shape).reshape(-1, 3) - pos
+        demand = s.cap_speed(s.position(error))
+        if ff is not None:
+            demand = s.cap_speed(ff + demand)
+    wanted = _cap_norm(s.velocity(demand - vel), s.accel)
+    acc = acc + _cap_norm(wanted - acc, s.jerk_step)
+    return Motion(pos.reshape(shape), vel.reshape(shape), acc.reshape(shape))
 
 
 def advance(
@@ -252,7 +290,9 @@ def command(
     target = waypoint
     for _ in range(LEAD_ROUNDS):
         short = waypoint - advance(p, motion, target, duration_s).position_m
-        target = waypoint + _cap_norm(target - waypoint + LEAD_GAIN * short, LEAD_MAX_M)
+        lead = target - waypoint + LEAD_GAIN * short
+        length = np.sqrt(np.einsum("...i,...i->...", lead, lead))[..., None]
+        target = waypoint + lead * np.minimum(1.0, LEAD_MAX_M / np.maximum(length, 1e-12))
         if bounds is not None:
             target = bounds(target)
     return target, None
@@ -301,10 +341,10 @@ class ResponseClock:
         self._pending_s += dt_s
         steps = math.floor(self._pending_s / p.step_s + 1e-9)
         self._pending_s -= steps * p.step_s
-        ff = np.zeros(3) if feedforward_mps is None else np.asarray(feedforward_mps, float)
+        ff = None if feedforward_mps is None else np.asarray(feedforward_mps, float)
         target = None if target_m is None else np.asarray(target_m, dtype=float)
         for _ in range(steps):
             motion = step(p, motion, target, ff)
-            if target is not None and feedforward_mps is not None and p.feedforward_moves_target:
+            if target is not None and ff is not None and p.feedforward_moves_target:
                 target = target + ff * p.step_s
         return motion, target, steps
