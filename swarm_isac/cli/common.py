@@ -5,8 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Callable
+from typing import Any
 
-from swarm_isac.config import DEFAULT_SCENARIO, SystemConfig, load_config, scenario_names
+from swarm_isac.config import (
+    DEFAULT_SCENARIO,
+    SystemConfig,
+    load_config,
+    parse_sets,
+    read_config_file,
+    scenario_names,
+)
 from swarm_isac.policies import BASELINES
 
 POLICY_HELP = (
@@ -82,6 +90,13 @@ def config_from_args(args: argparse.Namespace, sets: list[str] | None = None) ->
     keys)."""
     targets = [f"targets={json.dumps(args.targets)}"] if args.targets else []
     return load_config(args.config, [*args.sets, *targets, *(sets or [])], args.scenario)
+
+
+def given_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The keys the command line itself sets over its scenario: --config's file, then --set
+    and --target (what a mission's own flight defaults give way to)."""
+    targets = {"targets": args.targets} if args.targets else {}
+    return {**read_config_file(args.config), **parse_sets(args.sets), **targets}
 
 
 def positive_int(text: str) -> int:

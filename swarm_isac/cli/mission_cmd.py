@@ -13,6 +13,7 @@ from swarm_isac.cli.common import (
     add_command,
     add_config_options,
     config_from_args,
+    given_config,
     positive_float,
     positive_int,
 )
@@ -151,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
             "slots": cfg.slots,
             "slot_period_s": args.slot_period,
             "time_scale": args.time_scale,
-            "config": cfg.model_dump(),
+            "config": given_config(args),  # over the scenario and the mission's defaults
             "heartbeat_timeout_s": args.heartbeat_timeout,
             "ready_timeout_s": args.ready_timeout,
             "on_vehicle_lost": args.on_vehicle_lost,

@@ -18,6 +18,7 @@ from swarm_isac.config.system import (
     load_scenario,
     parse_override,
     parse_sets,
+    read_config_file,
     scenario_names,
 )
 from swarm_isac.config.training import (
@@ -49,5 +50,6 @@ __all__ = [
     "load_scenario",
     "parse_override",
     "parse_sets",
+    "read_config_file",
     "scenario_names",
 ]

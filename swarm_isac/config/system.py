@@ -473,6 +473,22 @@ def parse_sets(sets: list[str] | None) -> dict[str, Any]:
     return overrides
 
 
+def read_config_file(path: str | Path | None) -> dict[str, Any]:
+    """The mapping a YAML configuration file holds ({} for no file); ConfigError says why
+    one cannot be read."""
+    if path is None:
+        return {}
+    try:
+        loaded = yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise ConfigError(f"config: cannot read {path}: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"config: {path} is not valid YAML: {err}") from None
+    if loaded is not None and not isinstance(loaded, dict):
+        raise ConfigError(f"config: {path} must hold a mapping of keys to values")
+    return loaded or {}
+
+
 def load_config(
     path: str | Path | None = None, sets: list[str] | None = None, scenario: str | None = None
 ) -> SystemConfig:
@@ -481,17 +497,7 @@ def load_config(
     scenario None: the file's ``scenario`` key, else paper. A file that names another scenario
     is refused (its values would silently replace the preset's).
     """
-    data: dict[str, Any] = {}
-    if path is not None:
-        try:
-            loaded = yaml.safe_load(Path(path).read_text())
-        except OSError as err:
-            raise ConfigError(f"config: cannot read {path}: {err.strerror}") from None
-        except yaml.YAMLError as err:
-            raise ConfigError(f"config: {path} is not valid YAML: {err}") from None
-        if loaded is not None and not isinstance(loaded, dict):
-            raise ConfigError(f"config: {path} must hold a mapping of keys to values")
-        data = loaded or {}
+    data = read_config_file(path)
     if scenario is not None:
         if data.get("scenario", scenario) != scenario:
             raise ConfigError(

@@ -99,3 +99,21 @@ def test_without_a_policy_the_mission_flies_the_best_shipped_one(tmp_path, capsy
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == "winner-n2"
     assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path / "far")]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["policy"] == FALLBACK_POLICY
+
+
+def test_the_cli_mission_flies_the_link_s_vehicle_and_standoff_unless_told_otherwise(
+    tmp_path, capsys
+):
+    """The mission's flight defaults (the link's autopilot response, lead targets, the 20 m
+    standoff) hold on the command line as through the API; --set overrides them."""
+    assert main([*KINEMATIC, "--policy", "hover-zf", "--out", str(tmp_path / "a")]) == 0
+    flown = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (flown["vehicle_response"], flown["min_target_standoff_m"]) == ("arducopter", 20.0)
+    assert yaml.safe_load((tmp_path / "a" / "config.yaml").read_text())["waypoint_command"] == (
+        "lead"
+    )
+    argv = [*KINEMATIC, "--policy", "hover-zf", "--set", "vehicle_response=ideal",
+            "--set", "min_target_standoff_m=5", "--out", str(tmp_path / "b")]  # fmt: skip
+    assert main(argv) == 0
+    told = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (told["vehicle_response"], told["min_target_standoff_m"]) == ("ideal", 5.0)
