@@ -67,10 +67,15 @@ def test_c_happo_the_best_of_three_seeds_beats_random_by_4x(record_property):
     the bad mode. Under make test-perturbed the best of three was 0.85 (OMP_NUM_THREADS 1
     and 2, torch threads 1: the same bits), 1.33 (torch threads 2: other bits, traces 1.84,
     5.37, 1.33), and 0.85, 0.85, 0.59, 0.59, 0.59 (seed offsets 0..4): a margin of 1.65x
-    at worst."""
-    traces = [_c_happo_trace(train_seed(s)) for s in range(C_HAPPO_SEEDS)]
+    at worst. The seeds train in turn until one meets the bound: the best of three can only
+    be lower, so the verdict is the same, and most runs train one seed, not three."""
     cfg = load_config(None, C_HAPPO_SETS)
     rnd = rollout(load("random", cfg, seed=0), cfg, EVAL_EPISODES, seed=0).pcrb_trace.mean()
+    traces: list[float] = []
+    for s in range(C_HAPPO_SEEDS):
+        traces.append(_c_happo_trace(train_seed(s)))
+        if min(traces) * 4 <= rnd:
+            break
     record_property("traces", traces)  # in --junitxml: the margins across perturbations
     record_property("random", float(rnd))
     assert min(traces) * 4 <= rnd, (traces, rnd)
