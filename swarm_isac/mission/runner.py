@@ -12,7 +12,10 @@ follow the vehicles' own speeds (``phases``) unless the spec fixes them.
 One slot t (ARCHITECTURE.md): the vehicles' positions are read at the end of slot t-1 and
 converted to the mission frame; observation; policy; safety filter (speed, separation,
 geofence, altitude floor -- on every command, whatever the policy says); setpoints out;
-wait for the slot's end on the wall clock; read the positions the vehicles reached (their
+wait for the slot's end on the wall clock (then, where lead targets were sent, the waypoints
+themselves: a lead target lies beyond its waypoint and is right for one slot's flight only,
+so a late next command leaves the vehicles braking at their waypoints, not flying on to the
+lead targets); read the positions the vehicles reached (their
 distance from the waypoint sent is the slot's tracking error: wind, lag); step the
 environment core (B = 1) with those reported positions, never the commanded ones, and the
 slot's beams: SINRs, simulated echo
@@ -371,6 +374,8 @@ class MissionRunner:
             if time.monotonic() > deadline:
                 self.missed_slots += 1
             self._sleep(deadline - time.monotonic())
+            if cfg.waypoint_command != "position":  # a lead target is for this slot only:
+                self._send(flown[0], "position")  # until the next goes out, hold the waypoints
             read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
             truth = self._target_truth()
