@@ -191,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
         f"{'-' if closest is None else f'{closest:.1f} m'} (standoff "
         f"{result['min_target_standoff_m']:g} m)"
     )
+    if (zone := result["closest_no_fly_zone_m"]) is not None:
+        print(f"closest to a no-fly zone: {zone:.1f} m (kept: {runner.cfg.zone_clearance_m:g} m)")
     for departure in result["out_of_mission"]:
         print(f"out of the mission at slot {departure['slot']}: {departure['reason']}")
     if result["state"] != MissionState.completed.value:

@@ -27,6 +27,7 @@ from swarm_isac.config.motion import (
     TargetMotion,
     TargetSpec,
 )
+from swarm_isac.config.zones import NoFlyZone, ZoneShape
 from swarm_isac.vehicles.response import ResponseName, WaypointCommand
 
 Vec3 = tuple[float, float, float]
@@ -139,6 +140,17 @@ class SystemConfig(BaseModel):
     target_standoff_sigmas: float = Field(
         3.0, ge=0, le=10, description="k: sigmas of the target's predicted position added to "
         "min_target_standoff_m"
+    )  # fmt: skip
+    no_fly_zones: list[NoFlyZone] = Field(
+        default_factory=list,
+        max_length=64,
+        description="volumes no UAV enters (config.zones.NoFlyZone): vertical cylinders "
+        "(centre_m, radius_m) or polygons (vertices_m), each from floor_m to ceiling_m, "
+        "mission frame",
+    )
+    no_fly_margin_m: float = Field(
+        0.0, ge=0, le=1000, description="how far the UAVs keep from every no-fly zone, on "
+        "top of half a slot's largest step (zone_clearance_m)"
     )  # fmt: skip
     target_start_position_m: Vec3 = Field(
         (60.0, 0.0, 60.0), description="the target's start; not used while target_family is set"
@@ -275,6 +287,7 @@ class SystemConfig(BaseModel):
             )
         if self.target_family is None:
             self._check_target_starts(pos)
+        self._check_zone_starts(pos)
         if self.n_uavs > 1:
             dist = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
             closest = dist[np.triu_indices(self.n_uavs, 1)].min()
@@ -305,7 +318,25 @@ class SystemConfig(BaseModel):
                     "from every UAV start)"
                 )
 
+    def _check_zone_starts(self, uav_starts: np.ndarray) -> None:
+        """Every UAV starts clear of every no-fly zone by zone_clearance_m."""
+        for k, zone in enumerate(self.no_fly_zones):
+            clearance = ZoneShape.of(zone).clearance_m(uav_starts)
+            if (clearance < self.zone_clearance_m).any():
+                n = int(np.argmin(clearance))
+                raise ValueError(
+                    f"{zone.label(k)}: UAV {n} starts {clearance[n]:.3g} m from it (allowed "
+                    f"range: >= zone_clearance_m = {self.zone_clearance_m:.3g} m, "
+                    "no_fly_margin_m plus half of max_speed_mps x slot_duration_s)"
+                )
+
     # SI views
+    @property
+    def zone_clearance_m(self) -> float:
+        """How far the UAVs keep from every no-fly zone: no_fly_margin_m plus half the
+        largest step (a leg between two waypoints that clear it by that cannot cross it)."""
+        return self.no_fly_margin_m + 0.5 * self.max_step_m
+
     @property
     def n_antennas(self) -> int:
         """M = Mx * My."""

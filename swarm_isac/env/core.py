@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.config.zones import ZoneShape, zones_clearance_m
 from swarm_isac.env.family import target_starts
 from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
@@ -126,22 +127,49 @@ def objective(traces: np.ndarray, cfg: SystemConfig) -> np.ndarray:
     return traces.max(axis=-1) if cfg.objective == "max" else traces.sum(axis=-1)
 
 
-def safety_limits(cfg: SystemConfig) -> SafetyLimits:
-    """The paper's flight-safety constraints (eqs. OptimizationProblemb, c) and the floor."""
-    return SafetyLimits(cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m)
+def safety_limits(
+    cfg: SystemConfig,
+    box_min_m: tuple[float, float, float] | None = None,
+    box_max_m: tuple[float, float, float] | None = None,
+) -> SafetyLimits:
+    """The paper's flight-safety constraints (eqs. OptimizationProblemb, c), the floor, the
+    no-fly zones, and the geofence box given (a mission's)."""
+    zones = tuple(ZoneShape.of(zone) for zone in cfg.no_fly_zones)
+    return SafetyLimits(
+        cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m, box_min_m, box_max_m,
+        zones, cfg.zone_clearance_m,
+    )  # fmt: skip
 
 
-def reach_model(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | None = None):
+def reach_model(
+    cfg: SystemConfig,
+    obs: Observation,
+    limits: SafetyLimits | None = None,
+    stopping: bool = False,
+):
     """waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after being sent them,
     by ``vehicle_response`` and ``waypoint_command`` (lead targets kept inside ``limits``'
-    floor and box; default the configuration's). None for ideal vehicles: at the waypoints."""
+    floor and box; default the configuration's); ``stopping``: where they would stop from
+    there, braking at the acceleration limit (v |v| / 2a, horizontally and vertically). None
+    for ideal vehicles: at the waypoints."""
     params = response_params(cfg.vehicle_response)
     if params.ideal:
         return None
     start = Motion.at_rest(obs.uav_positions, obs.uav_velocities)
     duration, how = cfg.slot_duration_s, cfg.waypoint_command
     bounds = region_bounds(safety_limits(cfg) if limits is None else limits)
-    return lambda waypoints: fly(params, start, waypoints, duration, how, bounds).position_m
+    accel = np.array([params.accel_h_mps2, params.accel_h_mps2, params.accel_z_mps2])
+
+    def reach(waypoints: np.ndarray) -> np.ndarray:
+        end = fly(params, start, waypoints, duration, how, bounds)
+        if not stopping:
+            return end.position_m
+        v = end.velocity_mps
+        speed = np.concatenate([np.repeat(np.linalg.norm(v[..., :2], axis=-1, keepdims=True),
+                                          2, -1), np.abs(v[..., 2:])], -1)  # fmt: skip
+        return end.position_m + v * speed / (2.0 * accel)
+
+    return reach
 
 
 def region_bounds(limits: SafetyLimits):
@@ -154,15 +182,22 @@ def fly_filter(
 ) -> np.ndarray:
     """The waypoints (B, N, 3) m flown in the slot of ``obs`` for ``candidate`` (B, N, 3):
     ``safe_waypoints`` from the UAVs' positions, with the target standoff kept by the
-    positions the vehicles reach (``vehicle_response``), checked where a slot's flight at
-    the vehicles' top speed could end inside a sphere."""
+    positions the vehicles reach (``vehicle_response``), and the no-fly zones by where they
+    could stop from there, each checked where a slot's flight at the vehicles' top speed
+    could end inside."""
     keep_out, reach = obs.keep_out, None
-    if keep_out is not None:
-        params = response_params(cfg.vehicle_response)
-        farthest_m = max(params.speed_h_mps, params.speed_up_mps, params.speed_down_mps)
-        if (keep_out.distance_m(obs.uav_positions) <= farthest_m * cfg.slot_duration_s).any():
-            reach = reach_model(cfg, obs, limits)  # a slot's flight may end inside: check it
-    return safe_waypoints(obs.uav_positions, candidate, limits, keep_out, reach)
+    params = response_params(cfg.vehicle_response)
+    farthest_m = max(params.speed_h_mps, params.speed_up_mps, params.speed_down_mps)
+    farthest_m *= cfg.slot_duration_s
+    near = keep_out is not None and (keep_out.distance_m(obs.uav_positions) <= farthest_m).any()
+    if limits.zones:
+        clearance = zones_clearance_m(limits.zones, obs.uav_positions)
+        near = near or bool((clearance <= farthest_m + limits.zone_clearance_m).any())
+    stop = None
+    if near:  # a slot's flight may end inside: check it
+        reach = reach_model(cfg, obs, limits)
+        stop = reach_model(cfg, obs, limits, stopping=True) if limits.zones else None
+    return safe_waypoints(obs.uav_positions, candidate, limits, keep_out, reach, stop)
 
 
 # How far a modelled vehicle's end of slot may be from where the model, knowing only its

@@ -18,19 +18,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm_isac.config.zones import ZoneShape, zones_clearance_m
+
 STANDOFF_ROUNDS = 10  # corrections of the waypoints for where the vehicles will really be
+ZONE_ROUNDS = 6  # rounds of the push out of the no-fly zones, the step clip and the region
 
 
 @dataclass(frozen=True)
 class SafetyLimits:
     """max_step_m: Delta u_max per slot; min_separation_m: Delta d_min; altitude_floor_m:
-    lowest z; box_min_m / box_max_m: optional geofence corners (3,) in the mission frame."""
+    lowest z; box_min_m / box_max_m: optional geofence corners (3,) in the mission frame;
+    zones: no-fly zones (``env.zones``), kept clear by zone_clearance_m (at least half of
+    max_step_m, so that no straight leg between two kept waypoints crosses a zone)."""
 
     max_step_m: float
     min_separation_m: float
     altitude_floor_m: float
     box_min_m: tuple[float, float, float] | None = None
     box_max_m: tuple[float, float, float] | None = None
+    zones: tuple[ZoneShape, ...] = ()
+    zone_clearance_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -180,10 +187,12 @@ def safe_waypoints(
     limits: SafetyLimits,
     keep_out: KeepOut | None = None,
     reach: Callable[[np.ndarray], np.ndarray] | None = None,
+    stop: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
     """The waypoints actually flown: speed clip, region clamp, separation projection, then, if
     the projection broke a limit, the largest safe fraction of the way from ``previous``;
-    last, the target standoff (``keep_standoff``, with ``reach`` if given).
+    then the target standoff (``keep_standoff``, with ``reach`` if given); last, the no-fly
+    zones (``keep_out_of_zones``, with ``stop``, where the vehicles could stop, if given).
 
     previous, candidate: (B, N, 3) m. Returns (B, N, 3).
     """
@@ -197,7 +206,54 @@ def safe_waypoints(
         proposed = previous + alpha[:, None, None] * (proposed - previous)
     if keep_out is not None:
         proposed = keep_standoff(proposed, keep_out, reach)
+    if limits.zones:
+        proposed = keep_out_of_zones(previous, proposed, limits, stop)
     return proposed
+
+
+def _push_out_of_zones(
+    points: np.ndarray, limits: SafetyLimits, ref: np.ndarray | None = None
+) -> np.ndarray:
+    """Points (B, N, 3) moved by what takes ``ref`` out of every grown zone, in turn."""
+    ref = points if ref is None else ref
+    for zone in limits.zones:
+        moved = zone.push_out(ref, limits.zone_clearance_m, limits.altitude_floor_m)
+        points, ref = points + (moved - ref), moved
+    return points
+
+
+def keep_out_of_zones(
+    previous: np.ndarray,
+    waypoints: np.ndarray,
+    limits: SafetyLimits,
+    reach: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """Waypoints (B, N, 3) that clear every no-fly zone by ``limits.zone_clearance_m``, and
+    whose vehicles (where ``reach`` has them: waypoints -> points (B, N, 3), for instance
+    where they could stop after the slot) do too: pushed out (sideways, over or under, the
+    least move), then clipped to the step and the region again, ``ZONE_ROUNDS`` times. An
+    environment whose waypoints still do not clear them, or whose separation the pushes
+    broke, holds where it was (``previous``, which cleared them: the invariant)."""
+    clear = limits.zone_clearance_m * (1.0 - 1e-6)
+
+    def inside(points: np.ndarray) -> np.ndarray:
+        return zones_clearance_m(limits.zones, points) < clear
+
+    def kept(points: np.ndarray) -> np.ndarray:
+        return clamp_region(clip_step(previous, points, limits.max_step_m), limits)
+
+    out = waypoints
+    for _ in range(ZONE_ROUNDS):
+        reached = None if reach is None else reach(out)
+        if not inside(out).any() and (reached is None or not inside(reached).any()):
+            break
+        out = kept(_push_out_of_zones(out, limits))
+        if reach is not None:
+            out = kept(_push_out_of_zones(out, limits, reach(out)))
+    bad = inside(out).any(axis=-1)
+    if out.shape[1] > 1 and limits.min_separation_m > 0:
+        bad |= _pair_distances(out).min(axis=(1, 2)) < limits.min_separation_m * (1.0 - 1e-9)
+    return np.where(bad[:, None, None], previous, out)
 
 
 def count_interventions(candidate: np.ndarray, flown: np.ndarray, tol_m: float = 1e-6) -> int:

@@ -11,6 +11,7 @@ import numpy as np
 from scipy import stats
 
 from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.config.zones import closest_zone_m
 from swarm_isac.env import IsacCore, safety_limits
 from swarm_isac.env.core import fly_filter, target_columns
 from swarm_isac.env.safety import count_interventions
@@ -194,6 +195,7 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "vehicle_response": cfg.vehicle_response,
         "min_target_standoff_m": cfg.min_target_standoff_m,
         "closest_target_approach_m": records.closest_target_approach_m(),
+        "closest_no_fly_zone_m": closest_zone_m(cfg.no_fly_zones, records.uav_positions[:, 1:]),
         "slots": cfg.slots,
         "m0_scale": cfg.m0_scale,
         "mean_pcrb_trace": mean,

@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_isac.env import IsacCore, SafetyLimits, SlotResult, safe_waypoints
-from swarm_isac.env.core import fly_filter, region_bounds
+from swarm_isac.env import IsacCore, SlotResult, safe_waypoints
+from swarm_isac.env.core import fly_filter, region_bounds, safety_limits
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links import LinkError, VehicleLink, make_links, wait_for
@@ -88,13 +88,7 @@ class MissionRunner:
         self.policy = load_policy(spec.policy, self.cfg, spec.seed)
         self.response = response_params(self.cfg.vehicle_response)
         self.listener = listener
-        self.limits = SafetyLimits(
-            self.cfg.max_step_m,
-            self.cfg.min_separation_m,
-            self.cfg.altitude_floor_m,
-            spec.geofence_min_m,
-            spec.geofence_max_m,
-        )
+        self.limits = safety_limits(self.cfg, spec.geofence_min_m, spec.geofence_max_m)
         self._state = MissionState.created
         self._reason = "mission created"
         self._slot = 0

@@ -21,6 +21,7 @@ from typing import Protocol
 import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
+from swarm_isac.config.zones import closest_zone_m
 from swarm_isac.env import SlotResult
 from swarm_isac.env.core import target_columns
 from swarm_isac.mission.links import VehicleLink
@@ -137,7 +138,9 @@ def summarise_mission(runner: MissionView) -> dict:
     of each vehicle from the waypoint it was sent, at the slot's end, m), slot latency p50/p99
     in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace (K,); the
     vehicle_response the mission predicted its vehicles with, its min_target_standoff_m and
-    the closest_target_approach_m (any UAV to any target's truth, at the slots' ends)."""
+    the closest_target_approach_m (any UAV to any target's truth, at the slots' ends), and
+    closest_no_fly_zone_m (the least clearance of any UAV from any no-fly zone, at the slots'
+    ends; None without zones)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -162,6 +165,9 @@ def summarise_mission(runner: MissionView) -> dict:
         "vehicle_response": cfg.vehicle_response,
         "min_target_standoff_m": cfg.min_target_standoff_m,
         "closest_target_approach_m": closest_approach_m(records),
+        "closest_no_fly_zone_m": closest_zone_m(
+            cfg.no_fly_zones, [r["uav_positions"] for r in records] or np.zeros((0, 3))
+        ),
         "mean_pcrb_trace": float(np.mean(rho)) if rho else None,
         **per_target,
         "violation_rate": float(np.mean(sinr < cfg.gamma_min)) if sinr.size else None,

@@ -13,6 +13,8 @@ altitude_floor_m: 10.0
 min_target_standoff_m: 0.0  # none offline (the paper); missions default to 20 m
 target_standoff_sigmas: 3.0  # k: the standoff grows by k sigma of the predicted target position
 target_standoff_lookahead_s: 3.0  # and about where the target will be within 3 s
+no_fly_zones: []  # none; cylinders {centre_m, radius_m} or polygons {vertices_m}, floor_m..ceiling_m
+no_fly_margin_m: 0.0  # kept from every zone, on top of half a slot's largest step
 target_start_position_m: [60.0, 0.0, 60.0]
 target_start_velocity_mps: [-1.0, 1.0, -1.0]
 target_family: null  # one fixed start (any-target.yaml: a family of them)

@@ -1,0 +1,57 @@
+"""Missions on stub vehicles over MAVLink keep clear of what they must not touch: an intruder
+flying straight at the UAVs (the target standoff), and a no-fly zone standing between the
+UAVs and their target."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarm_isac.config.zones import closest_zone_m
+from swarm_isac.env.core import REACH_MARGIN_M
+from tests.mission.helpers import Recorder, fly, stub_spec
+
+KEEP_SCALE = 10.0  # a 100 ms slot: the ground station's work with the response model fits
+
+
+def test_an_intruder_flying_at_the_uavs_never_comes_inside_the_standoff(stub_swarm):
+    swarm = stub_swarm(2, speedup=KEEP_SCALE, origin_delay_s=0.0)
+    spec = stub_spec(
+        swarm.connection_strings, slots=50, time_scale=KEEP_SCALE, position_tolerance_m=1.0,
+        targets=[{"start_position_m": [110.0, 0.0, 70.0], "start_velocity_mps": [-3.0, 0, 0]}],
+    )  # fmt: skip
+    rec = Recorder()
+    summary = fly(spec, rec)
+    assert summary["state"] == "completed", summary["reason"]
+    assert summary["min_target_standoff_m"] == 20.0
+    assert summary["closest_target_approach_m"] >= 20.0
+    truth = np.array([r["target_truth"][:3] for r in rec.records])
+    assert truth[-1, 0] < 0.0  # it flew on through where the UAVs started (x = 30 m)
+
+
+def test_uavs_fly_round_a_no_fly_zone_on_their_way_to_the_target(stub_swarm):
+    """approach-zf heads straight for the target, through a mast 20 m across; mpc-zf round
+    zones is tested offline (tests/env/test_zones.py): at this time scale its slot is longer
+    than the wall-clock slot."""
+    zones = [{"name": "mast", "centre_m": [75.0, 0.0], "radius_m": 10.0}]
+    swarm = stub_swarm(2, speedup=KEEP_SCALE, origin_delay_s=0.0)
+    spec = stub_spec(
+        swarm.connection_strings, policy="approach-zf", slots=30, time_scale=KEEP_SCALE,
+        position_tolerance_m=1.0, config={"no_fly_zones": zones},
+        targets=[{"start_position_m": [150.0, 0.0, 70.0], "start_velocity_mps": [0, 0, 0]}],
+    )  # fmt: skip
+    rec = Recorder()
+    summary = fly(spec, rec)
+    assert summary["state"] == "completed", summary["reason"]
+    cfg = spec.check()
+    positions = np.array([r["uav_positions"] for r in rec.records])
+    closest = summary["closest_no_fly_zone_m"]
+    assert closest == pytest.approx(closest_zone_m(cfg.no_fly_zones, positions))
+    # never inside; and as far out as the filter keeps them (zone_clearance_m), less what it
+    # cannot know: the vehicles' acceleration (REACH_MARGIN_M, as for the standoff) and how
+    # far they fly at top speed while the ground station works (its slot latency, here in
+    # mission time)
+    late_s = summary["slot_latency_ms_p99"] * 1e-3 * KEEP_SCALE
+    assert closest > 0.0
+    assert closest >= cfg.zone_clearance_m - REACH_MARGIN_M - cfg.max_speed_mps * late_s
+    assert positions[-1, :, 0].min() > 90.0  # past the mast, on to the target
