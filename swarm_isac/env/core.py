@@ -137,7 +137,7 @@ def safety_limits(
     zones = tuple(ZoneShape.of(zone) for zone in cfg.no_fly_zones)
     return SafetyLimits(
         cfg.max_step_m, cfg.min_separation_m, cfg.altitude_floor_m, box_min_m, box_max_m,
-        zones, cfg.zone_clearance_m,
+        zones, cfg.zone_clearance_m if zones else 0.0,
     )  # fmt: skip
 
 

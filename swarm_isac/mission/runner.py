@@ -368,8 +368,10 @@ class MissionRunner:
             if time.monotonic() > deadline:
                 self.missed_slots += 1
             self._sleep(deadline - time.monotonic())
-            if cfg.waypoint_command != "position":  # a lead target is for this slot only:
-                self._send(flown[0], "position")  # until the next goes out, hold the waypoints
+            if cfg.waypoint_command != "position" and spec.link != "kinematic":
+                # a lead target is for this slot only: until the next goes out, hold the
+                # waypoints (the kinematic link flies each command as one whole slot)
+                self._send(flown[0], "position")
             read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
             truth = self._target_truth()

@@ -52,3 +52,9 @@ def test_the_runner_filters_with_the_mission_geofence():
     )
     limits = MissionRunner(spec).limits
     assert limits == SafetyLimits(3.0, 7.0, 12.0, (-50.0, -60.0, 0.0), (70.0, 80.0, 90.0))
+    zoned = spec.model_copy(
+        update={"config": {**spec.config, "no_fly_zones": [{"centre_m": [0, 0], "radius_m": 5}]}}
+    )
+    limits = MissionRunner(zoned).limits
+    assert len(limits.zones) == 1 and limits.zones[0].radius_m == 5.0
+    assert limits.zone_clearance_m == 1.5 and limits.box_max_m == (70.0, 80.0, 90.0)
