@@ -26,6 +26,7 @@ from api.views import detail_fields
 from sim import StubSwarm
 from swarm_isac.config import ConfigError, SystemConfig, build_config
 from swarm_isac.mission import MissionRunner
+from swarm_isac.mission.spec import flight_defaults
 from swarm_isac.mission.telemetry import vehicle_reports
 from swarm_isac.policies import FALLBACK_POLICY
 
@@ -163,9 +164,9 @@ class MissionManager:
         configuration is invalid gets the fallback, and ``check`` refuses its configuration."""
         if request.policy is not None:
             return request
-        try:
+        try:  # the system the mission flies: its link's vehicles, unless config says else
             cfg = build_config(
-                {"scenario": request.scenario, **request.config},
+                {"scenario": request.scenario, **flight_defaults(request.link), **request.config},
                 {"n_uavs": request.vehicle_count, "slots": request.slots},
             )
         except ConfigError:

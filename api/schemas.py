@@ -96,9 +96,10 @@ def _mission_create_fields() -> dict[str, Any]:
             min_length=1,
             description="a baseline or trained policy (GET /api/v1/policies); left out or null: "
             "the shipped policy for N trained for the mission's own geometry (target start, BS, "
-            "UAV starts) with the lowest evaluated mean trace(PCRB) among those with <= 1 % SINR "
-            "violations that no baseline of its evaluation beats, else the best one trained for "
-            f"a family of geometries (any-target), else {FALLBACK_POLICY}",
+            "UAV starts) with the lowest mean trace(PCRB), evaluated flying the mission's "
+            "vehicles (its link's autopilot response), among those with <= 1 % SINR "
+            "violations that no baseline of that evaluation beats, else the best one trained "
+            f"for a family of geometries (any-target), else {FALLBACK_POLICY}",
         ),
     )
     fields["target_vehicle"] = (

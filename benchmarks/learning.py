@@ -38,9 +38,11 @@ from swarm_isac.experiments.heldout import (
     evaluate_heldout,
     training_overlap,
 )
+from swarm_isac.mission.spec import flight_defaults
 from swarm_isac.policies.checkpoint import load_checkpoint
 from swarm_isac.policies.learned import export_policy
 from swarm_isac.policies.shipped import MAX_VIOLATION_RATE
+from swarm_isac.vehicles import RESPONSE_NAMES
 
 GEOMETRY_BASELINES = ("hover-zf", "approach-zf", "mpc-zf")  # GA: --baselines, minutes a geometry
 REPO = Path(__file__).resolve().parents[1]
@@ -88,6 +90,13 @@ def main() -> int:
     )
     parser.add_argument("--json", type=Path, help="write all summaries here")
     parser.add_argument(
+        "--flight", choices=[r for r in RESPONSE_NAMES if r != "ideal"],
+        help="play in a mission's system: these vehicles (vehicle_response), lead targets and "
+        "the 20 m standoff; with --reevaluate the evaluation goes to the manifest's "
+        "flight_evaluations[RESPONSE] (what best_shipped judges a mission's default by), the "
+        "rest of it kept",
+    )  # fmt: skip
+    parser.add_argument(
         "--geometries",
         action="store_true",
         help="play the held-out geometries (the any-target family's draws, the presets and "
@@ -99,13 +108,22 @@ def main() -> int:
     args = parser.parse_args()
     if (args.ship or args.reevaluate or args.add_baselines) and len(args.learned) != 1:
         parser.error("--ship, --reevaluate and --add-baselines need exactly one --learned policy")
+    if args.ship:  # its evaluation is in the vehicles it was trained with
+        trained = load_checkpoint(Path(args.learned[0]))["system_config"]
+        if trained.get("vehicle_response", "ideal") != (args.flight or "ideal"):
+            parser.error(
+                f"--ship: the checkpoint was trained with vehicle_response "
+                f"{trained.get('vehicle_response', 'ideal')!r}; evaluate it there (--flight)"
+            )
     if args.add_baselines:
         return add_baselines(args)
     if args.geometries:
         args.baselines = GEOMETRY_BASELINES if args.baselines is None else args.baselines
         return geometry_benchmark(args, parser)
     args.baselines = BASELINE_NAMES if args.baselines is None else args.baselines
-    cfg = load_config(None, [f"n_uavs={args.n_uavs}"], scenario=args.scenario)
+    flight = flight_defaults("mavlink") | {"vehicle_response": args.flight} if args.flight else {}
+    sets = [f"n_uavs={args.n_uavs}", *(f"{k}={v}" for k, v in flight.items())]
+    cfg = load_config(None, sets, scenario=args.scenario)
 
     baselines = {}
     for name in args.baselines:
@@ -129,7 +147,9 @@ def main() -> int:
     evaluation = {
         "protocol": f"swarm_isac.experiments.heldout: one episode per seed "
         f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds), "
-        f"scenario {args.scenario}, N = {args.n_uavs}; python benchmarks/learning.py",
+        f"scenario {args.scenario}, N = {args.n_uavs}"
+        + "".join(f", {k} {v}" for k, v in flight.items())
+        + "; python benchmarks/learning.py",
         "policy": {**learned[args.learned[0]], "policy": args.ship or args.learned[0]}
         if args.learned
         else None,
@@ -138,8 +158,11 @@ def main() -> int:
     if args.reevaluate:
         path = REPO / "policies" / args.learned[0] / "manifest.json"
         manifest = json.loads(path.read_text())
-        manifest.setdefault("earlier_evaluation", manifest["evaluation"])
-        manifest.update(scenario=args.scenario, n_uavs=args.n_uavs, evaluation=evaluation)
+        if args.flight:
+            manifest.setdefault("flight_evaluations", {})[args.flight] = evaluation
+        else:
+            manifest.setdefault("earlier_evaluation", manifest["evaluation"])
+            manifest.update(scenario=args.scenario, n_uavs=args.n_uavs, evaluation=evaluation)
         path.write_text(json.dumps(manifest, indent=2) + "\n")
         print(f"re-evaluated {path}")
     if args.ship:

@@ -50,8 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--policy",
         help=f"{POLICY_HELP}; default: the shipped policy for N trained for the mission's own "
-        "geometry (target start, BS, UAV starts) with the lowest evaluated trace(PCRB) among "
-        "those with <= 1%% SINR violations that no baseline of its evaluation beats, else the "
+        "geometry (target start, BS, UAV starts) with the lowest evaluated trace(PCRB), "
+        "evaluated flying the mission's vehicles (its link's autopilot response), among "
+        "those with <= 1%% SINR violations that no baseline of that evaluation beats, else the "
         f"best one trained for a family of geometries (any-target), else {FALLBACK_POLICY}",
     )
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
@@ -142,10 +143,9 @@ def run(args: argparse.Namespace) -> int:
 
     n = len(args.vehicles)
     cfg = config_from_args(args, [f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else []))
-    policy = args.policy or default_policy(cfg)
     spec = MissionSpec.parse(
         {
-            "policy": policy,
+            "policy": args.policy or FALLBACK_POLICY,
             "scenario": cfg.scenario,
             "vehicles": args.vehicles,
             "link": args.link,
@@ -162,7 +162,9 @@ def run(args: argparse.Namespace) -> int:
             "target_vehicle": args.target_vehicle,
         }
     )
-    out = args.out or Path("runs") / f"mission-{policy}"
+    if args.policy is None:  # the default for the system it flies (its link's vehicles)
+        spec = spec.model_copy(update={"policy": default_policy(spec.system_config())})
+    out = args.out or Path("runs") / f"mission-{spec.policy}"
     runner = MissionRunner(spec, ProgressLine(spec.slots), log_dir=out)
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {}

@@ -39,6 +39,16 @@ MISSION_STANDOFF_M = 20.0  # config.min_target_standoff_m of a mission unless it
 # ends each slot at its waypoint (measured on SITL: docs/results.md, "The flight gap")
 
 
+def flight_defaults(link: str) -> dict[str, Any]:
+    """The configuration keys a mission over ``link`` flies unless its config sets them: the
+    link's autopilot response, lead targets and the 20 m standoff."""
+    return {
+        "vehicle_response": LINK_RESPONSES[link],
+        "min_target_standoff_m": MISSION_STANDOFF_M,
+        "waypoint_command": "lead",
+    }
+
+
 class MissionState(enum.StrEnum):
     """created -> preflight -> taking_off -> tracking -> returning -> completed; any phase may
     end in aborted (``abort`` or a lost vehicle with ``return_all``) or failed (an error)."""
@@ -158,11 +168,7 @@ class MissionSpec(BaseModel):
                 "once, as scenario)"
             )
         fixed: dict[str, Any] = {"n_uavs": n, "slots": self.slots, "scenario": named}
-        flight = {  # what a flight defaults to, unless config says otherwise
-            "vehicle_response": LINK_RESPONSES[self.link],
-            "min_target_standoff_m": MISSION_STANDOFF_M,
-            "waypoint_command": "lead",
-        }
+        flight = flight_defaults(self.link)
         if self.targets is not None:
             if "targets" in self.config:
                 raise ConfigError("config.targets: give the targets once, as targets")

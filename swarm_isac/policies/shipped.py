@@ -5,7 +5,9 @@ They live in the repository's top-level ``policies/`` folder, which installs as 
 wheel find them the same way, through importlib.resources. Each ``NAME/manifest.json`` may
 hold ``scenario`` (default ``paper``), ``n_uavs`` (default ``system_config.n_uavs``) and
 ``evaluation``: ``policy`` (the policy's ``summary.json``) and ``baselines`` (older
-manifests: ``baselines_same_protocol``), name -> summary, under the same protocol.
+manifests: ``baselines_same_protocol``), name -> summary, under the same protocol; and
+``flight_evaluations``: vehicle response -> such an evaluation in a mission's system (those
+vehicles, lead targets, the 20 m standoff).
 
 A policy is trained for one geometry (the target start, the BS and the UAV starts of its
 ``system_config``) or for a family of them (its ``target_family``, the ``any-target``
@@ -71,11 +73,25 @@ def _score(summary: Any, key: str) -> float | None:
     return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
 
 
-def qualifying_trace(manifest: dict[str, Any]) -> float | None:
-    """The policy's evaluated mean trace(PCRB) if it may be a default, else None: it breaks
-    gamma_min in at most 1 % of UAV-slots, and no baseline of its evaluation that keeps that
-    limit (or does not say) has a lower mean trace(PCRB)."""
-    evaluation = manifest.get("evaluation") or {}
+def evaluation_for(manifest: dict[str, Any], vehicle_response: str = "ideal") -> dict | None:
+    """The manifest's evaluation in a system of ``vehicle_response``: its ``evaluation``
+    where that is the system it was trained and evaluated in (``system_config``'s
+    ``vehicle_response``, default ideal), else ``flight_evaluations[vehicle_response]`` (the
+    same protocol in a mission's system: ``benchmarks/learning.py --flight``); None where it
+    was never evaluated there."""
+    trained = (manifest.get("system_config") or {}).get("vehicle_response", "ideal")
+    if vehicle_response == trained:
+        return manifest.get("evaluation")
+    flights = manifest.get("flight_evaluations")
+    return flights.get(vehicle_response) if isinstance(flights, dict) else None
+
+
+def qualifying_trace(manifest: dict[str, Any], vehicle_response: str = "ideal") -> float | None:
+    """The policy's evaluated mean trace(PCRB) in a system of ``vehicle_response``
+    (``evaluation_for``) if it may be a default there, else None: it breaks gamma_min in at
+    most 1 % of UAV-slots, and no baseline of that evaluation that keeps that limit (or does
+    not say) has a lower mean trace(PCRB). Not evaluated there: None."""
+    evaluation = evaluation_for(manifest, vehicle_response) or {}
     own = evaluation.get("policy")
     trace, violations = _score(own, "mean_pcrb_trace"), _score(own, "violation_rate")
     if trace is None or violations is None or violations > MAX_VIOLATION_RATE:
@@ -159,8 +175,10 @@ def flies_geometry(manifest: dict[str, Any], cfg: SystemConfig) -> str | None:
 
 
 def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:
-    """The shipped policy for ``cfg`` (its N and its geometry) with the lowest evaluated mean
-    trace(PCRB) among those that qualify (``qualifying_trace``): one trained for ``cfg``'s own
+    """The shipped policy for ``cfg`` (its N, its geometry and its vehicles) with the lowest
+    evaluated mean trace(PCRB) among those that qualify (``qualifying_trace`` in a system of
+    ``cfg.vehicle_response``: a mission's vehicles are not the paper's, and a policy is a
+    default for them only where it was evaluated flying them): one trained for ``cfg``'s own
     geometry if any qualifies, else one trained for a family; else None.
 
     root: the folder of policies (default: the shipped ones).
@@ -170,7 +188,8 @@ def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:
         if manifest_n_uavs(manifest) != cfg.n_uavs:
             continue
         fit = flies_geometry(manifest, cfg)
-        if fit is not None and (trace := qualifying_trace(manifest)) is not None:
+        trace = qualifying_trace(manifest, cfg.vehicle_response)
+        if fit is not None and trace is not None:
             scored[fit].append((trace, name))
     for fit in ("own", "family"):
         if scored[fit]:

@@ -11,6 +11,7 @@ from swarm_isac.config import load_config
 from swarm_isac.policies import FALLBACK_POLICY, default_policy
 from swarm_isac.policies.shipped import flies_geometry, manifest_scenario, shipped_manifests
 from tests.api.live_service import wait_for_mission, watch
+from tests.mission.helpers import mission_system
 
 MINIMAL = {"policy": "hover-zf", "vehicles": {"stub": 2}, "slots": 30, "time_scale": 20}
 
@@ -75,8 +76,7 @@ def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_s
     response = client.post("/missions", json=body)
     assert response.status_code == 201, response.text
     mission = response.json()
-    best = default_policy(load_config(scenario="far-target"))
-    assert best != "hover-zf"  # a shipped far-target policy beats every baseline
+    best = default_policy(mission_system("far-target", power_w=4.0))  # the vehicles it flies
     assert (mission["scenario"], mission["policy"]) == ("far-target", best)
     assert mission["request"]["scenario"] == "far-target"
     assert mission["request"]["policy"] == best
@@ -101,7 +101,7 @@ def test_a_mission_with_its_own_target_start_never_flies_a_policy_trained_elsewh
         mission = response.json()
         sets = ["target_start_position_m=[150, 80, 80]", "target_start_velocity_mps=[1, -1, 0]"]
         cfg = load_config(None, sets, scenario=scenario)
-        assert mission["policy"] == default_policy(cfg)
+        assert mission["policy"] == default_policy(mission_system(scenario, **own))
         manifest = shipped_manifests().get(mission["policy"])
         if manifest is None:
             assert mission["policy"] == FALLBACK_POLICY

@@ -8,9 +8,9 @@ import time
 
 import pytest
 
-from swarm_isac.config import load_config
 from swarm_isac.policies import default_policy
 from tests.api.live_service import ServiceProcess, wait_for_mission
+from tests.mission.helpers import mission_system
 
 pytestmark = pytest.mark.slow  # a real service with stub vehicles, for a minute
 
@@ -24,7 +24,7 @@ def test_demo_serves_a_live_mission_and_stops_cleanly(tmp_path):
         demo.token = token
         with demo.client() as client:
             mission = wait_for_mission(client, 1, lambda m: m["state"] == "tracking")
-            assert mission["policy"] == default_policy(load_config())
+            assert mission["policy"] == default_policy(mission_system(link="mavlink"))
             assert len(mission["vehicles"]) == 2
         vehicles = demo.child_pids()
         assert len(vehicles) == 2  # the two stub vehicle processes

@@ -10,6 +10,13 @@ from swarm_isac.mission.spec import MissionSpec
 SCALE = 50.0  # mission time scale = stub speedup: 50 slots of 1 s take 1 s of wall time
 
 
+def mission_system(scenario: str = "paper", n: int = 2, link: str = "kinematic", **config):
+    """The SystemConfig a mission flies (its link's vehicles, lead targets, the standoff)."""
+    spec = MissionSpec(policy="mpc-zf", vehicles=["k"] * n, link=link, scenario=scenario,
+                       slots=3, config=config)  # fmt: skip
+    return spec.system_config()
+
+
 def stub_spec(connections: list[str], link: str = "mavlink", **overrides) -> MissionSpec:
     base = {
         "policy": "hover-zf",

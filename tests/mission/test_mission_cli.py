@@ -13,6 +13,7 @@ from swarm_isac.cli import main
 from swarm_isac.config import load_config
 from swarm_isac.policies import shipped as shipped_module
 from swarm_isac.policies.shipped import FALLBACK_POLICY, SHIPPED_DIR, default_policy
+from tests.mission.helpers import mission_system
 
 
 def test_kinematic_mission_cli(tmp_path, capsys):
@@ -38,7 +39,8 @@ def test_an_any_target_mission_draws_its_target_from_its_seed(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     cfg = load_config(None, ["n_uavs=2", "slots=3"], scenario="any-target")
-    assert summary["scenario"] == "any-target" and summary["policy"] == default_policy(cfg)
+    flown = mission_system("any-target")
+    assert summary["scenario"] == "any-target" and summary["policy"] == default_policy(flown)
     header, first = (tmp_path / "telemetry.csv").read_text().splitlines()[:2]
     row = dict(zip(header.split(","), first.split(","), strict=True))
     truth = IsacCore(cfg, batch=1, seed=3).truth_path[0, 1, 0]  # slot 1
@@ -73,9 +75,11 @@ KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k
 def test_without_a_policy_the_mission_flies_the_shipped_default_of_its_scenario(tmp_path, capsys):
     assert main([*KINEMATIC, "--scenario", "far-target", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    best = default_policy(load_config(scenario="far-target"))
-    assert best == "res-happo-far-target-n2"  # shipped, and it beats every baseline
+    best = default_policy(mission_system("far-target"))  # the arducopter vehicles it flies
     assert (summary["policy"], summary["scenario"]) == (best, "far-target")
+    # the paper's ideal vehicles have their own default: the far-target policy trained there
+    assert default_policy(load_config(scenario="far-target")) == "res-happo-far-target-n2"
+    assert best != "res-happo-far-target-n2"  # flying ArduCopter, the planner beats it
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert config["scenario"] == "far-target"
     assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
@@ -91,6 +95,7 @@ def test_without_a_policy_the_mission_flies_the_best_shipped_one(tmp_path, capsy
         "policy": {"mean_pcrb_trace": 0.05, "violation_rate": 0.0},
         "baselines": {"hover-zf": {"mean_pcrb_trace": 0.07, "violation_rate": 0.00125}},
     }
+    manifest["flight_evaluations"] = {"arducopter": manifest["evaluation"]}  # the mission's
     (winner / "manifest.json").write_text(json.dumps(manifest))
     monkeypatch.setattr(shipped_module, "SHIPPED_DIR", shipped)
     monkeypatch.setattr(policies, "SHIPPED_DIR", shipped)

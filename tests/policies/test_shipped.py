@@ -176,3 +176,31 @@ def test_one_any_target_policy_ships_per_n_and_off_axis_it_or_the_planner_flies(
         assert geometries["family"]["policy"]["episodes"] == 20
         expected = name if qualifying_trace(manifest) is not None else FALLBACK_POLICY
         assert default_policy(system(n, "paper", *OFF_AXIS)) == expected
+
+
+def test_a_mission_s_vehicles_get_a_default_only_where_it_was_evaluated_flying_them(tmp_path):
+    """best_shipped judges a policy in a system of the mission's vehicle response: the paper's
+    ideal vehicles by its evaluation, modelled ones by its flight evaluation for them (none:
+    not a default there, whatever it did with ideal vehicles)."""
+    ship(tmp_path, "ideal-only", 0.050, 0.0)
+    ship(tmp_path, "flown", 0.060, 0.0)
+    path = tmp_path / "flown" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    strong_zf = {"hover-zf": {**ZF, "mean_pcrb_trace": 0.09}}
+    manifest["flight_evaluations"] = {
+        "arducopter": {
+            "policy": {"mean_pcrb_trace": 0.08, "violation_rate": 0.0},
+            "baselines": strong_zf,
+        },  # fmt: skip
+        "px4": {
+            "policy": {"mean_pcrb_trace": 0.08, "violation_rate": 0.0},
+            "baselines": {"mpc-zf": {"mean_pcrb_trace": 0.07, "violation_rate": 0.0}},
+        },  # fmt: skip
+    }
+    path.write_text(json.dumps(manifest))
+    assert best_shipped(system(2, "paper"), tmp_path) == "ideal-only"
+    flying = system(2, "paper", "vehicle_response=arducopter")
+    assert best_shipped(flying, tmp_path) == "flown"  # ideal-only was never flown
+    assert qualifying_trace(manifest, "arducopter") == 0.08
+    # under PX4 the planner beats it: no default there
+    assert default_policy(system(2, "paper", "vehicle_response=px4"), tmp_path) == FALLBACK_POLICY
