@@ -57,9 +57,13 @@ def main() -> None:
                         " on the position-only fixtures")  # fmt: skip
     parser.add_argument("--stub", action="store_true", help="fly the commands on a stub too")
     parser.add_argument("--speedup", type=float, nargs="+", default=[1.0])
+    parser.add_argument("--response", default="arducopter", choices=["arducopter", "px4"],
+                        help="the shipped parameters to judge and to fit from")  # fmt: skip
+    parser.add_argument("--no-repeats", action="store_true", help="drop a target re-sent "
+                        "unchanged (a PX4 OFFBOARD keep-alive) from the commands")  # fmt: skip
     args = parser.parse_args()
-    flights = [read_flight(p) for p in args.fixtures]
-    shipped = response_params("arducopter")
+    flights = [read_flight(p, repeats=not args.no_repeats) for p in args.fixtures]
+    shipped = response_params(args.response)
     models = {"shipped": shipped}
     if args.fit:
         train = [f for f in flights if not f.with_velocity.any()]

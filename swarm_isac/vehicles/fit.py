@@ -44,8 +44,12 @@ class Flight:
         return np.stack([np.interp(t_s, self.track_s, self.track_m[:, i]) for i in range(3)], -1)
 
 
-def read_flight(path: str | Path) -> Flight:
-    """A .tlog's commands (frames from system 255) and reported positions (``Flight``)."""
+def read_flight(path: str | Path, repeats: bool = True) -> Flight:
+    """A .tlog's commands (frames from system 255) and reported positions (``Flight``).
+
+    repeats: keep a command that repeats the one before it (a recorder's hold, a slot apart);
+    False drops them, for a log whose ground station re-sends its last target to keep a mode
+    alive (PX4's OFFBOARD: the mavlink link's 10 Hz), so that a command is a new target."""
     from pymavlink import mavutil
 
     log = mavutil.mavlink_connection(str(path), robust_parsing=True)
@@ -56,7 +60,10 @@ def read_flight(path: str | Path) -> Flight:
             if msg.get_srcSystem() != 255:
                 continue
             has_v = msg.type_mask & IGNORE_VELOCITY != IGNORE_VELOCITY
-            commands.append((stamp, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, has_v))
+            sent = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, has_v)
+            if not repeats and commands and commands[-1][1:] == sent:
+                continue
+            commands.append((stamp, *sent))
         else:
             track.append((stamp, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz))
     if not commands or not track:

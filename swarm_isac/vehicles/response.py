@@ -209,6 +209,35 @@ class _Shaping:
         return _cap_norm(velocity, np.where(velocity > 0, self.speed_up, self.speed_down))
 
 
+def _step_flat(
+    p: ResponseParams,
+    state: tuple[np.ndarray, np.ndarray, np.ndarray],
+    target: np.ndarray | None,
+    ff: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``step`` on flat (M, 3) position, velocity and acceleration, target and feed-forward."""
+    dt, s = p.step_s, _Shaping.of(p)
+    pos, vel, acc = state
+    pos = pos + vel * dt + acc * (0.5 * dt * dt)  # project forward, then shape
+    vel = vel + acc * dt
+    if target is None:
+        demand = s.cap_speed(np.zeros_like(pos) if ff is None else ff)
+    else:
+        demand = s.cap_speed(s.position(target - pos))
+        if ff is not None:
+            demand = s.cap_speed(ff + demand)
+    wanted = _cap_norm(s.velocity(demand - vel), s.accel)
+    return pos, vel, acc + _cap_norm(wanted - acc, s.jerk_step)
+
+
+def _flat(values: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``values`` broadcast to ``shape`` (..., 3) as (M, 3) (None stays None)."""
+    if values is None:
+        return None
+    values = np.asarray(values, dtype=float)
+    return (values if values.shape == shape else np.broadcast_to(values, shape)).reshape(-1, 3)
+
+
 def step(
     p: ResponseParams,
     motion: Motion,
@@ -220,23 +249,11 @@ def step(
     velocity target. Returns the new Motion (the target's own motion is the caller's):
     position error -> velocity demand -> acceleration demand -> jerk-limited change, the
     horizontal and vertical groups apart."""
-    dt, s, shape = p.step_s, _Shaping.of(p), motion.position_m.shape
-    pos, vel, acc = (
-        a.reshape(-1, 3) for a in (motion.position_m, motion.velocity_mps, motion.acceleration_mps2)
-    )
-    ff = None if feedforward_mps is None else np.broadcast_to(feedforward_mps, shape).reshape(-1, 3)
-    pos = pos + vel * dt + acc * (0.5 * dt * dt)  # project forward, then shape
-    vel = vel + acc * dt
-    if target_m is None:
-        demand = s.cap_speed(np.zeros_like(pos) if ff is None else ff)
-    else:
-        error = np.broadcast_to(target_m, shape).reshape(-1, 3) - pos
-        demand = s.cap_speed(s.position(error))
-        if ff is not None:
-            demand = s.cap_speed(ff + demand)
-    wanted = _cap_norm(s.velocity(demand - vel), s.accel)
-    acc = acc + _cap_norm(wanted - acc, s.jerk_step)
-    return Motion(pos.reshape(shape), vel.reshape(shape), acc.reshape(shape))
+    shape = motion.position_m.shape
+    state = tuple(_flat(a, shape) for a in (motion.position_m, motion.velocity_mps,
+                                             motion.acceleration_mps2))  # fmt: skip
+    out = _step_flat(p, state, _flat(target_m, shape), _flat(feedforward_mps, shape))
+    return Motion(*(a.reshape(shape) for a in out))
 
 
 def advance(
@@ -341,10 +358,13 @@ class ResponseClock:
         self._pending_s += dt_s
         steps = math.floor(self._pending_s / p.step_s + 1e-9)
         self._pending_s -= steps * p.step_s
-        ff = None if feedforward_mps is None else np.asarray(feedforward_mps, float)
-        target = None if target_m is None else np.asarray(target_m, dtype=float)
+        shape = motion.position_m.shape
+        ff, target = _flat(feedforward_mps, shape), _flat(target_m, shape)
+        state = tuple(_flat(a, shape) for a in (motion.position_m, motion.velocity_mps,
+                                                 motion.acceleration_mps2))  # fmt: skip
         for _ in range(steps):
-            motion = step(p, motion, target, ff)
+            state = _step_flat(p, state, target, ff)
             if target is not None and ff is not None and p.feedforward_moves_target:
                 target = target + ff * p.step_s
-        return motion, target, steps
+        moved = None if target is None else target.reshape(shape)
+        return Motion(*(a.reshape(shape) for a in state)), moved, steps
