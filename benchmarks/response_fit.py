@@ -1,5 +1,5 @@
-"""The vehicle response model against ArduCopter SITL: per-slot position error under the same
-commands, for the shipped parameters, and (``--fit``) the parameters refitted.
+"""The vehicle response model against ArduCopter (or PX4) SITL: per-slot position error under
+the same commands, for the shipped parameters, and (``--fit``) the parameters refitted.
 
 The fixtures (``tests/fixtures/sitl/arducopter/*.tlog``, recorded by
 ``benchmarks/sitl_response_record.py`` on ArduCopter 4.7.0-dev SITL) hold the position
@@ -12,6 +12,8 @@ stub against SITL the same way.
     python benchmarks/response_fit.py                 # the shipped arducopter model
     python benchmarks/response_fit.py --fit           # refit accelerations and jerks
     python benchmarks/response_fit.py --stub --speedup 1 5
+    python benchmarks/response_fit.py --response px4 --no-repeats \
+        --fixtures tests/fixtures/sitl/px4/*.tlog [--fit]
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from sim.replay import fly_on_stub  # noqa: E402
 from swarm_isac.vehicles import response_params  # noqa: E402
 from swarm_isac.vehicles.fit import (  # noqa: E402
     FITTED,
+    FITTED_LINEAR,
     Flight,
     fit,
     read_flight,
@@ -67,8 +70,9 @@ def main() -> None:
     models = {"shipped": shipped}
     if args.fit:
         train = [f for f in flights if not f.with_velocity.any()]
-        models["refitted"] = fit(shipped, train)
-        fitted = {n: round(getattr(models["refitted"], n), 3) for n in FITTED}
+        names = FITTED if shipped.position_gain_h_per_s is None else FITTED_LINEAR
+        models["refitted"] = fit(shipped, train, names)
+        fitted = {n: round(getattr(models["refitted"], n), 3) for n in names}
         print(f"refitted on {[f.name for f in train]}: {fitted}")
     print("| fixture | slots | SITL from the target sent, mean (m) | "
           + " | ".join(f"{m} RMS / max (m)" for m in models) + " |")  # fmt: skip

@@ -19,6 +19,8 @@ from swarm_isac.vehicles.response import NED_TO_UP, Motion, ResponseParams, step
 
 IGNORE_VELOCITY = 0b111000  # SET_POSITION_TARGET type-mask bits 3-5
 FITTED = ("accel_h_mps2", "accel_z_mps2", "jerk_h_mps3", "jerk_z_mps3")
+FITTED_LINEAR = ("position_gain_h_per_s", "velocity_gain_h_per_s", "accel_h_mps2",
+                 "jerk_h_mps3", "position_gain_z_per_s", "velocity_gain_z_per_s")  # fmt: skip
 
 
 @dataclass(frozen=True)

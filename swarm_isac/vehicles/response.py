@@ -23,8 +23,9 @@ speed-up). Frames: z is up (the mission's ENU; NED callers flip their third axis
 
 ``ideal`` is the paper's vehicle: at its target the moment it gets it, velocity zero
 (``advance`` returns the target itself, bit for bit). ``arducopter`` is fitted to ArduCopter
-SITL (``tests/fixtures/sitl/arducopter``, ``benchmarks/response_fit.py``); ``px4`` holds PX4's
-multicopter position-control defaults.
+SITL (``tests/fixtures/sitl/arducopter``, ``benchmarks/response_fit.py``); ``px4`` to PX4 SITL
+(SIH; ``tests/fixtures/sitl/px4``), whose offboard position loops are linear (the
+``*_gain_*`` parameters) rather than shaped.
 """
 
 from __future__ import annotations
@@ -55,7 +56,11 @@ class ResponseParams:
     WPNAV_SPEED_UP, WPNAV_SPEED_DN; PX4 MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP, MPC_Z_VEL_MAX_DN);
     accel_h_mps2, accel_z_mps2: acceleration limits (WPNAV_ACCEL, WPNAV_ACCEL_Z; MPC_ACC_HOR,
     MPC_ACC_UP_MAX); jerk_h_mps3, jerk_z_mps3: jerk limits (PSC_JERK_XY, PSC_JERK_Z;
-    MPC_JERK_AUTO); step_s: the integration step.
+    MPC_JERK_AUTO); step_s: the integration step. position_gain_*_per_s and
+    velocity_gain_*_per_s: where given, the position and velocity loops are linear with these
+    gains (PX4's offboard position control: MPC_XY_P, MPC_XY_VEL_P_ACC and their z
+    counterparts, as fitted) instead of ArduPilot's square-root shaping from the accel and
+    jerk limits.
     """
 
     name: str
@@ -68,6 +73,10 @@ class ResponseParams:
     jerk_z_mps3: float = 5.0
     feedforward_moves_target: bool = True
     step_s: float = 0.1
+    position_gain_h_per_s: float | None = None
+    position_gain_z_per_s: float | None = None
+    velocity_gain_h_per_s: float | None = None
+    velocity_gain_z_per_s: float | None = None
 
     @property
     def ideal(self) -> bool:
@@ -83,20 +92,27 @@ class ResponseParams:
 # (benchmarks/response_fit.py; WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z 100, PSC_JERK_XY 5 m/s^3
 # and PSC_JERK_Z 5 as read from SITL).
 ARDUCOPTER = ResponseParams("arducopter")
-# PX4 main (mc_pos_control defaults): MPC_XY_VEL_MAX 12, MPC_Z_VEL_MAX_UP 3, MPC_Z_VEL_MAX_DN
-# 1.5, MPC_ACC_HOR 3, MPC_ACC_UP_MAX 4; the jerk limits give its MPC_XY_P 0.95 and
-# MPC_XY_VEL_P_ACC 1.8 as the shaping's gains (0.5 j / a, j / a); an offboard position and
-# velocity setpoint is followed as sent, not integrated forward. Not fitted to PX4 SITL.
+# PX4 main (02e73e3, SIH quadrotor sihsim_quadx) in OFFBOARD: speeds as PX4 SITL reported them
+# (MPC_XY_VEL_MAX 12, MPC_Z_VEL_MAX_UP 3, MPC_Z_VEL_MAX_DN 1.5 m/s); its offboard position
+# control is linear (no square-root shaping), so the loops' gains and the limits are fitted to
+# the SITL fixtures (tests/fixtures/sitl/px4, benchmarks/px4_response_record.py; PX4 reports
+# MPC_XY_P 0.95, MPC_XY_VEL_P_ACC 1.8, MPC_Z_P 1, MPC_Z_VEL_P_ACC 4, whose inner loops also
+# have I and D terms); the vertical accel and jerk limits do not bind in those flights. An
+# offboard position and velocity setpoint is followed as sent, not integrated forward.
 PX4 = ResponseParams(
     "px4",
     speed_h_mps=12.0,
     speed_up_mps=3.0,
     speed_down_mps=1.5,
-    accel_h_mps2=3.0,
-    accel_z_mps2=4.0,
-    jerk_h_mps3=5.4,
-    jerk_z_mps3=7.2,
+    accel_h_mps2=6.8,
+    accel_z_mps2=50.0,
+    jerk_h_mps3=34.0,
+    jerk_z_mps3=500.0,
     feedforward_moves_target=False,
+    position_gain_h_per_s=0.88,
+    position_gain_z_per_s=0.97,
+    velocity_gain_h_per_s=1.21,
+    velocity_gain_z_per_s=3.2,
 )
 IDEAL = ResponseParams("ideal")
 RESPONSES: dict[str, ResponseParams] = {"ideal": IDEAL, "arducopter": ARDUCOPTER, "px4": PX4}
@@ -140,6 +156,7 @@ NED_TO_UP = np.array([1.0, 1.0, -1.0])  # LOCAL_NED (..., 3) * this = the model'
 # (v * v) @ _GROUPS gives every component its group's squared norm, so that one elementwise
 # pass over (M, 3) shapes both groups at once.
 _GROUPS = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+LINEAR = 1e9  # a square-root controller's limit that makes it linear at any error in reach
 
 
 def _group_norm(vectors: np.ndarray) -> np.ndarray:
@@ -195,11 +212,19 @@ class _Shaping:
     def of(cls, p: ResponseParams) -> _Shaping:
         accel = np.array([p.accel_h_mps2, p.accel_h_mps2, p.accel_z_mps2])
         jerk = np.array([p.jerk_h_mps3, p.jerk_h_mps3, p.jerk_z_mps3])
+        position = SqrtController(0.5 * jerk / accel, 0.5 * accel)
+        velocity = SqrtController(jerk / accel, jerk)
+        if p.position_gain_h_per_s is not None:  # linear loops (PX4)
+            gains = (p.position_gain_h_per_s, p.position_gain_z_per_s)
+            position = SqrtController(np.array([gains[0], gains[0], gains[1]]), LINEAR)
+        if p.velocity_gain_h_per_s is not None:
+            gains = (p.velocity_gain_h_per_s, p.velocity_gain_z_per_s)
+            velocity = SqrtController(np.array([gains[0], gains[0], gains[1]]), LINEAR)
         return cls(
             np.array([p.speed_h_mps, p.speed_h_mps, p.speed_up_mps]),
             np.array([p.speed_h_mps, p.speed_h_mps, p.speed_down_mps]),
-            SqrtController(0.5 * jerk / accel, 0.5 * accel),
-            SqrtController(jerk / accel, jerk),
+            position,
+            velocity,
             accel,
             jerk * p.step_s,
         )

@@ -4,6 +4,7 @@ the same commands."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -51,3 +52,31 @@ def test_a_stub_vehicle_flies_the_sitl_commands_as_sitl_did():
     stub = fly_on_stub(flight, speedup=5.0)
     errors = np.linalg.norm(stub - flight.position_at(slot_ends(flight)), axis=-1)
     assert _rms(errors) <= 0.5, f"stub against SITL: {_rms(errors):.3f} m RMS per slot"
+
+
+PX4_FIXTURES = FIXTURES.parent / "px4"
+PX4 = response_params("px4")
+
+
+@pytest.mark.parametrize("name", ["walk", "ramps"])
+def test_the_px4_model_flies_as_px4_sitl_did_under_the_same_commands(name):
+    """PX4 SITL (SIH) in OFFBOARD under a mission's waypoints (benchmarks/px4_response_record.py;
+    the link's 10 Hz keep-alive re-sends dropped): the fitted linear loops end each slot
+    within 0.44-0.62 m RMS of where PX4 did, against metres of lag."""
+    flight = read_flight(PX4_FIXTURES / f"{name}.tlog", repeats=False)
+    assert len(flight.command_s) >= 70 and not flight.with_velocity.any()
+    errors = slot_errors(PX4, flight)
+    assert _rms(errors) <= 0.7, f"{name}: {_rms(errors):.3f} m RMS per slot"
+    lag = np.linalg.norm(flight.position_at(slot_ends(flight)) - flight.target_m, axis=-1)
+    assert lag.mean() > 3 * _rms(errors)
+    linear = ("position_gain_h_per_s", "velocity_gain_h_per_s", "position_gain_z_per_s",
+              "velocity_gain_z_per_s")  # fmt: skip
+    shaped = dataclasses.replace(PX4, **dict.fromkeys(linear))
+    assert _rms(slot_errors(shaped, flight)) > 1.5 * _rms(errors)  # the linear loops matter
+
+
+def test_the_px4_model_speaks_the_speeds_px4_reported():
+    params = json.loads((PX4_FIXTURES / "walk.json").read_text())["parameters"]
+    assert PX4.speed_h_mps == params["MPC_XY_VEL_MAX"]
+    assert (PX4.speed_up_mps, PX4.speed_down_mps) == (
+        params["MPC_Z_VEL_MAX_UP"], params["MPC_Z_VEL_MAX_DN"])  # fmt: skip
