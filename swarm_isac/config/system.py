@@ -28,7 +28,7 @@ from swarm_isac.config.motion import (
     TargetSpec,
 )
 from swarm_isac.config.zones import NoFlyZone, ZoneShape
-from swarm_isac.vehicles.response import ResponseName, WaypointCommand
+from swarm_isac.vehicles.response import ResponseName, WaypointCommand, response_params
 
 Vec3 = tuple[float, float, float]
 
@@ -208,7 +208,15 @@ class SystemConfig(BaseModel):
         "ideal",
         description="how the UAVs fly to their waypoints (swarm_isac.vehicles): ideal = at "
         "each waypoint at once (the paper's); arducopter = fitted to ArduCopter SITL; px4 = "
-        "PX4's position-control defaults. Missions default to their link's autopilot",
+        "fitted to PX4 SITL (SIH). Missions default to their link's autopilot",
+    )
+    beam_position_error_m: Annotated[float, Field(ge=0, le=20)] | Literal["fit"] = Field(
+        0.0,
+        description="how far (RMS, 3-D, m; 0 to 20) a UAV may be at transmit time from "
+        "where the model-based beams are steered: their zero-forcing nulls widen and their "
+        "power control counts the expected leakage for it. 0 = plain zero forcing (the "
+        "error the ArduCopter fit leaves costs it under 0.3 dB, docs/results.md); fit = the "
+        "vehicle response's fitted error (fit_rms_m: 0.242 arducopter, 0.536 px4, 0 ideal)",
     )
     waypoint_command: WaypointCommand = Field(
         "position",
@@ -347,6 +355,15 @@ class SystemConfig(BaseModel):
         """Start positions, shape (N, 3), m."""
         rows = self.uav_start_positions_m or default_uav_positions(self.n_uavs)
         return np.asarray(rows, dtype=float)
+
+    @property
+    def beam_position_sigma_m(self) -> float:
+        """The per-axis standard deviation, m, of a UAV's position about where its beams
+        are steered (``beam_position_error_m`` or the response's fit, over sqrt 3)."""
+        error = self.beam_position_error_m
+        if error == "fit":
+            error = response_params(self.vehicle_response).fit_rms_m
+        return error / np.sqrt(3.0)
 
     @property
     def max_step_m(self) -> float:

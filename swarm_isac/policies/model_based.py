@@ -11,6 +11,9 @@ the rest to the target beam. Where that is infeasible the power is split evenly 
 The default margin, 10 dB, covers the Rician (K = 10) fades of the paper's channel: on the
 paper scenario it leaves ~0.1 % of UAV-slots under gamma_min for ~0.4 % more trace(PCRB)
 than a 0 dB margin (which leaves ~50 %), because the communication beams need little power.
+With ``beam_position_error_m`` > 0 the zero-forcing nulls are widened over that position
+error of the UAVs (``_widened_zero_forcing``) and the power control counts the other beams'
+expected leakage over it; the margin then covers the fading alone.
 ``approach-zf``: the UAVs fly toward a standoff point near the predicted target instead of
 hovering, with hover-zf's beams and power control at the waypoints flown.
 
@@ -38,22 +41,29 @@ from swarm_isac.isac import (
     evaluate_links,
     link_gains,
 )
+from swarm_isac.isac.array import steering_jacobian
 from swarm_isac.isac.channels import draw_fading
 from swarm_isac.tracking import modelled_pcrb_step, process_noise, transition_matrix
 
 
-def beam_directions(steering: np.ndarray, kind: Literal["mrt", "zf"], n_uavs: int) -> np.ndarray:
+def beam_directions(
+    steering: np.ndarray,
+    kind: Literal["mrt", "zf"],
+    n_uavs: int,
+    spread: np.ndarray | None = None,
+) -> np.ndarray:
     """Unit-norm beam columns [d_1..d_N, d_t1..d_tK], shape (B, M, N+K).
 
     steering: (B, N+K, M) for [u_1..u_N, t_1..t_K]. MRT: d = a / ||a||. ZF: the UAV columns
     of A (A^H A)^+ with A = [a_1..a_N, a_t1..a_tK] (each orthogonal to every other steering
-    vector), normalised; the target columns stay MRT.
+    vector), normalised; the target columns stay MRT. ``spread`` (B, N, M, 3), where given,
+    widens the zero-forcing nulls (``_widened_zero_forcing``).
     """
     a = np.swapaxes(steering, -1, -2)  # (B, M, N+K)
     mrt = a / np.linalg.norm(a, axis=-2, keepdims=True)
     if kind == "mrt":
         return mrt
-    zf = _zero_forcing(a)
+    zf = _zero_forcing(a) if spread is None else _widened_zero_forcing(a, spread)
     zf = zf / np.maximum(np.linalg.norm(zf, axis=-2, keepdims=True), 1e-30)
     return np.concatenate([zf[..., :n_uavs], mrt[..., n_uavs:]], axis=-1)
 
@@ -70,13 +80,50 @@ def _zero_forcing(a: np.ndarray) -> np.ndarray:
     return np.linalg.pinv(a_h)
 
 
+def _widened_zero_forcing(a: np.ndarray, spread: np.ndarray) -> np.ndarray:
+    """Zero forcing whose nulls are widened over the UAVs' position error, (B, M, K).
+
+    Each column w_k keeps a_j^H w_k = delta_jk for every steering vector in A (B, M, K) and,
+    among those beams, has the least first-order leakage over the error: it minimises
+    ||w||^2 + ||D^H w||^2, with D (B, M, 3N) the columns of ``spread`` (B, N, M, 3), each
+    UAV's sigma da/dp weighted by its SNR. The solution is R^-1 A (A^H R^-1 A)^-1 with
+    R = I + D D^H, and R^-1 = I - D (I + D^H D)^-1 D^H (Woodbury: only 3N x 3N solves); with
+    D = 0 it is plain zero forcing.
+    """
+    b, n, m, _ = spread.shape
+    d = np.moveaxis(spread, 1, 2).reshape(b, m, 3 * n)
+    d_h = np.swapaxes(d.conj(), -1, -2)
+    r_inv_a = a - d @ np.linalg.solve(np.eye(3 * n) + d_h @ d, d_h @ a)
+    gram = np.swapaxes(a.conj(), -1, -2) @ r_inv_a
+    try:
+        return r_inv_a @ np.linalg.inv(gram)
+    except np.linalg.LinAlgError:
+        return r_inv_a @ np.linalg.pinv(gram)
+
+
+def position_spread(cfg: SystemConfig, uav_positions: np.ndarray) -> np.ndarray | None:
+    """sigma da/dp of each UAV's steering vector, (B, N, M, 3) in steering units, for UAVs at
+    (B, N, 3) m and ``cfg.beam_position_sigma_m``; None where that is 0 (plain beams)."""
+    sigma = cfg.beam_position_sigma_m
+    if sigma == 0:
+        return None
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    return sigma * steering_jacobian(uav_positions, bs, cfg.mx, cfg.my)
+
+
 def min_power_allocation(
-    cfg: SystemConfig, ch: LinkGains, directions: np.ndarray, sinr_target: float
+    cfg: SystemConfig,
+    ch: LinkGains,
+    directions: np.ndarray,
+    sinr_target: float,
+    spread: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-beam powers p (B, N+K) in W, sum P: each UAV's SINR (eq. UAVCommSINR on the given
     channel) exactly ``sinr_target``, the remainder on the target beams in equal shares; and
     ``feasible`` (B,) bool. Where that is infeasible the power is split evenly over all N+K
-    beams.
+    beams. With ``spread`` (B, N, M, 3; ``position_spread``) the gains of the other beams at
+    each UAV are their expected values over its position error, to first order:
+    |a^H w|^2 + ||(sigma da/dp)^H w||^2.
 
     Solves A p_uav = rhs with A_nk = c_nn delta_nk - G (c~_nk + e_nk - e_n0),
     rhs_n = G (sigma_0^2 + P e_n0), where c are the direct-path powers per unit beam power,
@@ -86,6 +133,9 @@ def min_power_allocation(
     n, k = cfg.n_uavs, cfg.n_targets
     gains = np.abs(array_gains(ch.steering, directions)) ** 2
     gu, gt = gains[:, :n, :], gains[:, n:, :]  # (B, N, N+K), (B, K, N+K)
+    if spread is not None:
+        leak = (np.abs(np.einsum("bnmi,bmj->bnij", spread.conj(), directions)) ** 2).sum(-2)
+        gu = gu + np.where(np.eye(n, n + k, dtype=bool), 0.0, leak)  # not a UAV's own beam
     direct = np.abs(ch.comm[:, :, None]) ** 2 * gu
     target_echoes = [
         np.abs(cfg.rcs_target * ch.uav[:, j, :, None]) ** 2 * gt[:, j, None, :] for j in range(k)
@@ -125,8 +175,13 @@ def model_beams(
     """
     b, n, _ = uav_positions.shape
     ch = link_gains(cfg, uav_positions, target_positions, line_of_sight(cfg, b))
-    directions = beam_directions(ch.steering, kind, n)
-    powers, feasible = min_power_allocation(cfg, ch, directions, sinr_target)
+    spread = position_spread(cfg, uav_positions)
+    weighted = None
+    if spread is not None:  # each UAV's leakage weighed by its SNR at full power
+        snr = cfg.power_w * np.abs(ch.comm) ** 2 / cfg.noise_w  # (B, N)
+        weighted = spread * np.sqrt(snr)[:, :, None, None]
+    directions = beam_directions(ch.steering, kind, n, weighted)
+    powers, feasible = min_power_allocation(cfg, ch, directions, sinr_target, spread)
     return directions * np.sqrt(powers)[:, None, :], feasible
 
 

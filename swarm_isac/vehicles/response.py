@@ -60,7 +60,9 @@ class ResponseParams:
     velocity_gain_*_per_s: where given, the position and velocity loops are linear with these
     gains (PX4's offboard position control: MPC_XY_P, MPC_XY_VEL_P_ACC and their z
     counterparts, as fitted) instead of ArduPilot's square-root shaping from the accel and
-    jerk limits.
+    jerk limits. fit_rms_m: how far, RMS over the slots (3-D, m), the model's vehicle ends a
+    slot from where SITL's did under the same commands (its fixtures; 0 for ideal): the
+    position error the beams are made robust to (``SystemConfig.beam_position_error_m``).
     """
 
     name: str
@@ -77,6 +79,7 @@ class ResponseParams:
     position_gain_z_per_s: float | None = None
     velocity_gain_h_per_s: float | None = None
     velocity_gain_z_per_s: float | None = None
+    fit_rms_m: float = 0.0
 
     @property
     def ideal(self) -> bool:
@@ -91,7 +94,7 @@ class ResponseParams:
 # WPNAV_SPEED_DN 150; accelerations and jerks fitted to the SITL fixtures
 # (benchmarks/response_fit.py; WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z 100, PSC_JERK_XY 5 m/s^3
 # and PSC_JERK_Z 5 as read from SITL).
-ARDUCOPTER = ResponseParams("arducopter")
+ARDUCOPTER = ResponseParams("arducopter", fit_rms_m=0.242)
 # PX4 main (02e73e3, SIH quadrotor sihsim_quadx) in OFFBOARD: speeds as PX4 SITL reported them
 # (MPC_XY_VEL_MAX 12, MPC_Z_VEL_MAX_UP 3, MPC_Z_VEL_MAX_DN 1.5 m/s); its offboard position
 # control is linear (no square-root shaping), so the loops' gains and the limits are fitted to
@@ -113,6 +116,7 @@ PX4 = ResponseParams(
     position_gain_z_per_s=0.97,
     velocity_gain_h_per_s=1.21,
     velocity_gain_z_per_s=3.2,
+    fit_rms_m=0.536,
 )
 IDEAL = ResponseParams("ideal")
 RESPONSES: dict[str, ResponseParams] = {"ideal": IDEAL, "arducopter": ARDUCOPTER, "px4": PX4}

@@ -6,7 +6,12 @@ from swarm_isac.env import IsacCore
 from swarm_isac.env.core import Observation
 from swarm_isac.isac import Fading, evaluate_links, link_gains
 from swarm_isac.policies import ApproachPolicy, HoverPolicy, Policy, UnknownPolicyError, make_policy
-from swarm_isac.policies.model_based import beam_directions
+from swarm_isac.policies.model_based import (
+    beam_directions,
+    line_of_sight,
+    model_beams,
+    position_spread,
+)
 
 
 @pytest.mark.parametrize("n_uavs", [1, 2, 4])
@@ -41,6 +46,51 @@ def test_zero_forcing_beams_null_the_target_and_the_other_uavs():
         others = [k for k in range(4) if k != n]
         assert np.all(gains[others, n] < 1e-9)
         assert gains[n, n] > 1.0
+
+
+def _spread_geometry():
+    """Four UAVs close in angle (where plain ZF nulls are steep) and a target."""
+    cfg = SystemConfig(n_uavs=4, beam_position_error_m=1.0, fading=False)
+    uav = np.array([[[60.0, 30, 70], [60, 15, 70], [60, 0, 70], [60, -15, 70]]])
+    return cfg, uav, np.array([[[180.0, 90, 70]]])
+
+
+def test_widened_nulls_keep_every_null_and_flatten_it_over_the_position_error():
+    cfg, uav, target = _spread_geometry()
+    ch = link_gains(cfg, uav, target, line_of_sight(cfg, 1))
+    spread = position_spread(cfg, uav)
+    plain = beam_directions(ch.steering, "zf", 4)
+    widened = beam_directions(ch.steering, "zf", 4, 1e3 * spread)
+    np.testing.assert_allclose(beam_directions(ch.steering, "zf", 4, 0 * spread), plain, atol=1e-12)
+    for d in (plain, widened):
+        gains = np.abs(np.einsum("bkm,bmj->bkj", ch.steering.conj(), d))[0]
+        for n in range(4):
+            assert np.all(gains[[k for k in range(5) if k != n], n] < 1e-8)  # still nulls
+
+    # the first-order leakage of each beam at the other UAVs over their error shrinks
+    def leakage(d):
+        slope = np.abs(np.einsum("bnmi,bmj->bnij", spread.conj(), d[..., :4])) ** 2
+        return slope.sum(axis=-2)[0][~np.eye(4, dtype=bool)].sum()
+
+    assert leakage(widened) < 0.05 * leakage(plain)
+
+
+def test_widened_beams_hold_the_sinr_where_the_uavs_are_off_their_predicted_positions():
+    """Under a 1 m RMS position error the widened beams keep the SINR nearer its target."""
+    cfg, uav, target = _spread_geometry()
+    plain_cfg = cfg.model_copy(update={"beam_position_error_m": 0.0})
+    rng = np.random.default_rng(0)
+    flown = uav + rng.normal(0.0, 1.0 / np.sqrt(3), (2000, 4, 3))
+    lows = {}
+    for name, c in (("plain", plain_cfg), ("widened", cfg)):
+        beams, feasible = model_beams(c, uav, target, "zf", db_to_linear(15.0))
+        assert feasible.all()
+        sinr = evaluate_links(
+            cfg, flown, np.repeat(target, 2000, 0), np.repeat(beams, 2000, 0),
+            line_of_sight(cfg, 2000),
+        ).sinr_comm  # fmt: skip
+        lows[name] = np.percentile(10 * np.log10(sinr), 1)
+    assert lows["widened"] > lows["plain"] + 1.0, lows
 
 
 def test_zero_forcing_improves_bs_sensing_over_mrt():

@@ -80,3 +80,17 @@ def test_the_px4_model_speaks_the_speeds_px4_reported():
     assert PX4.speed_h_mps == params["MPC_XY_VEL_MAX"]
     assert (PX4.speed_up_mps, PX4.speed_down_mps) == (
         params["MPC_Z_VEL_MAX_UP"], params["MPC_Z_VEL_MAX_DN"])  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("params", "fixtures", "repeats"),
+    [(ARDUCOPTER, [FIXTURES / f"{n}.tlog" for n in POSITION_ONLY], True),
+     (PX4, [PX4_FIXTURES / f"{n}.tlog" for n in ("walk", "ramps")], False)],
+    ids=["arducopter", "px4"],
+)  # fmt: skip
+def test_the_recorded_fit_error_is_what_the_fixtures_give(params, fixtures, repeats):
+    """fit_rms_m (the position error the beams are made robust to) is the fixtures' RMS."""
+    errors = np.concatenate(
+        [slot_errors(params, read_flight(f, repeats=repeats)) for f in fixtures]
+    )
+    assert _rms(errors) == pytest.approx(params.fit_rms_m, abs=0.005)

@@ -49,6 +49,7 @@ slots: 100
 slot_duration_s: 1.0
 vehicle_response: ideal  # at each waypoint at once (the paper); arducopter, px4: fitted vehicles
 waypoint_command: position  # the waypoints; lead: placed so that the modelled vehicle ends on them
+beam_position_error_m: 0.0  # plain zero forcing; metres RMS or fit: nulls widened over that error
 
 # reward (eq. Reward)
 lambda_s: 1.0
