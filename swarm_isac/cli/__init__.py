@@ -7,40 +7,32 @@ Errors a user can fix (bad configuration, bad input files, unknown policies) pri
 from __future__ import annotations
 
 import argparse
+import importlib
 import signal
 import sys
 from collections.abc import Sequence
 
-from swarm_isac.cli import (
-    config_cmd,
-    evaluate_cmd,
-    experiment_cmd,
-    mission_cmd,
-    replay_cmd,
-    serve_cmd,
-    sim_cmd,
-    simulate_cmd,
-    trackers_cmd,
-    train_cmd,
-)
 from swarm_isac.cli.common import UserError
 from swarm_isac.config import ConfigError
 
-COMMANDS = [
-    config_cmd,
-    simulate_cmd,
-    replay_cmd,
-    train_cmd,
-    evaluate_cmd,
-    experiment_cmd,
-    trackers_cmd,
-    sim_cmd,
-    mission_cmd,
-    serve_cmd,
-]
+# each command's module, imported only when that command runs (or for the full --help): a
+# mission service started by ``serve`` does not pay seconds of matplotlib and scipy imports
+COMMANDS = {
+    "config": "config_cmd",
+    "simulate": "simulate_cmd",
+    "replay": "replay_cmd",
+    "train": "train_cmd",
+    "evaluate": "evaluate_cmd",
+    "experiment": "experiment_cmd",
+    "trackers": "trackers_cmd",
+    "sim": "sim_cmd",
+    "mission": "mission_cmd",
+    "serve": "serve_cmd",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The command line; with ``only`` (a command name) just that command's parser."""
     parser = argparse.ArgumentParser(
         prog="swarm-isac",
         description=(
@@ -49,13 +41,14 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in COMMANDS:
-        module.register(sub)
+    for name in [only] if only in COMMANDS else COMMANDS:
+        importlib.import_module(f"swarm_isac.cli.{COMMANDS[name]}").register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     # SIGTERM (docker stop, systemd, kill) stops a command the way Ctrl-C does: missions
     # abort and bring the vehicles home, swarms stop their vehicles, training checkpoints.

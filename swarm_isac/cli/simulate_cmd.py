@@ -11,7 +11,6 @@ from tqdm import tqdm
 
 from swarm_isac.cli.common import add_command, add_config_options, config_from_args, positive_int
 from swarm_isac.config import SystemConfig
-from swarm_isac.experiments.plots import plot_run
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
 from swarm_isac.policies import BASELINES, Policy, make_policy
 
@@ -73,7 +72,11 @@ def run_and_report(
     write_slots_csv(records, out / "slots.csv")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     cfg.save(out / "config.yaml")
-    plots = [] if args.no_plots else plot_run(records, cfg, out, label)
+    plots = []
+    if not args.no_plots:
+        from swarm_isac.experiments.plots import plot_run  # matplotlib: seconds of import
+
+        plots = plot_run(records, cfg, out, label)
     lo, hi = summary["mean_pcrb_trace_ci95"]
     print(
         f"{label}: mean trace(PCRB) {summary['mean_pcrb_trace']:.4g} "

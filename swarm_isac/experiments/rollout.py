@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.config.zones import closest_zone_m
@@ -153,6 +152,8 @@ def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
     per-episode values (K,). Bootstrap rather than Student-t because trace(PCRB) per
     episode is positive and heavy-tailed (a diverging episode), where a t-interval can
     reach below zero."""
+    from scipy import stats  # here: a second of import that a mission service never needs
+
     mean = float(np.mean(values))
     if values.size < 2 or np.all(values == values[0]):
         return mean, mean, mean
