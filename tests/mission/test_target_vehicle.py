@@ -12,9 +12,10 @@ from swarm_isac.mission.modes import ARDUCOPTER_MODES
 from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
 from tests.sim.gcs import Gcs, mavlink
 
-# 25, not SCALE: a 40 ms slot holds the ground station's own work (hover-zf with the vehicle
-# response model, ~15 ms), so the slots keep their 1 s of mission time the EKF predicts
-TARGET_SCALE = 25.0
+# 10, not SCALE: a 100 ms slot holds the ground station's own work (hover-zf with the vehicle
+# response model, ~15 ms) even on a loaded 2-core host (at 25 the EKF lost the target there:
+# late slots fly the target further than the 1 s of mission time it predicts)
+TARGET_SCALE = 10.0
 VELOCITY_ONLY = 0x0DC7  # SET_POSITION_TARGET_LOCAL_NED: ignore position, accel, yaw
 WEST_MPS, HEIGHT_M = 2.0, 60.0  # away from the BS: never over it (the azimuth's pole)
 

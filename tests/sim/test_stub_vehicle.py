@@ -131,7 +131,7 @@ def test_dies_mid_flight(stub_swarm):
 
 
 def test_brake_holds_and_land_disarms(gcs_for):
-    g = gcs_for(speedup=20.0)
+    g = gcs_for(speedup=10.0)  # at 20 a loaded host's long ticks once landed 0.67 m off
     airborne(g, 10.0)
     g.target(100.0, 0.0, -10.0)
     assert g.wait("LOCAL_POSITION_NED", lambda m: m.x > 5.0, timeout=5.0) is not None
