@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -15,12 +16,29 @@ from swarm_isac.config import (
     read_config_file,
     scenario_names,
 )
-from swarm_isac.policies import BASELINES
+from swarm_isac.policies import BASELINES, FALLBACK_POLICY, default_policy
 
 POLICY_HELP = (
     "checkpoint file, shipped policy name (a folder under policies/ with manifest.json) "
     f"or baseline ({', '.join(sorted(BASELINES))})"
 )
+DEFAULT_POLICY_HELP = (
+    "default (the rule of every command and of the API): the shipped policy for N trained for "
+    "the system's own geometry (target start, BS, UAV starts) with the lowest evaluated "
+    "trace(PCRB), evaluated flying the system's vehicles (vehicle_response), among those with "
+    "<= 1%% SINR violations that no baseline of that evaluation beats, else the best one "
+    f"trained for a family of geometries (any-target), else {FALLBACK_POLICY}; the command "
+    "says which it picked"
+)
+
+
+def chosen_policy(name: str | None, cfg: SystemConfig) -> str:
+    """``name``, or the default policy for ``cfg`` (``DEFAULT_POLICY_HELP``), said on stderr."""
+    if name is not None:
+        return name
+    name = default_policy(cfg)
+    print(f"no --policy: {name}, the default for this system (N = {cfg.n_uavs})", file=sys.stderr)
+    return name
 
 
 def add_command(

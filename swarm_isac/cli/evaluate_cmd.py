@@ -8,7 +8,13 @@ from pathlib import Path
 
 import yaml
 
-from swarm_isac.cli.common import POLICY_HELP, add_command, config_from_args
+from swarm_isac.cli.common import (
+    DEFAULT_POLICY_HELP,
+    POLICY_HELP,
+    add_command,
+    chosen_policy,
+    config_from_args,
+)
 from swarm_isac.cli.simulate_cmd import add_rollout_options, run_and_report
 from swarm_isac.config import build_config, parse_sets
 from swarm_isac.policies import BASELINES, load, resolve_learned
@@ -33,11 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "it was trained for. On a family (--scenario any-target) the summary adds the spread "
         "over geometries, the worst decile of trace(PCRB) and the per-episode violations.",
     )
-    parser.add_argument(
-        "--policy",
-        required=True,
-        help=POLICY_HELP,
-    )
+    parser.add_argument("--policy", help=f"{POLICY_HELP}; {DEFAULT_POLICY_HELP}")
     add_rollout_options(parser, "evaluate-NAME")
 
 
@@ -51,6 +53,8 @@ def _file_keys(path: Path | None) -> set[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.policy is None:  # the default for the system evaluated, then as if named
+        args.policy = chosen_policy(None, config_from_args(args))
     learned = None if args.policy in BASELINES else resolve_learned(args.policy)
     extra = {}
     if learned is None:

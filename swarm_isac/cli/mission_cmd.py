@@ -9,9 +9,11 @@ import threading
 from pathlib import Path
 
 from swarm_isac.cli.common import (
+    DEFAULT_POLICY_HELP,
     POLICY_HELP,
     add_command,
     add_config_options,
+    chosen_policy,
     config_from_args,
     given_config,
     positive_float,
@@ -21,7 +23,7 @@ from swarm_isac.mission.links.forward import parse_forward
 from swarm_isac.mission.links.tlog import find_tlogs
 from swarm_isac.mission.spec import MissionSpec, MissionState
 from swarm_isac.mission.telemetry import write_mission_csv
-from swarm_isac.policies import FALLBACK_POLICY, default_policy
+from swarm_isac.policies import FALLBACK_POLICY
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,11 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--policy",
-        help=f"{POLICY_HELP}; default: the shipped policy for N trained for the mission's own "
-        "geometry (target start, BS, UAV starts) with the lowest evaluated trace(PCRB), "
-        "evaluated flying the mission's vehicles (its link's autopilot response), among "
-        "those with <= 1%% SINR violations that no baseline of that evaluation beats, else the "
-        f"best one trained for a family of geometries (any-target), else {FALLBACK_POLICY}",
+        help=f"{POLICY_HELP}; {DEFAULT_POLICY_HELP}. A mission's system flies its link's "
+        "vehicles (arducopter for mavlink and kinematic, px4 for mavsdk)",
     )
     parser.add_argument("--link", choices=("mavlink", "mavsdk", "kinematic"), default="mavlink")
     parser.add_argument(
@@ -162,8 +161,8 @@ def run(args: argparse.Namespace) -> int:
             "target_vehicle": args.target_vehicle,
         }
     )
-    if args.policy is None:  # the default for the system it flies (its link's vehicles)
-        spec = spec.model_copy(update={"policy": default_policy(spec.system_config())})
+    # the default for the system it flies (its link's vehicles), said on stderr
+    spec = spec.model_copy(update={"policy": chosen_policy(args.policy, spec.system_config())})
     out = args.out or Path("runs") / f"mission-{spec.policy}"
     runner = MissionRunner(spec, ProgressLine(spec.slots), log_dir=out)
     out.mkdir(parents=True, exist_ok=True)

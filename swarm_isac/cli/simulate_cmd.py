@@ -9,10 +9,17 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from swarm_isac.cli.common import add_command, add_config_options, config_from_args, positive_int
+from swarm_isac.cli.common import (
+    DEFAULT_POLICY_HELP,
+    add_command,
+    add_config_options,
+    chosen_policy,
+    config_from_args,
+    positive_int,
+)
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
-from swarm_isac.policies import BASELINES, Policy, make_policy
+from swarm_isac.policies import BASELINES, Policy, load, make_policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "episodes, violation rate, mean return) and three PNG plots.",
     )
     parser.add_argument(
-        "--policy", default="hover-zf", help=f"policy name ({', '.join(sorted(BASELINES))})"
+        "--policy",
+        help=f"a baseline ({', '.join(sorted(BASELINES))}); {DEFAULT_POLICY_HELP}",
     )
     add_rollout_options(parser, "simulate-POLICY")
 
@@ -44,9 +52,11 @@ def add_rollout_options(parser: argparse.ArgumentParser, default_out: str) -> No
 
 def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
-    policy = make_policy(args.policy, cfg, args.seed)
-    out = args.out or Path("runs") / f"simulate-{args.policy}"
-    return run_and_report(policy, args.policy, cfg, args, out)
+    name = chosen_policy(args.policy, cfg)
+    # a named policy is a baseline; the default may be a shipped policy made for this system
+    policy = make_policy(name, cfg, args.seed) if args.policy else load(name, cfg, args.seed)
+    out = args.out or Path("runs") / f"simulate-{name}"
+    return run_and_report(policy, name, cfg, args, out)
 
 
 def run_and_report(

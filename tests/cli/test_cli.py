@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from swarm_isac.config import SystemConfig
+from swarm_isac.config import SystemConfig, load_config
 from swarm_isac.isac import steering_vector
+from swarm_isac.policies import default_policy
 
 
 def cli(*args, cwd=None):
@@ -87,6 +88,24 @@ def test_simulate_records_the_scenario(tmp_path):
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert config["scenario"] == "far-target" and config["power_w"] == 4
     assert config["target_start_position_m"] == [200.0, 0.0, 80.0]
+
+
+@pytest.mark.parametrize("command", ["simulate", "evaluate"])
+@pytest.mark.parametrize("scenario", ["paper", "far-target"])
+def test_without_a_policy_every_command_flies_the_default_for_its_system(
+    tmp_path, command, scenario
+):
+    """simulate and evaluate pick as missions and the API do (``default_policy``), say so,
+    and name it in --help; here the planner on the paper's geometry and the shipped
+    far-target policy on its own (both with the paper's vehicles)."""
+    expected = default_policy(load_config(None, [], scenario=scenario))
+    out = cli(command, "--scenario", scenario, "--episodes", "1", "--out", str(tmp_path),
+              "--no-plots", "--json", "--set", "slots=3")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert f"no --policy: {expected}, the default for this system" in out.stderr
+    assert json.loads((tmp_path / "summary.json").read_text())["policy"] == expected
+    help_text = " ".join(cli(command, "--help").stdout.split())  # as wrapped for the terminal
+    assert "default (the rule of every command and of the API)" in help_text
 
 
 @pytest.mark.parametrize("command", ["simulate", "evaluate", "train", "mission", "config show"])
