@@ -19,6 +19,7 @@ from api.openapi import JsonBodyRoute
 from api.schemas import (
     MAX_VEHICLES,
     AbortRequest,
+    DefaultPolicyOut,
     Health,
     MissionCreate,
     MissionDetail,
@@ -121,6 +122,25 @@ def create_mission(request: Request, body: MissionCreate) -> dict:
     except MissionConflict as err:
         raise HTTPException(409, detail=str(err)) from None
     return mission_detail(svc, row.id)
+
+
+@router.post("/policies/default", response_model=DefaultPolicyOut, tags=["policies"])
+def mission_default_policy(request: Request, body: MissionCreate) -> DefaultPolicyOut:
+    """The policy this mission would fly if it named none (the rule of every command: its N,
+    its geometry, its link's vehicles), for a start form to show; launches nothing. The
+    request is checked as POST /missions would check it (422 names the field), its
+    ``policy`` included, then answered as if it had none."""
+    manager = service(request).manager
+    picked = manager.with_defaults(body.model_copy(update={"policy": None}))
+    try:
+        if body.policy is not None:
+            manager.check(body)
+        cfg = manager.check(picked)
+    except MissionRejected as err:
+        raise RequestValidationError(err.errors) from None
+    return DefaultPolicyOut(
+        policy=picked.policy, n_uavs=cfg.n_uavs, vehicle_response=cfg.vehicle_response
+    )
 
 
 @router.get("/missions", response_model=MissionPage, tags=["missions"])

@@ -247,6 +247,12 @@ class PolicyOut(BaseModel):
     manifest: dict[str, Any] | None = None
 
 
+class DefaultPolicyOut(BaseModel):
+    policy: str = Field(description="what the mission flies when it names no policy")
+    n_uavs: int = Field(description="its N")
+    vehicle_response: str = Field(description="the vehicles it was judged flying")
+
+
 class Health(BaseModel):
     status: Literal["ok"]
     running_missions: int

@@ -67,13 +67,44 @@ function handle(err) {
 async function loadPolicies() {
   const policies = await api("/policies");
   const select = $("start-policy");
-  select.replaceChildren(...policies.map((p) => {
+  const byDefault = document.createElement("option");
+  byDefault.value = "";  // sent as no policy: the service picks, by the rule of every command
+  byDefault.textContent = "default";
+  select.replaceChildren(byDefault, ...policies.map((p) => {
     const option = document.createElement("option");
     option.value = p.name;
     option.textContent = p.n_uavs ? `${p.name} (N=${p.n_uavs})` : p.name;
     return option;
   }));
-  select.value = policies.some((p) => p.name === "hover-zf") ? "hover-zf" : policies[0]?.name;
+  select.value = "";
+  await showDefaultPolicy();
+}
+
+// The start form's request as it stands (policy left out when "default" is chosen).
+function startRequest() {
+  const body = {
+    scenario: $("start-scenario").value.trim() || "paper",
+    vehicles: { stub: Number($("start-vehicles").value) },
+    link: $("start-link").value,
+    slots: Number($("start-slots").value),
+    time_scale: Number($("start-time-scale").value),
+  };
+  if ($("start-policy").value) body.policy = $("start-policy").value;
+  return body;
+}
+
+// Names what "default" flies for the form's N, scenario and link (POST /policies/default).
+async function showDefaultPolicy() {
+  const hint = $("start-default");
+  try {
+    const pick = await api("/policies/default",
+      { method: "POST", body: JSON.stringify(startRequest()) });
+    hint.textContent = `default: ${pick.policy} (the best judged for N = ${pick.n_uavs} ` +
+      `on this geometry, flying ${pick.vehicle_response} vehicles)`;
+  } catch (err) {
+    if (err instanceof Unauthorized) handle(err);
+    else hint.textContent = `default: none for this form (${err.message})`;
+  }
 }
 
 async function refreshMissions() {
@@ -98,14 +129,7 @@ async function refreshMissions() {
 async function startMission(event) {
   event.preventDefault();
   $("start-error").textContent = "";
-  const body = {
-    policy: $("start-policy").value,
-    scenario: $("start-scenario").value.trim() || "paper",
-    vehicles: { stub: Number($("start-vehicles").value) },
-    link: $("start-link").value,
-    slots: Number($("start-slots").value),
-    time_scale: Number($("start-time-scale").value),
-  };
+  const body = startRequest();
   try {
     const mission = await api("/missions", { method: "POST", body: JSON.stringify(body) });
     await select(mission.id);
@@ -266,6 +290,9 @@ $("token-form").addEventListener("submit", (event) => {
 });
 $("forget-token").addEventListener("click", () => { localStorage.removeItem(TOKEN_KEY); askToken(); });
 $("start-form").addEventListener("submit", startMission);
+for (const id of ["start-scenario", "start-vehicles", "start-link"]) {
+  $(id).addEventListener("change", () => showDefaultPolicy().catch(handle));
+}
 $("abort-button").addEventListener("click", abortMission);
 $("tlog-button").addEventListener("click", downloadFlightLog);
 setInterval(() => { if (state.token && !$("token-dialog").open) refreshMissions().catch(handle); }, 2000);

@@ -58,6 +58,23 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.wait_for_selector("#token-dialog", state="hidden")
             page.wait_for_selector("#start-policy option[value='random']", state="attached")
 
+            # "default" is preselected and named, and renamed as the form changes
+            assert page.input_value("#start-policy") == ""
+            for scenario, n in (("paper", 2), ("two-targets", 4)):
+                page.fill("#start-scenario", scenario)
+                page.fill("#start-vehicles", str(n))
+                page.dispatch_event("#start-vehicles", "change")
+                with service.client() as api:
+                    pick = api.post(
+                        "/policies/default",
+                        json={"scenario": scenario, "vehicles": {"stub": n}, "link": "mavlink"},
+                    ).json()["policy"]
+                page.wait_for_function(
+                    f"document.querySelector('#start-default').textContent"
+                    f".startsWith('default: {pick} (the best judged for N = {n} ')",
+                    timeout=WAIT_MS,
+                )
+
             page.select_option("#start-policy", "random")  # the hover baselines stay put
             page.fill("#start-scenario", "two-targets")
             page.fill("#start-vehicles", "2")

@@ -90,6 +90,27 @@ def test_a_far_target_mission_without_a_policy_flies_the_best_shipped_and_says_s
     assert client.get("/missions").json()["items"][0]["scenario"] == "far-target"
 
 
+@pytest.mark.parametrize(
+    ("scenario", "n", "link"), [("paper", 2, "mavlink"), ("two-targets", 4, "mavsdk")]
+)
+def test_the_start_form_is_told_what_its_default_would_fly(client, scenario, n, link):
+    """POST /policies/default names what the same request flies without a policy (the
+    rule of every command, for its link's vehicles), launches nothing, and refuses a bad
+    request (its policy included) as POST /missions would, naming the field."""
+    body = {"vehicles": {"stub": n}, "link": link, "scenario": scenario, "policy": "random"}
+    response = client.post("/policies/default", json=body)
+    assert response.status_code == 200, response.text
+    system = mission_system(scenario, n, link)
+    assert response.json() == {
+        "policy": default_policy(system), "n_uavs": n,
+        "vehicle_response": system.vehicle_response,
+    }  # fmt: skip
+    assert client.get("/missions").json()["total"] == 0
+    for field, value in (("slots", 0), ("policy", "no-such-policy")):
+        bad = client.post("/policies/default", json={**body, field: value})
+        assert bad.status_code == 422 and field in bad.text, bad.text
+
+
 def test_a_mission_with_its_own_target_start_never_flies_a_policy_trained_elsewhere(client):
     """The default-policy rule through the API: a mission that sets the target's start gets
     a policy trained for that geometry or for a family (any-target), else the planner."""
