@@ -28,8 +28,6 @@ from swarm_isac.experiments.runs import RunSpec, load_cached
 from tests.markers import CPU_BOUND
 from tests.perturbation import train_seed
 
-pytestmark = CPU_BOUND
-
 
 def tiny(seed: int, method: str = "c-happo") -> RunSpec:
     """A quick training (the smoke experiment's: 3 episodes of 5 slots, a tiny network)."""
@@ -46,6 +44,7 @@ def test_key_hashes_the_resolved_configuration():
     assert RunSpec("nqr").key() != base.key()
 
 
+@CPU_BOUND  # trains (the rest of this module is light, and runs on any worker)
 def test_runner_trains_nothing_that_is_cached(tmp_path, monkeypatch):
     cache, work = tmp_path / "cache", tmp_path / "work"
     trainings = []
@@ -81,6 +80,7 @@ def test_runner_trains_nothing_that_is_cached(tmp_path, monkeypatch):
     )
 
 
+@CPU_BOUND
 def test_local_pool_and_ray_give_identical_results(tmp_path):
     pytest.importorskip("ray", reason="ray is a dev dependency: pip install -e '.[dev]'")
     specs = [tiny(0), tiny(1, "nqr")]
