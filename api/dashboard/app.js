@@ -94,17 +94,22 @@ function startRequest() {
 }
 
 // Names what "default" flies for the form's N, scenario and link (POST /policies/default).
+// Answers can arrive out of order: only the latest question's answer is shown.
+let defaultAsked = 0;
 async function showDefaultPolicy() {
   const hint = $("start-default");
+  const asked = ++defaultAsked;
+  let text;
   try {
     const pick = await api("/policies/default",
       { method: "POST", body: JSON.stringify(startRequest()) });
-    hint.textContent = `default: ${pick.policy} (the best judged for N = ${pick.n_uavs} ` +
+    text = `default: ${pick.policy} (the best judged for N = ${pick.n_uavs} ` +
       `on this geometry, flying ${pick.vehicle_response} vehicles)`;
   } catch (err) {
-    if (err instanceof Unauthorized) handle(err);
-    else hint.textContent = `default: none for this form (${err.message})`;
+    if (err instanceof Unauthorized) { handle(err); return; }
+    text = `default: none for this form (${err.message})`;
   }
+  if (asked === defaultAsked) hint.textContent = text;
 }
 
 async function refreshMissions() {
