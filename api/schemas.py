@@ -19,10 +19,17 @@ CONNECTION_PATTERN = (
     r"|/dev/[A-Za-z0-9._\-/]{1,100}(?:,[0-9]{1,7})?|COM[0-9]{1,3}(?:,[0-9]{1,7})?)$"
 )
 _PORT = re.compile(r":([0-9]{1,5})$")
+CONNECTION_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyUSB0,57600"
 
 
 def _check_connection(text: str) -> str:
-    """A connection string whose network port, if any, lies in 1..65535."""
+    """A connection string of a form pymavlink opens (the schema's pattern, said in words
+    rather than as the regex), whose network port, if any, lies in 1..65535."""
+    if re.fullmatch(CONNECTION_PATTERN, text) is None:
+        raise ValueError(
+            f"{text!r} is not a connection string: it should look like {CONNECTION_FORMS} "
+            "(e.g. udpout:127.0.0.1:14550)"
+        )
     port = _PORT.search(text)
     if port and not 1 <= int(port.group(1)) <= 65535:
         raise ValueError(f"port {port.group(1)} is outside the allowed range 1..65535")
@@ -32,8 +39,8 @@ def _check_connection(text: str) -> str:
 ConnectionString = Annotated[
     str,
     Field(
-        pattern=CONNECTION_PATTERN,
         max_length=300,
+        json_schema_extra={"pattern": CONNECTION_PATTERN},  # checked by _check_connection
         description="pymavlink form for links mavlink and mavsdk: udpin:HOST:PORT, "
         "udpout:HOST:PORT, tcp:HOST:PORT, or a serial device /dev/ttyX,BAUD",
         examples=["udpout:127.0.0.1:14550"],

@@ -59,7 +59,11 @@ BAD_FIELDS = [
     ({"vehicles": []}, "vehicles", "1..16"),
     ({"vehicles": [f"udpout:127.0.0.1:{14550 + i}" for i in range(17)]}, "vehicles", "1..16"),
     ({"vehicles": ["udpout:127.0.0.1:1", "udpout:127.0.0.1:1"]}, "vehicles", "only once"),
-    ({"vehicles": ["http://127.0.0.1:80", "udpout:127.0.0.1:2"]}, "vehicles", "match pattern"),
+    (
+        {"vehicles": ["http://127.0.0.1:80", "udpout:127.0.0.1:2"]},
+        "vehicles",
+        "should look like udpin:HOST:PORT",
+    ),
     ({"vehicles": ["udpout:127.0.0.1:70000", "udpout:127.0.0.1:2"]}, "vehicles", "1..65535"),
     ({"policy": "trained-n4"}, "vehicles", "flies N = 4 UAVs, got 2"),
     ({"link": "carrier-pigeon"}, "link", "'kinematic', 'mavlink' or 'mavsdk'"),
@@ -127,6 +131,7 @@ def test_422_names_the_field_and_the_reason_and_launches_nothing(
         located = [e for e in errors if ".".join(map(str, e["loc"][1:])).startswith(field)]
         assert located, errors
         assert any(reason in e["msg"] for e in located), errors
+        assert not any("(?:" in e["msg"] for e in errors), errors  # words, not a regex
         assert client.get("/missions").json()["total"] == 0
     assert shared_service.child_pids() == []  # no stub vehicle was started
 
