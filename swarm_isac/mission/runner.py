@@ -230,12 +230,11 @@ class MissionRunner:
 
     def _connect_all(self) -> None:
         """Connect every link at once (each within connect_timeout_s), waking at once on
-        abort; the failure of the first vehicle that failed, in vehicle order, fails it."""
+        abort; a failure names every vehicle that failed (``_raise_each``)."""
         timeout = self.spec.connect_timeout_s
         errors = run_each(lambda i: self.links[i].connect(timeout), len(self.links), self._sleep,
                           "connect")  # fmt: skip
-        if errors:
-            raise errors[min(errors)]
+        _raise_each(errors)
 
     def _wait_ready(self) -> None:
         """Until every vehicle is ready to fly (``VehicleLink.missing``), within
@@ -277,11 +276,12 @@ class MissionRunner:
 
         errors = run_each(launch, len(self.links), time.sleep, "launch")
         self._check_abort()
-        if errors:
-            raise errors[min(errors)]
-        retried = [f"vehicle {i} x{n}" for i, n in enumerate(self.takeoff_retries) if n]
-        note = f" (take-off retried: {', '.join(retried)})" if retried else ""
-        self._transition(MissionState.taking_off, f"climbing{note}")
+        _raise_each(errors)
+        if retried := [f"vehicle {i} x{n}" for i, n in enumerate(self.takeoff_retries) if n]:
+            # routine (ArduCopter refuses a take-off just after arming): the log and the
+            # summary's takeoff_retries count them; the operator's view says "climbing"
+            LOG.info("take-off retried: %s", ", ".join(retried))
+        self._transition(MissionState.taking_off, "climbing")
         above = homes.copy()
         above[:, 2] = climb
         timeout = spec.takeoff_timeout_s or climb_timeout_s(self.speeds, climb - homes[:, 2])
@@ -517,3 +517,15 @@ class MissionRunner:
         if self.spec.on_vehicle_lost == "return_all":
             raise _Stop(f"{what}; all return (on_vehicle_lost = return_all)")
         self._transition(MissionState.tracking, f"{what}; the others continue")
+
+
+def _raise_each(errors: dict[int, Exception]) -> None:
+    """Fail with every vehicle's error (vehicle i -> its exception), not only the first's: the
+    operator is told all that did not answer. Link errors (each naming its connection) become
+    one LinkError, in vehicle order; anything else is raised as it is."""
+    if not errors:
+        return
+    first = errors[min(errors)]
+    if len(errors) == 1 or not all(isinstance(e, LinkError) for e in errors.values()):
+        raise first
+    raise LinkError("; ".join(str(errors[i]) for i in sorted(errors)))

@@ -42,6 +42,7 @@ class MissionView(Protocol):
     latencies_s: list[float]
     interventions: int
     missed_slots: int
+    takeoff_retries: list[int]
 
     @property
     def state(self) -> MissionState: ...
@@ -134,13 +135,14 @@ def summarise_mission(runner: MissionView) -> dict:
     (share of UAV-slots with comm. SINR under gamma_min), safety_interventions,
     lost_vehicles (indices of those out of the mission, whatever the cause), out_of_mission
     (each one's departure: vehicle, connection, cause silent / mode / disarmed, mode, armed,
-    status_texts, slot, phase, reason), missed_slots, tracking_error_m mean and p95 (distance
-    of each vehicle from the waypoint it was sent, at the slot's end, m), slot latency p50/p99
-    in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace (K,); the
-    vehicle_response the mission predicted its vehicles with, its min_target_standoff_m and
-    the closest_target_approach_m (any UAV to any target's truth, at the slots' ends), and
-    closest_no_fly_zone_m (the least clearance of any UAV from any no-fly zone, at the slots'
-    ends; None without zones)."""
+    status_texts, slot, phase, reason), missed_slots, takeoff_retries (per vehicle: refused
+    take-offs tried again, routine for ArduCopter just after arming), tracking_error_m mean
+    and p95 (distance of each vehicle from the waypoint it was sent, at the slot's end, m),
+    slot latency p50/p99 in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace
+    (K,); the vehicle_response the mission predicted its vehicles with, its
+    min_target_standoff_m and the closest_target_approach_m (any UAV to any target's truth, at
+    the slots' ends), and closest_no_fly_zone_m (the least clearance of any UAV from any
+    no-fly zone, at the slots' ends; None without zones)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -175,6 +177,7 @@ def summarise_mission(runner: MissionView) -> dict:
         "lost_vehicles": sorted(runner.lost),
         "out_of_mission": [dict(d) for d in runner.departures],
         "missed_slots": int(runner.missed_slots),
+        "takeoff_retries": [int(n) for n in runner.takeoff_retries],
         "tracking_error_m_mean": float(missed.mean()) if missed.size else None,
         "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,

@@ -113,12 +113,15 @@ def test_abort_while_waiting_for_silent_vehicles_is_prompt():
     assert time.monotonic() - start < 10.0  # not the 60 s connect timeout
 
 
-def test_vehicles_are_connected_at_once_and_the_first_silent_one_is_named(stub_swarm):
+def test_vehicles_are_connected_at_once_and_every_silent_one_is_named(stub_swarm):
     swarm = stub_swarm(1, speedup=SCALE)
     silent = [_silent_vehicle(), _silent_vehicle()]
     spec = stub_spec([*swarm.connection_strings, *silent], connect_timeout_s=5.0)
     start = time.monotonic()
     summary = fly(spec)
     assert summary["state"] == "failed"
-    assert summary["reason"].startswith(f"{silent[0]}: no heartbeat"), summary["reason"]
+    reason = summary["reason"]
+    assert reason.startswith(f"{silent[0]}: no heartbeat"), reason
+    assert f"; {silent[1]}: no heartbeat" in reason, reason  # the second too, not only the first
+    assert swarm.connection_strings[0] not in reason  # the one that answered is not blamed
     assert time.monotonic() - start < 9.5  # both silent ones waited for together, not 2 x 5 s

@@ -27,8 +27,10 @@ def test_freshly_booted_stubs_with_a_late_origin_fly_the_mission(stub_swarm):
     assert summary["slots_flown"] == 20
     waiting = reasons(rec, "preflight")
     assert any(r.startswith("waiting for EKF origin: vehicles 0, 1") for r in waiting), waiting
-    climbing = [r for r in reasons(rec, "taking_off") if r.startswith("climbing")]
-    assert climbing and "take-off retried: vehicle 0 x" in climbing[0], climbing
+    # the refused take-offs are retried and counted, not shown the operator as a warning
+    assert summary["takeoff_retries"][0] >= 1, summary["takeoff_retries"]
+    assert "climbing" in reasons(rec, "taking_off")
+    assert not any("retried" in r for r in reasons(rec, "taking_off"))
 
 
 def test_a_vehicle_never_ready_fails_the_mission_naming_what_it_lacks(stub_swarm):
