@@ -132,10 +132,8 @@ def mission_default_policy(request: Request, body: MissionCreate) -> DefaultPoli
     ``policy`` included, then answered as if it had none."""
     manager = service(request).manager
     picked = manager.with_defaults(body.model_copy(update={"policy": None}))
-    try:
-        if body.policy is not None:
-            manager.check(body)
-        cfg = manager.check(picked)
+    try:  # the named policy's checks too; the default is made for the system it checks
+        cfg = manager.check(body if body.policy is not None else picked)
     except MissionRejected as err:
         raise RequestValidationError(err.errors) from None
     return DefaultPolicyOut(

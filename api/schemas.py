@@ -18,6 +18,7 @@ CONNECTION_PATTERN = (
     rf"^(?:(?:udpin|udpout|udp|udpbcast|tcp|tcpin):{_HOST}:[0-9]{{1,5}}"
     r"|/dev/[A-Za-z0-9._\-/]{1,100}(?:,[0-9]{1,7})?|COM[0-9]{1,3}(?:,[0-9]{1,7})?)$"
 )
+_CONNECTION = re.compile(CONNECTION_PATTERN)
 _PORT = re.compile(r":([0-9]{1,5})$")
 CONNECTION_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyUSB0,57600"
 
@@ -25,7 +26,7 @@ CONNECTION_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/tty
 def _check_connection(text: str) -> str:
     """A connection string of a form pymavlink opens (the schema's pattern, said in words
     rather than as the regex), whose network port, if any, lies in 1..65535."""
-    if re.fullmatch(CONNECTION_PATTERN, text) is None:
+    if _CONNECTION.match(text) is None:  # anchored at both ends
         raise ValueError(
             f"{text!r} is not a connection string: it should look like {CONNECTION_FORMS} "
             "(e.g. udpout:127.0.0.1:14550)"

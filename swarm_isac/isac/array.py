@@ -28,9 +28,11 @@ def steering_vector(points: np.ndarray, bs_position: np.ndarray, mx: int, my: in
     return (ax[..., :, None] * ay[..., None, :]).reshape(*psi.shape, mx * my)
 
 
-def steering_jacobian(points: np.ndarray, bs_position: np.ndarray, mx: int, my: int) -> np.ndarray:
+def steering_jacobian(
+    points: np.ndarray, bs_position: np.ndarray, steering: np.ndarray, mx: int, my: int
+) -> np.ndarray:
     """da/dp of ``steering_vector``: how each element's phase moves with the point, (..., M, 3)
-    complex in 1/m for points (..., 3) m.
+    complex in 1/m for points (..., 3) m whose steering vectors a are ``steering`` (..., M).
 
     a depends on p through psi, phi only: da/dpsi = j pi m_x a, da/dphi = j pi m_y a, and
     d(psi, phi)/dp are the first two rows of (I - u u^T) / dist, u the unit vector to p.
@@ -39,10 +41,9 @@ def steering_jacobian(points: np.ndarray, bs_position: np.ndarray, mx: int, my: 
     dist = np.linalg.norm(rel, axis=-1)[..., None, None]
     u = rel / dist[..., 0]
     du_dp = (np.eye(3) - u[..., :, None] * u[..., None, :])[..., :2, :] / dist  # (..., 2, 3)
-    a = steering_vector(points, bs_position, mx, my)
     m_x = np.repeat(np.arange(mx), my)  # a's element order: kron(a_x, a_y)
     m_y = np.tile(np.arange(my), mx)
-    da_du = 1j * np.pi * a[..., None] * np.stack([m_x, m_y], axis=-1)  # (..., M, 2)
+    da_du = 1j * np.pi * steering[..., None] * np.stack([m_x, m_y], axis=-1)  # (..., M, 2)
     return da_du @ du_dp
 
 

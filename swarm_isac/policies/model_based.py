@@ -12,7 +12,7 @@ The default margin, 10 dB, covers the Rician (K = 10) fades of the paper's chann
 paper scenario it leaves ~0.1 % of UAV-slots under gamma_min for ~0.4 % more trace(PCRB)
 than a 0 dB margin (which leaves ~50 %), because the communication beams need little power.
 With ``beam_position_error_m`` > 0 the zero-forcing nulls are widened over that position
-error of the UAVs (``_widened_zero_forcing``) and the power control counts the other beams'
+error of the UAVs (``_zero_forcing``) and the power control counts the other beams'
 expected leakage over it; the margin then covers the fading alone.
 ``approach-zf``: the UAVs fly toward a standoff point near the predicted target instead of
 hovering, with hover-zf's beams and power control at the waypoints flown.
@@ -57,58 +57,54 @@ def beam_directions(
     steering: (B, N+K, M) for [u_1..u_N, t_1..t_K]. MRT: d = a / ||a||. ZF: the UAV columns
     of A (A^H A)^+ with A = [a_1..a_N, a_t1..a_tK] (each orthogonal to every other steering
     vector), normalised; the target columns stay MRT. ``spread`` (B, N, M, 3), where given,
-    widens the zero-forcing nulls (``_widened_zero_forcing``).
+    widens the zero-forcing nulls (``_zero_forcing``).
     """
     a = np.swapaxes(steering, -1, -2)  # (B, M, N+K)
     mrt = a / np.linalg.norm(a, axis=-2, keepdims=True)
     if kind == "mrt":
         return mrt
-    zf = _zero_forcing(a) if spread is None else _widened_zero_forcing(a, spread)
+    zf = _zero_forcing(a, spread)
     zf = zf / np.maximum(np.linalg.norm(zf, axis=-2, keepdims=True), 1e-30)
     return np.concatenate([zf[..., :n_uavs], mrt[..., n_uavs:]], axis=-1)
 
 
-def _zero_forcing(a: np.ndarray) -> np.ndarray:
+def _zero_forcing(a: np.ndarray, spread: np.ndarray | None = None) -> np.ndarray:
     """A (A^H A)^-1 for A (B, M, K): through the K x K Gram matrix (ten times faster than an
-    SVD of A), or the pseudo-inverse where a Gram matrix is singular or K > M."""
+    SVD of A), or the pseudo-inverse where a Gram matrix is singular or K > M.
+
+    With ``spread`` (B, N, M, 3), the nulls are widened over the UAVs' position error: each
+    column w_k still keeps a_j^H w_k = delta_jk for every steering vector in A and, among
+    those beams, has the least first-order leakage over the error: it minimises
+    ||w||^2 + ||D^H w||^2, with D (B, M, 3N) the columns of ``spread``, each UAV's sigma da/dp
+    weighted by its SNR. That is R^-1 A (A^H R^-1 A)^-1 with R = I + D D^H, and
+    R^-1 = I - D (I + D^H D)^-1 D^H (Woodbury: only 3N x 3N solves); D = 0 gives plain ZF.
+    """
     a_h = np.swapaxes(a.conj(), -1, -2)
+    r_inv_a = a
+    if spread is not None:
+        b, n, m, _ = spread.shape
+        d = np.moveaxis(spread, 1, 2).reshape(b, m, 3 * n)
+        d_h = np.swapaxes(d.conj(), -1, -2)
+        r_inv_a = a - d @ np.linalg.solve(np.eye(3 * n) + d_h @ d, d_h @ a)
     if a.shape[-1] <= a.shape[-2]:
         try:
-            return a @ np.linalg.inv(a_h @ a)
+            return r_inv_a @ np.linalg.inv(a_h @ r_inv_a)
         except np.linalg.LinAlgError:
             pass
-    return np.linalg.pinv(a_h)
+    return np.linalg.pinv(a_h) if spread is None else r_inv_a @ np.linalg.pinv(a_h @ r_inv_a)
 
 
-def _widened_zero_forcing(a: np.ndarray, spread: np.ndarray) -> np.ndarray:
-    """Zero forcing whose nulls are widened over the UAVs' position error, (B, M, K).
-
-    Each column w_k keeps a_j^H w_k = delta_jk for every steering vector in A (B, M, K) and,
-    among those beams, has the least first-order leakage over the error: it minimises
-    ||w||^2 + ||D^H w||^2, with D (B, M, 3N) the columns of ``spread`` (B, N, M, 3), each
-    UAV's sigma da/dp weighted by its SNR. The solution is R^-1 A (A^H R^-1 A)^-1 with
-    R = I + D D^H, and R^-1 = I - D (I + D^H D)^-1 D^H (Woodbury: only 3N x 3N solves); with
-    D = 0 it is plain zero forcing.
-    """
-    b, n, m, _ = spread.shape
-    d = np.moveaxis(spread, 1, 2).reshape(b, m, 3 * n)
-    d_h = np.swapaxes(d.conj(), -1, -2)
-    r_inv_a = a - d @ np.linalg.solve(np.eye(3 * n) + d_h @ d, d_h @ a)
-    gram = np.swapaxes(a.conj(), -1, -2) @ r_inv_a
-    try:
-        return r_inv_a @ np.linalg.inv(gram)
-    except np.linalg.LinAlgError:
-        return r_inv_a @ np.linalg.pinv(gram)
-
-
-def position_spread(cfg: SystemConfig, uav_positions: np.ndarray) -> np.ndarray | None:
+def position_spread(
+    cfg: SystemConfig, uav_positions: np.ndarray, steering: np.ndarray
+) -> np.ndarray | None:
     """sigma da/dp of each UAV's steering vector, (B, N, M, 3) in steering units, for UAVs at
-    (B, N, 3) m and ``cfg.beam_position_sigma_m``; None where that is 0 (plain beams)."""
+    (B, N, 3) m with steering vectors (B, N, M) and ``cfg.beam_position_sigma_m``; None where
+    that is 0 (plain beams)."""
     sigma = cfg.beam_position_sigma_m
     if sigma == 0:
         return None
     bs = np.asarray(cfg.bs_position_m, dtype=float)
-    return sigma * steering_jacobian(uav_positions, bs, cfg.mx, cfg.my)
+    return sigma * steering_jacobian(uav_positions, bs, steering, cfg.mx, cfg.my)
 
 
 def min_power_allocation(
@@ -175,7 +171,7 @@ def model_beams(
     """
     b, n, _ = uav_positions.shape
     ch = link_gains(cfg, uav_positions, target_positions, line_of_sight(cfg, b))
-    spread = position_spread(cfg, uav_positions)
+    spread = position_spread(cfg, uav_positions, ch.steering[:, :n])
     weighted = None
     if spread is not None:  # each UAV's leakage weighed by its SNR at full power
         snr = cfg.power_w * np.abs(ch.comm) ** 2 / cfg.noise_w  # (B, N)

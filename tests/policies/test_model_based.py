@@ -58,7 +58,7 @@ def _spread_geometry():
 def test_widened_nulls_keep_every_null_and_flatten_it_over_the_position_error():
     cfg, uav, target = _spread_geometry()
     ch = link_gains(cfg, uav, target, line_of_sight(cfg, 1))
-    spread = position_spread(cfg, uav)
+    spread = position_spread(cfg, uav, ch.steering[:, :4])
     plain = beam_directions(ch.steering, "zf", 4)
     widened = beam_directions(ch.steering, "zf", 4, 1e3 * spread)
     np.testing.assert_allclose(beam_directions(ch.steering, "zf", 4, 0 * spread), plain, atol=1e-12)
