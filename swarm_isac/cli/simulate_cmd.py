@@ -20,6 +20,7 @@ from swarm_isac.cli.common import (
 from swarm_isac.config import SystemConfig
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
 from swarm_isac.policies import BASELINES, Policy, load, make_policy
+from swarm_isac.tracking.consistency import nees_advice
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -96,10 +97,11 @@ def run_and_report(
     if "per_target_mean_pcrb_trace" in summary:
         traces = ", ".join(f"{v:.4g}" for v in summary["per_target_mean_pcrb_trace"])
         print(f"{cfg.n_targets} targets, rho = {cfg.objective} of their trace(PCRB): {traces}")
+    nees = summary["position_nees_mean"]
     print(
         f"tracker {cfg.tracker} on {summary['target_motion']} motion: position RMSE "
-        f"{summary['position_rmse_m']:.4g} m, position NEES {summary['position_nees_mean']:.3g} "
-        "(3 if its covariance is consistent)"
+        f"{summary['position_rmse_m']:.4g} m, position NEES {nees:.3g} (3 if consistent): "
+        f"{nees_advice(nees, cfg)}"
     )
     if "family" in summary:
         fam = summary["family"]

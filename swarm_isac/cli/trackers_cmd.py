@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
             f"{row['case']:>16} {row['tracker']:>8}: trace(PCRB) {row['mean_pcrb_trace']:.4g}, "
             f"position RMSE {row['position_rmse_m']:.4g} m, NEES mean "
             f"{row['position_nees_mean']:.3g} (median {row['position_nees_median']:.3g}, "
-            f"{row['share_nees_under_bound']:.0%} under 7.81)"
+            f"{row['share_nees_under_bound']:.0%} under 7.81): {row['covariance']}"
         )
     for path in write_report(rows, cases, args.out):
         print(f"wrote {path}")

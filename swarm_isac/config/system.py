@@ -252,6 +252,21 @@ class SystemConfig(BaseModel):
         "ekf", description="ekf: the paper's; imm: constant velocity + coordinated turn"
     )
     imm: ImmConfig = Field(default_factory=ImmConfig, description="the IMM, when tracker = imm")
+    pole_guard_sigmas: float = Field(
+        3.0,
+        ge=0,
+        le=100,
+        description="the trackers read the measurement as direction cosines (no pole) where "
+        "the BS's zenith is within this many sigma of the predicted horizontal position "
+        "(0 to 100; 0 = never: h's azimuth atan2(y, x) everywhere, the paper's EKF); "
+        "elsewhere they are the paper's, bit for bit",
+    )
+    track_reinit: bool = Field(
+        False,
+        description="start a lost track again from the slot's measurement (swarm_isac."
+        "tracking.tracker: NIS over 1000 three slots in a row, a non-finite state, or a "
+        "position sigma wider than the range); false = the paper's tracker, never restarted",
+    )
 
     @model_validator(mode="after")
     def _check_layout(self) -> SystemConfig:

@@ -26,16 +26,14 @@ from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_wayp
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
 from swarm_isac.tracking import (
-    ekf_update,
     measure,
     measurement_jacobian,
     pcrb_step,
-    predict_covariance,
-    predict_state,
     process_noise,
     transition_matrix,
 )
-from swarm_isac.tracking.imm import ImmModels, imm_predict, imm_start, imm_update
+from swarm_isac.tracking.measurement import position_from_measurement
+from swarm_isac.tracking.tracker import Tracker
 from swarm_isac.tracking.truth import truth_path
 from swarm_isac.vehicles import Motion, fly, response_params
 
@@ -83,7 +81,8 @@ class SlotResult:
     zeta_t; covariance: (B, K, 6, 6) each tracker's own error covariance of ``estimate``;
     uav_positions: (B, N, 3); beams: (B, M, N+K) as normalised; violations: (B, N) bool,
     communication SINR below gamma_min; done: last slot played; target_pcrb_trace: (B, K)
-    each target's trace(PCRB).
+    each target's trace(PCRB); track_reinitialised: (B, K) bool, the tracks found lost this
+    slot and started again from its measurement (``track_reinit``, ``tracking.tracker``).
     """
 
     links: LinkReport
@@ -98,6 +97,7 @@ class SlotResult:
     slot: int
     done: bool
     target_pcrb_trace: np.ndarray
+    track_reinitialised: np.ndarray
 
 
 def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np.ndarray:
@@ -228,7 +228,6 @@ class IsacCore:
         self.bs = np.asarray(cfg.bs_position_m, dtype=float)
         self.f = transition_matrix(cfg.slot_duration_s)
         self.q = process_noise(cfg.slot_duration_s, cfg.process_noise_intensity)
-        self.imm = ImmModels.from_config(cfg) if cfg.tracker == "imm" else None
         self.response = response_params(cfg.vehicle_response)
         self._bounds = region_bounds(safety_limits(cfg))  # where lead targets may go
         self._seeds: BatchSeeds | None = None
@@ -284,7 +283,7 @@ class IsacCore:
             draws = init_rng.standard_normal((b, k, 6)).reshape(b * k, 6)
             state = state + draws @ np.linalg.cholesky(m0).T
         covariance = np.broadcast_to(m0, (b * k, 6, 6)).copy()
-        self.imm_state = None if self.imm is None else imm_start(self.imm, state, covariance)
+        self.tracker = Tracker(cfg, self.bs, state, covariance)
         self.estimate, self.covariance = self._per_target(state, covariance)
         self.pcrb = self.covariance.copy()
         self.slot = 0
@@ -303,35 +302,10 @@ class IsacCore:
         self.rho = objective(self.target_rho, self.cfg)
 
     def _predict(self) -> None:
-        if self.imm is not None:
-            self.imm_state = imm_predict(self.imm, self.imm_state)
-            self.state_pred, self.cov_pred = self._per_target(*self.imm_state.combined())
-            return
-        n = self.batch * self.cfg.n_targets
+        self.tracker.predict()
         self.state_pred, self.cov_pred = self._per_target(
-            predict_state(self.estimate.reshape(n, 6), self.f),
-            predict_covariance(self.covariance.reshape(n, 6, 6), self.f, self.q),
+            self.tracker.state_pred, self.tracker.cov_pred
         )
-
-    def _update(self, measurement: np.ndarray, psi: np.ndarray) -> None:
-        """The trackers' update with y (B K, 4) and their Psi (B K, 4, 4): the paper's EKF
-        (or IEKF), or the IMM (``tracker: imm``), one per target."""
-        if self.imm is not None:
-            self.imm_state, _ = imm_update(
-                self.imm_state, measurement, psi, self.bs, self.cfg.ekf_iterations
-            )
-            self.estimate, self.covariance = self._per_target(*self.imm_state.combined())
-            return
-        n = self.batch * self.cfg.n_targets
-        estimate, covariance = ekf_update(
-            self.state_pred.reshape(n, 6),
-            self.cov_pred.reshape(n, 6, 6),
-            measurement,
-            psi,
-            self.bs,
-            self.cfg.ekf_iterations,
-        )
-        self.estimate, self.covariance = self._per_target(estimate, covariance)
 
     @property
     def truth(self) -> np.ndarray:
@@ -411,8 +385,15 @@ class IsacCore:
             psi_hat = _diag(at_pred.crb_fused.reshape(n, 4))
         else:
             psi_hat = psi_true
-        self._update(y, psi_hat)
-        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and self.imm is None:
+        self.tracker.update(y, psi_hat)  # the paper's EKF (or IEKF), or the IMM, per target
+        if self.tracker.reinitialised.any():  # lost tracks: again from y, at its own CRB
+            at = position_from_measurement(y, self.bs).reshape(truth[..., :3].shape)
+            at_y = evaluate_links(cfg, self.uav_positions, at, w, fading, shared)
+            self.tracker.restart(y, _diag(at_y.crb_fused.reshape(n, 4)))
+        self.estimate, self.covariance = self._per_target(
+            self.tracker.estimate, self.tracker.covariance
+        )
+        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and cfg.tracker == "ekf":
             self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
         else:
             at = truth_flat if cfg.pcrb_evaluate_at == "true" else pred_flat
@@ -437,6 +418,7 @@ class IsacCore:
             self.slot,
             self.slot >= cfg.slots,
             self.target_rho.copy(),
+            self.tracker.reinitialised.reshape(self.batch, cfg.n_targets).copy(),
         )
         self._predict()
         return result

@@ -23,6 +23,7 @@ from scipy import stats  # noqa: E402
 from swarm_isac.config import SystemConfig, build_config  # noqa: E402
 from swarm_isac.experiments.rollout import mean_ci95, rollout  # noqa: E402
 from swarm_isac.policies import make_policy  # noqa: E402
+from swarm_isac.tracking.consistency import nees_advice  # noqa: E402
 
 NEES_BOUND_95 = float(stats.chi2.ppf(0.95, 3))
 
@@ -108,6 +109,7 @@ def measure_case(case: Case, tracker: str, policy: str, episodes: int, seed: int
         "position_nees_mean": float(nees.mean()),
         "position_nees_median": float(np.median(nees)),
         "share_nees_under_bound": float(np.mean(nees < NEES_BOUND_95)),
+        "covariance": nees_advice(float(nees.mean()), cfg),
         "violation_rate": records.violation_rate(cfg.gamma_min),
         "rmse_by_slot": np.sqrt(np.mean(err**2, axis=(0, 2))),
     }
@@ -145,6 +147,7 @@ COLUMNS = (
     "position_nees_median",
     "share_nees_under_bound",
     "violation_rate",
+    "covariance",
 )
 
 
@@ -160,15 +163,16 @@ def write_report(rows: list[dict], cases: tuple[Case, ...], out: Path) -> list[P
             )
     lines = [
         "| case | tracker | mean trace(PCRB) [95 % CI] | position RMSE (m) | position NEES "
-        "mean / median | slots under 7.81 |",
-        "|---|---|---|---|---|---|",
+        "mean / median | slots under 7.81 | covariance |",
+        "|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         lines.append(
             f"| {row['case']} | {row['tracker']} | {row['mean_pcrb_trace']:.4g} "
             f"[{row['pcrb_ci95_low']:.4g}, {row['pcrb_ci95_high']:.4g}] | "
             f"{row['position_rmse_m']:.4g} | {row['position_nees_mean']:.3g} / "
-            f"{row['position_nees_median']:.3g} | {row['share_nees_under_bound']:.0%} |"
+            f"{row['position_nees_median']:.3g} | {row['share_nees_under_bound']:.0%} | "
+            f"{row['covariance']} |"
         )
     described = [f"- **{c.name}**: {c.description}" for c in cases]
     (out / "trackers.md").write_text("\n".join(["\n".join(described), "", *lines]) + "\n")

@@ -21,11 +21,11 @@ import numpy as np
 from swarm_isac.config import SystemConfig
 from swarm_isac.tracking.ekf import (
     ekf_update,
-    innovation_covariance,
+    innovation,
+    normalised_innovation_squared,
     predict_covariance,
     predict_state,
 )
-from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
 from swarm_isac.tracking.motion import (
     process_noise,
     transition_matrix,
@@ -150,22 +150,21 @@ def imm_update(
     meas_cov: np.ndarray,
     bs_position: np.ndarray,
     iterations: int = 1,
+    pole_guard_sigmas: float = 0.0,
 ) -> tuple[ImmState, np.ndarray]:
     """EKF-update every model with ``measurement`` (B, 4), Psi ``meas_cov`` (B, 4, 4)
-    (``ekf.ekf_update``, iterated when ``iterations`` > 1), and reweigh the modes by the
-    likelihood of their predicted innovations. Returns (the posterior, each model's
-    log-likelihood (B, R))."""
+    (``ekf.ekf_update``, iterated when ``iterations`` > 1, direction cosines within
+    ``pole_guard_sigmas`` of the zenith), and reweigh the modes by the likelihood of their
+    predicted innovations. Returns (the posterior, each model's log-likelihood (B, R))."""
     b, r = prior.mu.shape
     y = np.repeat(measurement, r, axis=0)
     psi = np.repeat(meas_cov, r, axis=0)
     x_prior = prior.x.reshape(b * r, STATE_DIM)
     p_prior = prior.p.reshape(b * r, STATE_DIM, STATE_DIM)
-    x, p = ekf_update(x_prior, p_prior, y, psi, bs_position, iterations)
-    jac = measurement_jacobian(x_prior, bs_position)
-    innov = innovation_covariance(jac, p_prior @ np.swapaxes(jac, -1, -2), psi)
-    residual = wrap_angles(y - measure(x_prior, bs_position))
+    x, p = ekf_update(x_prior, p_prior, y, psi, bs_position, iterations, pole_guard_sigmas)
+    residual, innov = innovation(x_prior, p_prior, y, psi, bs_position, pole_guard_sigmas)
     _, logdet = np.linalg.slogdet(2.0 * np.pi * innov)
-    maha = np.einsum("ni,ni->n", residual, np.linalg.solve(innov, residual[..., None])[..., 0])
+    maha = normalised_innovation_squared(residual, innov)
     loglik = (-0.5 * (maha + logdet)).reshape(b, r)
     log_mu = np.log(np.maximum(prior.mu, 1e-300)) + loglik
     mu = np.exp(log_mu - log_mu.max(axis=1, keepdims=True))
@@ -175,3 +174,14 @@ def imm_update(
         mu / mu.sum(axis=1, keepdims=True),
     )
     return post, loglik
+
+
+def imm_restart(
+    models: ImmModels, post: ImmState, rows: np.ndarray, state: np.ndarray, cov: np.ndarray
+) -> ImmState:
+    """``post`` with the environments ``rows`` (B,) bool started afresh (``imm_start``) at
+    ``state`` (R_new, 6), ``cov`` (R_new, 6, 6), one per True row."""
+    fresh = imm_start(models, state, cov)
+    x, p, mu = post.x.copy(), post.p.copy(), post.mu.copy()
+    x[rows], p[rows], mu[rows] = fresh.x, fresh.p, fresh.mu
+    return ImmState(x, p, mu)

@@ -275,3 +275,19 @@ def test_simulate_with_the_imm_on_a_turning_target_says_how_it_tracked(tmp_path)
     assert summary["tracker"] == "imm" and summary["target_motion"] == "coordinated_turn"
     assert 0 < summary["position_rmse_m"] < 1.0 and summary["position_nees_mean"] > 0
     assert "tracker imm on coordinated_turn motion: position RMSE" in out.stdout
+
+
+def test_simulate_says_what_to_do_about_an_inconsistent_tracker(tmp_path):
+    """The NEES line carries ``tracking.consistency.nees_advice`` of the run's own NEES."""
+    from swarm_isac.tracking.consistency import nees_advice
+
+    args = ["simulate", "--policy", "approach-zf", "--episodes", "4", "--no-plots", "--json"]
+    out = cli(*args, "--out", str(tmp_path), "--set", "slots=40")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    line = next(row for row in out.stdout.splitlines() if "position NEES" in row)
+    advice = nees_advice(summary["position_nees_mean"], load_config(tmp_path / "config.yaml"))
+    assert line.endswith(advice) and "consider ekf_iterations: 3" in advice
+    config_set = ("--set", "slots=40", "--set", "ekf_iterations=3")
+    out = cli(*args, "--out", str(tmp_path / "iekf"), *config_set)
+    assert out.stdout.count("its covariance is consistent") == 1, out.stdout

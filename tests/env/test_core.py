@@ -95,3 +95,12 @@ def test_reset_without_seed_plays_the_next_episode_deterministically(cfg):
     first, second = two_episodes(), two_episodes()
     np.testing.assert_array_equal(first, second)
     assert not np.allclose(first[:5], first[5:])  # the next episode has fresh fading
+
+
+def test_slot_result_marks_no_restart_without_track_reinit(cfg):
+    core = IsacCore(cfg, batch=2, seed=0)
+    obs = core.observation()
+    beams = np.ones((2, cfg.n_antennas, cfg.n_uavs + 1), complex)
+    res = core.step(obs.uav_positions, beams)
+    assert res.track_reinitialised.shape == (2, 1) and res.track_reinitialised.dtype == bool
+    assert not res.track_reinitialised.any()

@@ -71,3 +71,5 @@ imm:
   initial_probabilities: [0.9, 0.1]
   turn_rate_noise_dps: 1.0  # turn-rate random walk, deg/s per sqrt(s)
   initial_turn_rate_sigma_dps: 5.0
+pole_guard_sigmas: 3.0  # direction cosines where the zenith is within 3 sigma of the prediction (0 = never)
+track_reinit: false  # the paper's tracker is never restarted; true: a lost track restarts from the measurement
