@@ -33,6 +33,7 @@ from swarm_isac.policies import FALLBACK_POLICY
 log = logging.getLogger("swarm_isac.api")
 
 INTERRUPTED_REASON = "the service stopped while the mission was running"
+SHUTDOWN_REASON = "service stopped"  # the abort of every live mission at shutdown
 
 
 class MissionRejected(ValueError):
@@ -114,6 +115,11 @@ class _Recorder:
             self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
         )
 
+    def on_vehicles(self, reports: list[dict]) -> None:
+        reports = jsonable(reports)
+        self.manager.update_view(self.live, vehicle_states=reports)
+        self.manager.hub.publish(self.live.id, json.dumps(vehicles_message(self.live.id, reports)))
+
     def on_slot(self, record: dict) -> None:
         record, at = jsonable(record), utc_now()
         self.manager.store.record_slot(self.live.id, record, at)
@@ -125,6 +131,11 @@ class _Recorder:
 
 def slot_message(mission_id: int, record: dict[str, Any]) -> dict[str, Any]:
     return {"type": "slot", "mission_id": mission_id, "record": record}
+
+
+def vehicles_message(mission_id: int, reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """Every vehicle's report (``telemetry.vehicle_reports``) while no slot is flown."""
+    return {"type": "vehicles", "mission_id": mission_id, "vehicles": reports}
 
 
 def slot_message_text(mission_id: int, record_text: str) -> str:
@@ -295,7 +306,8 @@ class MissionManager:
         self._finish(live, summary, vehicles)
 
     def _finish(self, live: LiveMission, summary: dict | None, vehicles: list | None) -> None:
-        """Record the end; a mission cut short by shutdown ends ``interrupted``."""
+        """Record the end; a mission cut short by shutdown ends ``interrupted``, unless its
+        vehicles all landed: then it is ``aborted``, and its reason says so."""
         with self._lock:
             if live.ended:
                 return
@@ -303,7 +315,8 @@ class MissionManager:
         self.store.record_end(live.id, summary, vehicles)
         row = self.store.get(live.id)
         state, reason = row.state, row.reason
-        if self._stopping and state not in ("completed", "failed"):
+        landed = bool(summary and summary.get("all_vehicles_landed"))
+        if self._stopping and state not in ("completed", "failed") and not landed:
             state, reason = "interrupted", INTERRUPTED_REASON
         elif state not in TERMINAL_STATES:
             state, reason = "failed", f"the runtime ended in state {state!r}"
@@ -373,7 +386,7 @@ class MissionManager:
                 timeout_s,
             )
         for live in lives:
-            self.abort(live.id, "the service is shutting down")
+            self.abort(live.id, SHUTDOWN_REASON)
         deadline = time.monotonic() + timeout_s
         for live in lives:
             live.done.wait(max(0.0, deadline - time.monotonic()))

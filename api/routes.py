@@ -13,12 +13,14 @@ from fastapi.responses import JSONResponse, Response
 from starlette.websockets import WebSocketDisconnect
 
 from api.catalogue import list_policies
-from api.flightlog import tlog_response
+from api.flightlog import mission_folder, tlog_response
 from api.missions import MissionConflict, MissionRejected, slot_message_text, state_message
 from api.openapi import JsonBodyRoute
+from api.report import METRICS, csv_text, report_html, stored_records
 from api.schemas import (
     MAX_VEHICLES,
     AbortRequest,
+    DashboardSettingsOut,
     DefaultPolicyOut,
     Health,
     MissionCreate,
@@ -30,6 +32,7 @@ from api.schemas import (
 )
 from api.service import Service
 from api.views import detail_fields, mission_fields
+from swarm_isac.mission.links.tlog import find_tlogs
 
 MissionId = Annotated[int, Path(ge=1, le=2**62, description="mission id")]
 STREAM_BACKLOG_PAGE = 1000
@@ -72,6 +75,16 @@ def metrics(request: Request) -> Response:
         svc.metrics.missions_stored.labels(state).set(count)
     body, content_type = svc.metrics.render()
     return Response(body, media_type=content_type)
+
+
+@router.get("/dashboard/settings", response_model=DashboardSettingsOut, tags=["service"])
+def dashboard_settings(request: Request) -> DashboardSettingsOut:
+    """The dashboard's map tile layer (null: none) and the summary metrics' units and
+    meanings, for its tooltips."""
+    return DashboardSettingsOut(
+        map_tile_url=service(request).settings.map_tile_url,
+        metrics={k: {"unit": unit, "meaning": meaning} for k, (unit, meaning) in METRICS.items()},
+    )
 
 
 @router.get("/policies", response_model=list[PolicyOut], tags=["policies"])
@@ -218,6 +231,60 @@ def telemetry(
     items, next_after = ",".join(text for _, text in page), page[-1][0] if page else after
     return Response(
         f'{{"items":[{items}],"next_after":{next_after}}}', media_type="application/json"
+    )
+
+
+@router.get(
+    "/missions/{mission_id}/telemetry.csv",
+    tags=["missions"],
+    response_class=Response,
+    responses={
+        200: {"content": {"text/csv": {}}, "description": "one row per slot flown so far"},
+        404: {"description": "no such mission"},
+    },
+)
+def telemetry_csv(request: Request, mission_id: MissionId) -> Response:
+    """Every slot flown so far, one row each, with the columns of the mission's
+    ``telemetry.csv`` (a flying mission's rows end at its latest slot)."""
+    svc = service(request)
+    if svc.store.get(mission_id) is None:
+        raise HTTPException(404, detail=f"mission {mission_id} does not exist")
+    return Response(
+        csv_text(list(stored_records(svc.store, mission_id))),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="mission-{mission_id}.csv"'},
+    )
+
+
+@router.get(
+    "/missions/{mission_id}/report.html",
+    tags=["missions"],
+    response_class=Response,
+    responses={
+        200: {"content": {"text/html": {}}, "description": "the report, one HTML file"},
+        404: {"description": "no such mission"},
+    },
+)
+def mission_report(request: Request, mission_id: MissionId) -> Response:
+    """The mission's report in one self-contained HTML file (no script, nothing loaded from
+    elsewhere): its state and summary with each metric's unit, plots of trace(PCRB), the
+    SINRs and the tracks, the vehicles as they are (or ended), their departures, the state
+    transitions and links to the flight logs."""
+    svc = service(request)
+    detail = mission_detail(svc, mission_id)
+    row, transitions, _ = svc.store.detail(mission_id)
+    logs = find_tlogs(mission_folder(svc.settings.data_dir, mission_id))
+    page = report_html(
+        row,
+        transitions,
+        list(stored_records(svc.store, mission_id)),
+        detail["vehicle_states"] or [],
+        sorted(logs),
+    )
+    return Response(
+        page,
+        media_type="text/html",
+        headers={"Content-Disposition": f'attachment; filename="mission-{mission_id}-report.html"'},
     )
 
 

@@ -2,51 +2,27 @@
 
 from __future__ import annotations
 
-import re
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model, field_validator
 
-from swarm_isac.mission.spec import MissionSpec
+from swarm_isac.mission.links.connection import CONNECTION_PATTERN, check_connection
+from swarm_isac.mission.spec import MissionSpec, VehiclePhase
 from swarm_isac.policies import FALLBACK_POLICY
 
 MAX_VEHICLES = 16
-
-_HOST = r"(?:[A-Za-z0-9][A-Za-z0-9.\-]{0,252}|\[[0-9A-Fa-f:.]{2,45}\])"
-CONNECTION_PATTERN = (
-    rf"^(?:(?:udpin|udpout|udp|udpbcast|tcp|tcpin):{_HOST}:[0-9]{{1,5}}"
-    r"|/dev/[A-Za-z0-9._\-/]{1,100}(?:,[0-9]{1,7})?|COM[0-9]{1,3}(?:,[0-9]{1,7})?)$"
-)
-_CONNECTION = re.compile(CONNECTION_PATTERN)
-_PORT = re.compile(r":([0-9]{1,5})$")
-CONNECTION_FORMS = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyUSB0,57600"
-
-
-def _check_connection(text: str) -> str:
-    """A connection string of a form pymavlink opens (the schema's pattern, said in words
-    rather than as the regex), whose network port, if any, lies in 1..65535."""
-    if _CONNECTION.match(text) is None:  # anchored at both ends
-        raise ValueError(
-            f"{text!r} is not a connection string: it should look like {CONNECTION_FORMS} "
-            "(e.g. udpout:127.0.0.1:14550)"
-        )
-    port = _PORT.search(text)
-    if port and not 1 <= int(port.group(1)) <= 65535:
-        raise ValueError(f"port {port.group(1)} is outside the allowed range 1..65535")
-    return text
-
 
 ConnectionString = Annotated[
     str,
     Field(
         max_length=300,
-        json_schema_extra={"pattern": CONNECTION_PATTERN},  # checked by _check_connection
+        json_schema_extra={"pattern": CONNECTION_PATTERN},  # checked by check_connection
         description="pymavlink form for links mavlink and mavsdk: udpin:HOST:PORT, "
         "udpout:HOST:PORT, tcp:HOST:PORT, or a serial device /dev/ttyX,BAUD",
         examples=["udpout:127.0.0.1:14550"],
     ),
-    AfterValidator(_check_connection),
+    AfterValidator(check_connection),
 ]
 
 
@@ -140,12 +116,28 @@ class AbortRequest(BaseModel):
 
 
 class VehicleState(BaseModel):
+    """One vehicle as its link reports it now (``mission.telemetry.vehicle_reports``)."""
+
     model_config = ConfigDict(extra="allow")
-    id: str | int
-    connected: bool
+    id: str | int = Field(description="its index, from 0: the one numbering of every view")
+    connection: str | None = None
+    connected: bool = Field(description="heard within heartbeat_timeout_s")
+    link_age_s: float | None = Field(None, description="wall s since it was last heard")
     armed: bool
     mode: str
-    position_enu_m: list[float | None] | None = None
+    phase: VehiclePhase | None = Field(
+        None,
+        description="its part of the mission: preflight, arming, climbing, transit, tracking, "
+        "returning, landing, landed; or disarmed (off the ground), left (in a mode the mission "
+        "did not give it), lost (silent)",
+    )
+    position_enu_m: list[float | None] | None = Field(None, description="mission ENU, m")
+    geodetic: list[float | None] | None = Field(
+        None, description="[lat deg, lon deg, altitude m] on the datum of bs_geodetic (AMSL)"
+    )
+    height_m: float | None = Field(None, description="above where it stood before take-off, m")
+    battery_pct: float | None = Field(None, description="remaining charge, % (null: unknown)")
+    battery_v: float | None = Field(None, description="battery voltage, V (null: unknown)")
     lost: bool = Field(False, description="out of the mission, whatever the cause")
     left_mission: str | None = Field(
         None,
@@ -161,8 +153,10 @@ class TargetRecord(BaseModel):
     model_config = ConfigDict(extra="allow")
     truth: list[float | None] = Field(description="[x, y, z, vx, vy, vz], m, m/s")
     estimate: list[float | None] = Field(description="the tracker's estimate of it")
+    truth_geodetic: list[float | None] = Field([], description="[lat deg, lon deg, altitude m]")
+    estimate_geodetic: list[float | None] = Field([], description="[lat deg, lon deg, alt. m]")
     covariance: list[list[float | None]] = Field(description="the tracker's 6 x 6 covariance")
-    pcrb_trace: float | None = Field(description="its trace(PCRB)")
+    pcrb_trace: float | None = Field(description="its trace(PCRB), m² + (m/s)²")
     sinr_bs_sensing: float | None = None
     sinr_uav_sensing: list[float | None] = []
     crb_fused: list[float | None] = []
@@ -173,13 +167,19 @@ class SlotRecord(BaseModel):
 
     model_config = ConfigDict(extra="allow")
     slot: int
-    time_s: float
-    pcrb_trace: float | None
+    time_s: float = Field(description="mission s since tracking began")
+    pcrb_trace: float | None = Field(
+        description="trace(PCRB), m² + (m/s)²: the bound on the squared position error plus "
+        "the squared velocity error, summed over the targets (the largest with objective: max)"
+    )
     sinr_comm: list[float | None] = []
     sinr_comm_db: list[float | None] = []
     sinr_bs_sensing: float | None = None
     uav_positions: list[list[float | None]] = Field(
         [], description="N x 3 ENU, m: where the vehicles reported themselves (the physics)"
+    )
+    uav_geodetic: list[list[float | None]] = Field(
+        [], description="N x 3 [lat deg, lon deg, altitude m] of the same positions"
     )
     tracking_error_m: list[float | None] = Field(
         [], description="N: each vehicle's distance from the waypoint it was sent, m"
@@ -259,6 +259,23 @@ class DefaultPolicyOut(BaseModel):
     policy: str = Field(description="what the mission flies when it names no policy")
     n_uavs: int = Field(description="its N")
     vehicle_response: str = Field(description="the vehicles it was judged flying")
+
+
+class MetricOut(BaseModel):
+    unit: str = Field(description="e.g. m² + (m/s)², m, ms, count, share")
+    meaning: str = Field(description="one line: what the number measures")
+
+
+class DashboardSettingsOut(BaseModel):
+    """What the dashboard page needs from the service besides the missions."""
+
+    map_tile_url: str | None = Field(
+        description="the map's tile layer, a {z}/{x}/{y} template (SWARM_ISAC_MAP_TILE_URL); "
+        "null: the map draws its lat/lon grid only"
+    )
+    metrics: dict[str, MetricOut] = Field(
+        description="each summary key's unit and meaning (the report's table says the same)"
+    )
 
 
 class Health(BaseModel):

@@ -27,7 +27,9 @@ class ServiceSettings:
     ``api_token`` None means: use the token file in ``data_dir``, creating it on first start.
     ``max_running_missions`` bounds the missions (and so the stub vehicles) flying at once;
     ``shutdown_timeout_s`` is how long a stopping service waits for aborted missions' vehicles
-    to land.
+    to land. ``map_tile_url`` is the dashboard map's optional tile layer, a slippy-map
+    template such as ``https://tile.example/{z}/{x}/{y}.png`` (None: the map draws its lat/lon
+    grid only, and the page loads nothing from elsewhere).
     """
 
     data_dir: Path
@@ -37,13 +39,14 @@ class ServiceSettings:
     max_running_missions: int = 8
     stream_queue_messages: int = 1024
     shutdown_timeout_s: float = 30.0
+    map_tile_url: str | None = None
 
     @classmethod
     def from_env(cls, data_dir: Path | None = None, **overrides) -> ServiceSettings:
         """Settings from the environment (``SWARM_ISAC_DATABASE_URL``, ``SWARM_ISAC_API_TOKEN``,
         ``SWARM_ISAC_POLICIES_DIR``, ``SWARM_ISAC_MAX_RUNNING_MISSIONS``,
-        ``SWARM_ISAC_SHUTDOWN_TIMEOUT_S``) with ``data_dir`` defaulting to
-        ``default_data_dir()``."""
+        ``SWARM_ISAC_SHUTDOWN_TIMEOUT_S``, ``SWARM_ISAC_MAP_TILE_URL``) with ``data_dir``
+        defaulting to ``default_data_dir()``."""
         data_dir = Path(data_dir) if data_dir is not None else default_data_dir()
         url = os.environ.get("SWARM_ISAC_DATABASE_URL") or (
             f"sqlite:///{(data_dir / 'missions.sqlite3').resolve()}"
@@ -59,5 +62,7 @@ class ServiceSettings:
             values["max_running_missions"] = int(limit)
         if wait := os.environ.get("SWARM_ISAC_SHUTDOWN_TIMEOUT_S"):
             values["shutdown_timeout_s"] = float(wait)
+        if tiles := os.environ.get("SWARM_ISAC_MAP_TILE_URL"):
+            values["map_tile_url"] = tiles
         values.update(overrides)
         return cls(**values)

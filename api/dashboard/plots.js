@@ -1,5 +1,6 @@
 "use strict";
-// SVG drawing for the dashboard: scene views (top, side) and per-slot line charts.
+// SVG drawing for the dashboard: the side view (ENU m) and per-slot line charts; the map
+// (lat/lon) is map.js. Vehicles and targets are numbered from 0, as the API numbers them.
 const Plots = (() => {
   const NS = "http://www.w3.org/2000/svg";
   const PALETTE = ["#1f6fd1", "#2ca25f", "#8856a7", "#e6550d", "#3182bd", "#636363",
@@ -95,9 +96,9 @@ const Plots = (() => {
       if (!t.length) return;
       const p = t[t.length - 1];
       const [u, v] = pick(p);
-      el("circle", { class: "uav", "data-uav": i, "data-x": p[0], "data-y": p[1], "data-z": p[2],
+      el("circle", { class: "uav", "data-vehicle": i, "data-x": p[0], "data-y": p[1], "data-z": p[2],
         cx: f.x(u), cy: f.y(v), r: 5 }, svg);
-      el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) - 6 }, svg).textContent = `u${i + 1}`;
+      el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) - 6 }, svg).textContent = `UAV ${i}`;
     });
     const last = (pts) => pts[pts.length - 1];
     scene.targets.forEach((t, j) => {
@@ -105,7 +106,7 @@ const Plots = (() => {
         const [u, v] = pick(last(t.truth));
         el("circle", { class: "truth", "data-target": j, cx: f.x(u), cy: f.y(v), r: 5 }, svg);
         if (scene.targets.length > 1) {
-          el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) + 12 }, svg).textContent = `t${j + 1}`;
+          el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) + 12 }, svg).textContent = `target ${j}`;
         }
       }
       if (t.estimate.length) {

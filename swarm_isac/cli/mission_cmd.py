@@ -11,6 +11,7 @@ from pathlib import Path
 from swarm_isac.cli.common import (
     DEFAULT_POLICY_HELP,
     POLICY_HELP,
+    UserError,
     add_command,
     add_config_options,
     chosen_policy,
@@ -19,6 +20,7 @@ from swarm_isac.cli.common import (
     positive_float,
     positive_int,
 )
+from swarm_isac.mission.links.connection import check_connection
 from swarm_isac.mission.links.forward import parse_forward
 from swarm_isac.mission.links.tlog import find_tlogs
 from swarm_isac.mission.spec import MissionSpec, MissionState
@@ -81,7 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=forward_target,
         metavar="udpout:HOST:PORT",
         help="mirror every vehicle's MAVLink to this endpoint (QGroundControl, MAVProxy; "
-        "watch-only), repeatable; --link mavlink or mavsdk",
+        "watch-only), with each tracked target's estimate as ADSB_VEHICLE (TGT1, ...: "
+        "the intruder on the map), repeatable; --link mavlink or mavsdk",
     )
     parser.add_argument(
         "--target-vehicle",
@@ -98,6 +101,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config_options(parser)
 
 
+def check_connections(args: argparse.Namespace) -> None:
+    """Refuse a malformed --vehicle or --target-vehicle before anything is opened, naming
+    each one (a kinematic mission's vehicles are labels: anything goes)."""
+    given = [] if args.link == "kinematic" else [("--vehicle", v) for v in args.vehicles]
+    given += [("--target-vehicle", args.target_vehicle)] if args.target_vehicle else []
+    errors = []
+    for option, text in given:
+        try:
+            check_connection(text)
+        except ValueError as err:
+            errors.append(f"{option}: {err}")
+    if errors:
+        raise UserError("; ".join(errors))
+
+
 def forward_target(text: str) -> str:
     """argparse type: a forward target, ``udpout:HOST:PORT``."""
     try:
@@ -108,15 +126,33 @@ def forward_target(text: str) -> str:
 
 
 class ProgressLine:
-    """MissionListener for a terminal: state changes as lines, slots on one live line."""
+    """MissionListener for a terminal: state changes and the vehicles' phase changes as
+    lines, slots on one live line."""
 
     def __init__(self, slots: int) -> None:
         self.slots = slots
         self.live = sys.stderr.isatty()
+        self.phases: list[str] = []
+
+    def _line(self, text: str) -> None:
+        end = "\n" if not self.live else "\x1b[K\n"
+        print(f"\r{text}", end=end, file=sys.stderr, flush=True)
 
     def on_state(self, state: MissionState, reason: str) -> None:
-        end = "\n" if not self.live else "\x1b[K\n"
-        print(f"\r[{state.value}] {reason}", end=end, file=sys.stderr, flush=True)
+        self._line(f"[{state.value}] {reason}")
+
+    def on_vehicles(self, reports: list[dict]) -> None:
+        """A line when a vehicle's phase changes: "vehicles: 0 landing (12.3 m), 1 landed"."""
+        phases = [r["phase"] for r in reports]
+        if phases == self.phases:
+            return
+        self.phases = phases
+        parts = [
+            f"{r['id']} {r['phase']}"
+            + ("" if r["height_m"] is None else f" ({r['height_m']:.1f} m)")
+            for r in reports
+        ]
+        self._line(f"vehicles: {', '.join(parts)}")
 
     def on_slot(self, record: dict) -> None:
         t = record["slot"]
@@ -142,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
 
     n = len(args.vehicles)
     cfg = config_from_args(args, [f"n_uavs={n}"] + ([f"slots={args.slots}"] if args.slots else []))
+    check_connections(args)
     spec = MissionSpec.parse(
         {
             "policy": args.policy or FALLBACK_POLICY,

@@ -26,6 +26,15 @@ def enu_to_geodetic(enu_m: np.ndarray, origin: Geodetic) -> np.ndarray:
     return np.stack(pymap3d.enu2geodetic(e, n, u, *origin), axis=-1)
 
 
+def mission_to_geodetic(
+    points_m: np.ndarray, bs_geodetic: Geodetic, bs_position_m: tuple[float, float, float]
+) -> np.ndarray:
+    """Points (..., 3) mission ENU m -> (..., 3) [lat deg, lon deg, altitude m] (the datum of
+    ``bs_geodetic``: AMSL when it is given in AMSL, as MAVLink reports altitudes)."""
+    offset = np.asarray(points_m, dtype=float) - np.asarray(bs_position_m, dtype=float)
+    return enu_to_geodetic(offset, bs_geodetic)
+
+
 @dataclass(frozen=True)
 class VehicleFrame:
     """One vehicle's LOCAL_NED placed in the mission ENU frame.

@@ -41,38 +41,32 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_isac.env import IsacCore, SlotResult, safe_waypoints
+from swarm_isac.env import IsacCore, SlotResult
 from swarm_isac.env.core import fly_filter, region_bounds, safety_limits
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
-from swarm_isac.mission.links import LinkError, VehicleLink, make_links, wait_for
+from swarm_isac.mission.launch import WALL_SLACK_S, LaunchPhases, _Failure, _Stop
+from swarm_isac.mission.links import LinkError, VehicleLink
 from swarm_isac.mission.links.base import FlightSpeeds, VehicleState
+from swarm_isac.mission.links.forward import TargetReports  # ADSB_VEHICLE out
 from swarm_isac.mission.phases import (
-    TAKEOFF_RETRY_S,
-    climb_timeout_s,
     return_timeout_s,
-    run_each,
-    transit_timeout_s,
-    waiting_line,
 )
-from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState
-from swarm_isac.mission.telemetry import slot_record, summarise_mission
+from swarm_isac.mission.spec import MissionListener, MissionSpec, MissionState, VehiclePhase
+from swarm_isac.mission.telemetry import (
+    all_landed,
+    slot_record,
+    summarise_mission,
+    vehicle_reports,
+)
 from swarm_isac.policies import load as load_policy
 from swarm_isac.vehicles import Motion, WaypointCommand, command, response_params
 
 LOG = logging.getLogger(__name__)
-WALL_SLACK_S = 5.0  # wall s on top of each flight timeout: commands and telemetry over a radio
+REPORT_S = 0.5  # wall s between vehicle reports (``on_vehicles``) while no slot is flown
 
 
-class _Stop(Exception):
-    """Leave the current phase for the return: an abort or a lost vehicle (return_all)."""
-
-
-class _Failure(Exception):
-    """The mission cannot go on (not a link's fault): the message is the reason."""
-
-
-class MissionRunner:
+class MissionRunner(LaunchPhases):
     """Runs one ``MissionSpec`` in the calling thread; ``abort`` may come from any thread."""
 
     def __init__(
@@ -95,6 +89,7 @@ class MissionRunner:
         self._abort = threading.Event()
         self._abort_reason = ""
         self.links: list[VehicleLink] = []
+        self.target_reports = TargetReports(self.cfg.bs_geodetic, self.cfg.bs_position_m)
         self.target_link: VehicleLink | None = None  # spec.target_vehicle, listened to only
         self.frames: list[VehicleFrame] = []
         self.departures: list[dict] = []  # why each left (``_leave``), in the order they did
@@ -109,6 +104,9 @@ class MissionRunner:
         self.homes_m: np.ndarray | None = None  # (N, 3) where each stood before take-off
         self.speeds: list[FlightSpeeds] = []
         self.takeoff_retries = [0] * len(spec.vehicles)
+        self.phases = [VehiclePhase.preflight] * len(spec.vehicles)  # what each was told
+        self._reported_at = -np.inf  # time.monotonic() of the last on_vehicles
+        self.vehicles_landed: bool | None = None  # after the return: did every one land?
 
     # read-only views
     @property
@@ -142,6 +140,7 @@ class MissionRunner:
         try:
             self._preflight()
             self._take_off()
+            self._set_phase(VehiclePhase.tracking)
             self._transition(MissionState.tracking, f"tracking for {self.spec.slots} slots")
             self._track()
             self._return(MissionState.completed, self._completion_reason())
@@ -165,173 +164,33 @@ class MissionRunner:
     def _transition(self, state: MissionState, reason: str) -> None:
         self._state, self._reason = state, reason
         self._notify("on_state", state, reason)
+        self._report_vehicles(every_s=0.0)
+
+    def _set_phase(self, phase: VehiclePhase, vehicles: list[int] | None = None) -> None:
+        """Put ``vehicles`` (None: every one still in the mission) in ``phase``."""
+        out = set(self.lost)
+        for i in range(len(self.phases)) if vehicles is None else vehicles:
+            if i not in out:
+                self.phases[i] = phase
+
+    def _report_vehicles(self, every_s: float | None = None) -> None:
+        """``on_vehicles`` with every vehicle's report, at most once per ``every_s`` wall s
+        (None: REPORT_S, or each slot period where that is shorter)."""
+        now = time.monotonic()
+        every_s = min(REPORT_S, self.spec.slot_wall_s) if every_s is None else every_s
+        if self.links and now - self._reported_at >= every_s:
+            self._reported_at = now
+            self._notify("on_vehicles", vehicle_reports(self))
 
     def _notify(self, method: str, *args) -> None:
-        """Tell the listener; a listener that raises is logged, never stops the mission."""
-        if self.listener is not None:
+        """Tell the listener (if it has ``method``: ``on_vehicles`` is optional); a listener
+        that raises is logged, never stops the mission."""
+        call = getattr(self.listener, method, None)
+        if call is not None:
             try:
-                getattr(self.listener, method)(*args)
+                call(*args)
             except Exception:  # noqa: BLE001
                 LOG.exception("mission listener %s failed", method)
-
-    def _preflight(self) -> None:
-        spec = self.spec
-        self._transition(MissionState.preflight, f"connecting to {len(spec.vehicles)} vehicles")
-        self.links = make_links(spec, self.cfg, self.log_dir)
-        self._connect_all()
-        for link in self.links:
-            link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
-        self._wait_ready()
-        for link in self.links:
-            origin = link.origin(spec.command_timeout_s)
-            self.frames.append(VehicleFrame(origin, self.cfg.bs_geodetic, self.cfg.bs_position_m))
-            link.preflight(spec.telemetry_rate_hz, spec.command_timeout_s)
-        self.speeds = [FlightSpeeds()] * len(self.links)
-
-        def read_speeds(i: int) -> None:
-            self.speeds[i] = self.links[i].speeds(min(1.0, spec.command_timeout_s))
-
-        run_each(read_speeds, len(self.links), self._sleep, "speeds")  # defaults on error
-        self.homes_m = self._read_positions(before_tracking=True)
-        if spec.target_vehicle is not None:
-            self._connect_target(spec.target_vehicle)
-
-    def _connect_target(self, connection: str) -> None:
-        """Listen to the target vehicle: a heartbeat, then a GLOBAL_POSITION_INT, within
-        connect_timeout_s and ready_timeout_s. All it is sent is the GCS heartbeat and the
-        request for its telemetry rate."""
-        from swarm_isac.mission.links.mavlink import MavlinkLink
-
-        spec = self.spec
-        self._transition(MissionState.preflight, f"listening to the target vehicle {connection}")
-        self.target_link = MavlinkLink(connection, spec.signing_secret())
-        self.target_link.connect(spec.connect_timeout_s)
-        self.target_link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
-        if not wait_for(lambda: self.target_link.state().geodetic is not None,
-                        spec.ready_timeout_s):  # fmt: skip
-            raise LinkError(
-                f"target vehicle {connection}: no GLOBAL_POSITION_INT within ready_timeout_s "
-                f"= {spec.ready_timeout_s} s"
-            )
-
-    def _target_truth(self) -> np.ndarray | None:
-        """The target vehicle's state now, (6,) mission ENU m and m/s (None: no target
-        vehicle); its GLOBAL_POSITION_INT through the UAVs' geodesy (``VehicleFrame``)."""
-        if self.target_link is None:
-            return None
-        st = self.target_link.state()
-        if st.heartbeat_age_s() > self.spec.heartbeat_timeout_s:
-            raise _Failure(
-                f"target vehicle {self.spec.target_vehicle} silent for "
-                f"{self.spec.heartbeat_timeout_s} s: the target's truth is unknown"
-            )
-        here = VehicleFrame(st.geodetic, self.cfg.bs_geodetic, self.cfg.bs_position_m)
-        return np.concatenate([here.origin_in_mission(), here.rotation @ st.velocity_ned_mps])
-
-    def _connect_all(self) -> None:
-        """Connect every link at once (each within connect_timeout_s), waking at once on
-        abort; a failure names every vehicle that failed (``_raise_each``)."""
-        timeout = self.spec.connect_timeout_s
-        errors = run_each(lambda i: self.links[i].connect(timeout), len(self.links), self._sleep,
-                          "connect")  # fmt: skip
-        _raise_each(errors)
-
-    def _wait_ready(self) -> None:
-        """Until every vehicle is ready to fly (``VehicleLink.missing``), within
-        ready_timeout_s (wall); each change of what is missing is a new preflight reason."""
-        spec = self.spec
-        deadline = time.monotonic() + spec.ready_timeout_s
-        shown = ""
-        while True:
-            self._read_positions(before_tracking=True)  # a silent vehicle fails the mission
-            missing = [link.missing() for link in self.links]
-            if not any(missing):
-                return
-            line = waiting_line(missing)
-            if line != shown:
-                self._transition(MissionState.preflight, f"waiting for {line}")
-                shown = line
-            if time.monotonic() >= deadline:
-                raise LinkError(
-                    f"not ready to fly within ready_timeout_s = {spec.ready_timeout_s} s; "
-                    f"waiting for {waiting_line(missing, spec.vehicles)}"
-                )
-            self._sleep(0.1)
-
-    def _take_off(self) -> None:
-        spec, starts, homes = self.spec, self.cfg.uav_positions0, self.homes_m
-        self._transition(MissionState.taking_off, "arming and taking off")
-        climb = (
-            starts[:, 2]
-            if spec.takeoff_altitude_m is None
-            else np.full(len(starts), spec.takeoff_altitude_m)
-        )
-        altitudes = [
-            -float(self.frames[i].mission_to_ned([g[0], g[1], climb[i]])[2])
-            for i, g in enumerate(homes)
-        ]
-
-        def launch(i: int) -> None:  # each ends soon after an abort
-            self._launch(i, altitudes[i])
-
-        errors = run_each(launch, len(self.links), time.sleep, "launch")
-        self._check_abort()
-        _raise_each(errors)
-        if retried := [f"vehicle {i} x{n}" for i, n in enumerate(self.takeoff_retries) if n]:
-            # routine (ArduCopter refuses a take-off just after arming): the log and the
-            # summary's takeoff_retries count them; the operator's view says "climbing"
-            LOG.info("take-off retried: %s", ", ".join(retried))
-        self._transition(MissionState.taking_off, "climbing")
-        above = homes.copy()
-        above[:, 2] = climb
-        timeout = spec.takeoff_timeout_s or climb_timeout_s(self.speeds, climb - homes[:, 2])
-        self._wait_until_at(above, "climb", move=False, timeout_s=timeout)
-        self._transition(MissionState.taking_off, "flying to the start positions")
-        far = np.linalg.norm(starts - above, axis=-1)
-        timeout = spec.takeoff_timeout_s or transit_timeout_s(
-            self.speeds, far, self.cfg.max_speed_mps
-        )
-        self._wait_until_at(starts, "flight to the start positions", move=True, timeout_s=timeout)
-
-    def _launch(self, i: int, altitude_m: float) -> None:
-        """Arm vehicle i and start its climb to ``altitude_m`` (its NED, up) at once; a
-        refused take-off (ArduCopter refuses one just after arming) is tried again after
-        each TAKEOFF_RETRY_S pause, re-arming first if the vehicle disarmed itself."""
-        link, timeout = self.links[i], self.spec.command_timeout_s
-        link.arm(timeout)
-        for attempt, pause in enumerate((*TAKEOFF_RETRY_S, None)):
-            try:
-                link.take_off(altitude_m, timeout)
-                return
-            except LinkError as err:
-                if pause is None:
-                    raise LinkError(f"{err} (take-off tried {attempt + 1} times)") from None
-                LOG.info("vehicle %d: take-off refused (%s); again in %.2f s", i, err, pause)
-                self.takeoff_retries[i] += 1
-            if self._abort.wait(pause):
-                return
-            if not link.state().armed:
-                link.arm(timeout)
-
-    def _wait_until_at(self, targets: np.ndarray, what: str, move: bool, timeout_s: float) -> None:
-        """Each slot period: (if ``move``) send a filtered step toward ``targets`` (N, 3) m;
-        return once every vehicle is within the position tolerance, else LinkError after
-        ``timeout_s`` of mission time (and WALL_SLACK_S for the radio)."""
-        spec = self.spec
-        deadline = time.monotonic() + timeout_s / spec.time_scale + WALL_SLACK_S
-        while True:
-            pos = self._read_positions(before_tracking=True)
-            far = np.linalg.norm(pos - targets, axis=-1) > spec.position_tolerance_m
-            if not far.any():
-                return
-            if time.monotonic() > deadline:
-                raise LinkError(
-                    f"vehicles {np.flatnonzero(far).tolist()} did not finish the {what} within "
-                    f"{timeout_s:.0f} s (mission time, takeoff_timeout_s)"
-                )
-            if move:
-                self._send(safe_waypoints(pos[None], targets[None], self.limits)[0])
-            self._sleep(spec.slot_wall_s)
 
     def _track(self) -> None:
         spec, cfg = self.spec, self.cfg
@@ -390,13 +249,26 @@ class MissionRunner:
         self, result: SlotResult, interventions: int, time_s: float, missed_m: np.ndarray
     ) -> None:
         record = slot_record(self, result, interventions, time_s, missed_m)
+        for k in np.flatnonzero(result.track_reinitialised[0]):
+            LOG.warning(
+                "slot %d: target %d's track was lost (config.track_reinit) and started again "
+                "from this slot's measurement", result.slot, k,
+            )  # fmt: skip
         self.records.append(record)
+        self.target_reports.send(self.links, result.estimate[0])  # to the forward endpoints
         self._notify("on_slot", record)
 
     def _return(self, final: MissionState, reason: str) -> None:
-        """Hold, then send every live vehicle home and wait (bounded) for it to land."""
+        """Stop every live vehicle where it is, send it home and wait (bounded) for it to land;
+        the final reason says when they all did. A mission that ends before any vehicle was
+        told to arm has nothing to bring back."""
         out = set(self.lost)
-        live = [i for i in range(len(self.links)) if i not in out]
+        started = [i for i, p in enumerate(self.phases) if p != VehiclePhase.preflight]
+        live = [i for i in started if i not in out]
+        if not started:
+            self._transition(final, reason)
+            return
+        self._set_phase(VehiclePhase.returning)
         self._transition(MissionState.returning, reason)
         try:
             for i in live:
@@ -413,9 +285,13 @@ class MissionRunner:
                         "return_timeout_s)"
                     )
                     break
+                self._report_vehicles()
                 time.sleep(min(0.05, self.spec.slot_wall_s))
         except Exception as err:  # noqa: BLE001 -- the return is best effort
             reason += f"; return incomplete: {err}"
+        self.vehicles_landed = all_landed(vehicle_reports(self))
+        if self.vehicles_landed:
+            reason += "; all vehicles landed"
         self._transition(final, reason)
 
     def _return_timeout_s(self, live: list[int]) -> float:
@@ -517,15 +393,3 @@ class MissionRunner:
         if self.spec.on_vehicle_lost == "return_all":
             raise _Stop(f"{what}; all return (on_vehicle_lost = return_all)")
         self._transition(MissionState.tracking, f"{what}; the others continue")
-
-
-def _raise_each(errors: dict[int, Exception]) -> None:
-    """Fail with every vehicle's error (vehicle i -> its exception), not only the first's: the
-    operator is told all that did not answer. Link errors (each naming its connection) become
-    one LinkError, in vehicle order; anything else is raised as it is."""
-    if not errors:
-        return
-    first = errors[min(errors)]
-    if len(errors) == 1 or not all(isinstance(e, LinkError) for e in errors.values()):
-        raise first
-    raise LinkError("; ".join(str(errors[i]) for i in sorted(errors)))

@@ -41,11 +41,13 @@ MISSION_STANDOFF_M = 20.0  # config.min_target_standoff_m of a mission unless it
 
 def flight_defaults(link: str) -> dict[str, Any]:
     """The configuration keys a mission over ``link`` flies unless its config sets them: the
-    link's autopilot response, lead targets and the 20 m standoff."""
+    link's autopilot response, lead targets, the 20 m standoff, and a lost track started
+    again from the next measurement (said in the log and the slot record)."""
     return {
         "vehicle_response": LINK_RESPONSES[link],
         "min_target_standoff_m": MISSION_STANDOFF_M,
         "waypoint_command": "lead",
+        "track_reinit": True,
     }
 
 
@@ -63,6 +65,25 @@ class MissionState(enum.StrEnum):
     failed = "failed"
 
 
+class VehiclePhase(enum.StrEnum):
+    """One vehicle's part of the mission, as its telemetry shows it (``telemetry.
+    vehicle_phase``): preflight -> arming -> climbing -> transit -> tracking -> returning ->
+    landing -> landed; or disarmed (disarmed off the ground), left (in a mode the mission did
+    not give it: a failsafe or another operator), lost (silent)."""
+
+    preflight = "preflight"
+    arming = "arming"
+    climbing = "climbing"
+    transit = "transit"
+    tracking = "tracking"
+    returning = "returning"
+    landing = "landing"
+    landed = "landed"
+    disarmed = "disarmed"
+    left = "left"
+    lost = "lost"
+
+
 TERMINAL_STATES = frozenset({MissionState.completed, MissionState.aborted, MissionState.failed})
 
 
@@ -72,6 +93,10 @@ class MissionListener(Protocol):
     def on_state(self, state: MissionState, reason: str) -> None: ...
 
     def on_slot(self, record: dict) -> None: ...
+
+    def on_vehicles(self, reports: list[dict]) -> None:
+        """Every vehicle's report (``telemetry.vehicle_reports``), a few times a second while
+        no slot is flown (preflight, take-off, return) and at each state change; optional."""
 
 
 class MissionSpec(BaseModel):
@@ -87,7 +112,8 @@ class MissionSpec(BaseModel):
     (the configuration's ``targets``; null: the scenario's). signing_key: MAVLink 2 signing
     secret (64 hex digits = the 32-byte key, any other text is hashed with SHA-256); mavlink
     link only. forward:
-    ``udpout:HOST:PORT`` endpoints that get a copy of the swarm's MAVLink (``links/forward.py``).
+    ``udpout:HOST:PORT`` endpoints that get a copy of the swarm's MAVLink and the targets as
+    ADSB_VEHICLE (``links/forward.py``).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -144,7 +170,8 @@ class MissionSpec(BaseModel):
         max_length=MAX_FORWARDS,
         json_schema_extra={"uniqueItems": True},
         description="udpout:HOST:PORT endpoints (QGroundControl, MAVProxy) that receive a copy "
-        "of every vehicle's MAVLink during the mission (watch-only; links mavlink and mavsdk)",
+        "of every vehicle's MAVLink during the mission, and each tracked target's estimate as "
+        "ADSB_VEHICLE (TGT1, ...) for their maps (watch-only; links mavlink and mavsdk)",
     )
 
     @classmethod
@@ -204,7 +231,7 @@ class MissionSpec(BaseModel):
         if np.any(starts < lo) or np.any(starts > hi):
             raise ConfigError(
                 "config.uav_start_positions_m: every start position must lie inside the "
-                f"geofence {tuple(lo)} .. {tuple(hi)} m"
+                f"geofence {_point(lo)} .. {_point(hi)} m"
             )
         for k, target in enumerate(cfg.target_specs if cfg.target_family is None else []):
             start = np.asarray(target.start_position_m)
@@ -215,7 +242,7 @@ class MissionSpec(BaseModel):
                 )  # fmt: skip
                 raise ConfigError(
                     f"{where}: the target must start inside the geofence "
-                    f"{tuple(lo)} .. {tuple(hi)} m, got {tuple(start)}"
+                    f"{_point(lo)} .. {_point(hi)} m, got {_point(start)}"
                 )
         if self.takeoff_altitude_m is not None and not (
             cfg.altitude_floor_m <= self.takeoff_altitude_m <= hi[2]
@@ -272,3 +299,8 @@ def signing_secret(key: str | None) -> bytes | None:
     except ValueError:
         raw = b""
     return raw if len(raw) == 32 else hashlib.sha256(key.encode()).digest()
+
+
+def _point(p: np.ndarray) -> str:
+    """(x, y, z) as an operator reads it: "(-1000, -1000, 0)", not numpy's reprs."""
+    return "(" + ", ".join(f"{float(v):g}" for v in p) + ")"

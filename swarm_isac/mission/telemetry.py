@@ -16,7 +16,7 @@ import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, TextIO
 
 import numpy as np
 
@@ -24,8 +24,15 @@ from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.config.zones import closest_zone_m
 from swarm_isac.env import SlotResult
 from swarm_isac.env.core import target_columns
+from swarm_isac.mission.frames import VehicleFrame, mission_to_geodetic
 from swarm_isac.mission.links import VehicleLink
-from swarm_isac.mission.spec import MissionSpec, MissionState
+from swarm_isac.mission.links.base import VehicleState
+from swarm_isac.mission.spec import MissionSpec, MissionState, VehiclePhase
+
+GEODETIC_COLUMNS = ("lat_deg", "lon_deg", "alt_m")  # CSV names of a geodetic position
+LANDED_HEIGHT_M = 1.0  # a disarmed vehicle this close to its take-off height has landed
+OVER_HOME_M = 2.0  # a returning vehicle this close to home, horizontally, is landing
+LANDING_MODES = frozenset({"LAND", "AUTO.LAND", "LAND_MODE"})  # ArduCopter, PX4 (MAVSDK name)
 
 
 class MissionView(Protocol):
@@ -35,7 +42,10 @@ class MissionView(Protocol):
     spec: MissionSpec
     cfg: SystemConfig
     links: Sequence[VehicleLink]
+    frames: Sequence[VehicleFrame]
     positions_m: np.ndarray
+    homes_m: np.ndarray | None
+    phases: list[VehiclePhase]
     lost: list[int]
     departures: list[dict]
     records: list[dict]
@@ -43,6 +53,7 @@ class MissionView(Protocol):
     interventions: int
     missed_slots: int
     takeoff_retries: list[int]
+    vehicles_landed: bool | None
 
     @property
     def state(self) -> MissionState: ...
@@ -64,25 +75,79 @@ def _nums(values: np.ndarray) -> list:
     return [_nums(v) for v in arr]
 
 
+def vehicle_phase(
+    commanded: VehiclePhase,
+    st: VehicleState,
+    departure: str | None,
+    height_m: float | None,
+    from_home_m: float | None,
+) -> VehiclePhase:
+    """What vehicle is doing now, from the phase the mission put it in (``commanded``) and
+    its telemetry: lost (silent; ``departure`` is its departure's cause: silent, mode,
+    disarmed), landed (disarmed after arming, within ``LANDED_HEIGHT_M`` of its take-off
+    height; ``height_m`` above it, None before it is known), disarmed (disarmed elsewhere),
+    left (flying in a mode the mission did not give it), landing (returning, in a landing mode
+    or within ``OVER_HOME_M`` horizontally of home: ``from_home_m``), else ``commanded``."""
+    if departure == "silent":
+        return VehiclePhase.lost
+    armed_before = commanded not in (VehiclePhase.preflight, VehiclePhase.arming)
+    if not st.armed and (armed_before or departure is not None):
+        on_ground = height_m is not None and abs(height_m) <= LANDED_HEIGHT_M
+        return VehiclePhase.landed if on_ground else VehiclePhase.disarmed
+    if departure is not None:
+        return VehiclePhase.left
+    if commanded == VehiclePhase.returning and (
+        st.mode in LANDING_MODES or (from_home_m is not None and from_home_m <= OVER_HOME_M)
+    ):
+        return VehiclePhase.landing
+    return commanded
+
+
 def vehicle_reports(runner: MissionView) -> list[dict]:
-    """One dict per vehicle: id (index), connection, connected, armed, mode, position_enu_m,
-    lost (out of the mission, whatever the cause), left_mission (why; None while in it)."""
-    out, why = [], {d["vehicle"]: d["reason"] for d in runner.departures}
+    """One dict per vehicle, as its link reports it now: id (its index, the one numbering of
+    every message, column and plot), connection, connected (heard within
+    heartbeat_timeout_s), link_age_s (wall s since it was last heard; None: never), armed,
+    mode, phase (``vehicle_phase``), position_enu_m (3,) mission m, geodetic [lat deg, lon deg,
+    altitude m AMSL], height_m (above where it stood before take-off; None before that is
+    known), battery_pct (%) and battery_v (V) (None: not reported), lost (out of the mission,
+    whatever the cause), left_mission (why; None while in it)."""
+    out, cfg = [], runner.cfg
+    why = {d["vehicle"]: d["reason"] for d in runner.departures}
+    cause = {d["vehicle"]: d["cause"] for d in runner.departures}
     for i, link in enumerate(runner.links):
         st = link.state()
+        here = runner.positions_m[i]
+        if st.position_ned_m is not None and i < len(runner.frames):
+            here = runner.frames[i].ned_to_mission(st.position_ned_m)
+        home = None if runner.homes_m is None else runner.homes_m[i]
+        height = None if home is None else float(here[2] - home[2])
+        from_home = None if home is None else float(np.linalg.norm(here[:2] - home[:2]))
+        phase = vehicle_phase(runner.phases[i], st, cause.get(i), height, from_home)
+        age = st.heartbeat_age_s()
         out.append(
             {
                 "id": i,
                 "connection": link.connection,
-                "connected": st.heartbeat_age_s() <= runner.spec.heartbeat_timeout_s,
+                "connected": age <= runner.spec.heartbeat_timeout_s,
+                "link_age_s": _num(age),
                 "armed": st.armed,
                 "mode": st.mode,
-                "position_enu_m": _nums(runner.positions_m[i]),
+                "phase": phase.value,
+                "position_enu_m": _nums(here),
+                "geodetic": _nums(mission_to_geodetic(here, cfg.bs_geodetic, cfg.bs_position_m)),
+                "height_m": height,
+                "battery_pct": st.battery_pct,
+                "battery_v": st.battery_v,
                 "lost": i in runner.lost,
                 "left_mission": why.get(i),
             }
         )
     return out
+
+
+def all_landed(reports: list[dict]) -> bool:
+    """Whether every vehicle of ``vehicle_reports`` is ``landed``."""
+    return bool(reports) and all(r["phase"] == VehiclePhase.landed for r in reports)
 
 
 def slot_record(
@@ -93,17 +158,29 @@ def slot_record(
     tracking_error_m: np.ndarray,
 ) -> dict:
     """The telemetry of one tracking slot (the ``MissionListener.on_slot`` payload);
-    ``tracking_error_m`` (N,): each vehicle's distance, m, from the waypoint it was sent."""
-    links = res.links
+    ``tracking_error_m`` (N,): each vehicle's distance, m, from the waypoint it was sent.
+    Geodetic positions (``uav_geodetic`` (N, 3), each target's ``truth_geodetic`` and
+    ``estimate_geodetic`` (3,)) are [lat deg, lon deg, altitude m] from the mission's
+    ``bs_geodetic`` (``frames.mission_to_geodetic``). ``track_reinitialised`` (K,) bool per
+    target (and each target's own): its track was found lost this slot and started again
+    from the slot's measurement (``track_reinit``, ``tracking.tracker``)."""
+    links, cfg = res.links, runner.cfg
+
+    def geodetic(points_m: np.ndarray) -> list:
+        return _nums(mission_to_geodetic(points_m, cfg.bs_geodetic, cfg.bs_position_m))
+
     targets = [
         {
             "truth": _nums(res.truth[0, k]),
             "estimate": _nums(res.estimate[0, k]),
+            "truth_geodetic": geodetic(res.truth[0, k, :3]),
+            "estimate_geodetic": geodetic(res.estimate[0, k, :3]),
             "covariance": _nums(res.covariance[0, k]),
             "pcrb_trace": _num(res.target_pcrb_trace[0, k]),
             "sinr_bs_sensing": _num(links.sinr_bs_sensing[0, k]),
             "sinr_uav_sensing": _nums(links.sinr_uav_sensing[0, k]),
             "crb_fused": _nums(links.crb_fused[0, k]),
+            "track_reinitialised": bool(res.track_reinitialised[0, k]),
         }
         for k in range(res.truth.shape[1])
     ]
@@ -119,10 +196,12 @@ def slot_record(
         "sinr_bs_sensing": first["sinr_bs_sensing"],
         "crb_fused": first["crb_fused"],
         "uav_positions": _nums(res.uav_positions[0]),
+        "uav_geodetic": geodetic(res.uav_positions[0]),
         "tracking_error_m": _nums(tracking_error_m),
         "target_truth": first["truth"],
         "target_estimate": first["estimate"],
         "targets": targets,
+        "track_reinitialised": [t["track_reinitialised"] for t in targets],
         "beam_powers_w": _nums(np.sum(np.abs(res.beams[0]) ** 2, axis=0)),
         "violations": int(res.violations[0].sum()),
         "safety_interventions": int(interventions),
@@ -139,10 +218,13 @@ def summarise_mission(runner: MissionView) -> dict:
     take-offs tried again, routine for ArduCopter just after arming), tracking_error_m mean
     and p95 (distance of each vehicle from the waypoint it was sent, at the slot's end, m),
     slot latency p50/p99 in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace
-    (K,); the vehicle_response the mission predicted its vehicles with, its
-    min_target_standoff_m and the closest_target_approach_m (any UAV to any target's truth, at
-    the slots' ends), and closest_no_fly_zone_m (the least clearance of any UAV from any
-    no-fly zone, at the slots' ends; None without zones)."""
+    (K,); all_vehicles_landed (after the return, whether every vehicle landed and disarmed;
+    None when none had been told to arm); the vehicle_response the mission predicted its
+    vehicles with, its min_target_standoff_m and the closest_target_approach_m (any UAV to any
+    target's truth, at the slots' ends), and closest_no_fly_zone_m (the least clearance of any
+    UAV from any no-fly zone, at the slots' ends; None without zones);
+    track_reinitialisations (how many times a lost track was started again from a
+    measurement, over the slots and targets; 0 unless ``track_reinit``)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -178,6 +260,8 @@ def summarise_mission(runner: MissionView) -> dict:
         "out_of_mission": [dict(d) for d in runner.departures],
         "missed_slots": int(runner.missed_slots),
         "takeoff_retries": [int(n) for n in runner.takeoff_retries],
+        "track_reinitialisations": sum(sum(r["track_reinitialised"]) for r in records),
+        "all_vehicles_landed": runner.vehicles_landed,
         "tracking_error_m_mean": float(missed.mean()) if missed.size else None,
         "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
@@ -197,41 +281,51 @@ def closest_approach_m(records: list[dict]) -> float | None:
 
 
 def write_mission_csv(records: list[dict], path: Path) -> None:
-    """One row per slot: trace(PCRB) (the objective), SINRs in dB, UAV positions and tracking
-    errors (m), then per target: its sensing SINR at the BS (dB), its trace(PCRB), truth,
-    estimate and the variances of the estimate (the tracker covariance's diagonal, m^2 and
+    """``mission_csv`` into the file ``path``."""
+    with path.open("w", newline="") as fh:
+        mission_csv(records, fh)
+
+
+def mission_csv(records: list[dict], out: TextIO) -> None:
+    """One row per slot: trace(PCRB) (the objective), SINRs in dB, UAV positions (mission ENU
+    m, then lat deg, lon deg, altitude m) and tracking errors (m), then per target: its sensing
+    SINR at the BS (dB), its trace(PCRB), truth, estimate (each in ENU, then geodetic), and
+    the variances of the estimate (the tracker covariance's diagonal, m^2 and
     m^2/s^2); then the beam powers (W). With K > 1
     targets each per-target column is suffixed _t0.._t{K-1} (``env.core.target_columns``)."""
     if not records:
-        path.write_text("")
         return
     n, k = len(records[0]["sinr_comm"]), len(records[0]["targets"])
     axes = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")
     header = ["slot", "time_s", "pcrb_trace", "reward"]
     header += [f"sinr_comm_db_u{i}" for i in range(n)]
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
+    header += [f"uav{i}_{a}" for i in range(n) for a in GEODETIC_COLUMNS]
     header += [f"tracking_error_m_u{i}" for i in range(n)]
     per_target = ["sinr_bs_sensing_db", "target_pcrb_trace"]
     per_target += [f"target_{a}" for a in axes] + [f"estimate_{a}" for a in axes]
+    per_target += [f"{w}_{a}" for w in ("target", "estimate") for a in GEODETIC_COLUMNS]
     per_target += [f"estimate_var_{a}_m2" for a in "xyz"]
     per_target += [f"estimate_var_v{a}_m2ps2" for a in "xyz"]
     header += target_columns(per_target, k)
     beams = [*(f"u{i}" for i in range(n)), *target_columns(["target"], k)]
     header += [f"beam_power_w_{b}" for b in beams]
     header += ["safety_interventions", "lost_vehicles"]
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        for r in records:
-            lost = ";".join(str(v["id"]) for v in r["vehicles"] if v["lost"])
-            row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], *r["sinr_comm_db"]]
-            row += [c for p in r["uav_positions"] for c in p]
-            row += r["tracking_error_m"]
-            for t in r["targets"]:
-                row += [linear_to_db(t["sinr_bs_sensing"] or 0.0), t["pcrb_trace"]]
-                row += [*t["truth"], *t["estimate"], *(t["covariance"][i][i] for i in range(6))]
-            row += r["beam_powers_w"]
-            writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
+    writer = csv.writer(out)
+    writer.writerow(header)
+    for r in records:
+        lost = ";".join(str(v["id"]) for v in r["vehicles"] if v["lost"])
+        row = [r["slot"], r["time_s"], r["pcrb_trace"], r["reward"], *r["sinr_comm_db"]]
+        row += [c for p in r["uav_positions"] for c in p]
+        row += [c for p in r["uav_geodetic"] for c in p]
+        row += r["tracking_error_m"]
+        for t in r["targets"]:
+            row += [linear_to_db(t["sinr_bs_sensing"] or 0.0), t["pcrb_trace"]]
+            row += [*t["truth"], *t["estimate"]]
+            row += [*t["truth_geodetic"], *t["estimate_geodetic"]]
+            row += [t["covariance"][i][i] for i in range(6)]
+        row += r["beam_powers_w"]
+        writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
 
 
 def _fmt(v: object) -> str:

@@ -20,7 +20,7 @@ import re
 import schemathesis
 from schemathesis.openapi.checks import RejectedPositiveData
 
-from api.schemas import CONNECTION_PATTERN
+from swarm_isac.mission.links.connection import CONNECTION_PATTERN
 
 WELL_FORMED = re.compile(CONNECTION_PATTERN)  # network and serial; forward targets among them
 FIRST_PORT = 20000

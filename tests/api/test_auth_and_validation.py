@@ -132,6 +132,7 @@ def test_422_names_the_field_and_the_reason_and_launches_nothing(
         assert located, errors
         assert any(reason in e["msg"] for e in located), errors
         assert not any("(?:" in e["msg"] for e in errors), errors  # words, not a regex
+        assert not any("np." in e["msg"] for e in errors), errors  # numbers, not numpy reprs
         assert client.get("/missions").json()["total"] == 0
     assert shared_service.child_pids() == []  # no stub vehicle was started
 

@@ -1,8 +1,9 @@
 """Headless Chromium opens the dashboard, enters the token, starts a mission (the random
-policy, whose UAVs wander, on the two-targets scenario) and sees the UAV markers move, both
-targets' truth and estimate drawn and the trace(PCRB) chart grow, with a line per target.
-Needs /usr/bin/chromium (``make test`` installs it); without it this test fails, it does not
-skip."""
+policy, whose UAVs wander, on the two-targets scenario) and sees the UAV markers move on the
+map, both targets' truth and estimate drawn and the trace(PCRB) chart grow, with a line per
+target, the page asking nothing of any other host (no tile layer by default). The operator's
+flight from the form is test_dashboard_operator.py. Needs /usr/bin/chromium (``make test``
+installs it); without it this test fails, it does not skip."""
 
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ POINTS_JS = "Number(document.querySelector('#chart-pcrb polyline.series')?.datas
 
 def uav_positions(page) -> list[tuple[float, float]]:
     return page.eval_on_selector_all(
-        "#view-top circle.uav", "cs => cs.map(c => [Number(c.dataset.x), Number(c.dataset.y)])"
+        "#map circle.uav", "cs => cs.map(c => [Number(c.dataset.lat), Number(c.dataset.lon)])"
     )
 
 
@@ -51,6 +52,8 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 900})
+            asked = []  # every URL the page requests: the service's own, nothing else
+            page.on("request", lambda request: asked.append(request.url))
             page.goto(f"{service.base_url}/")
             page.wait_for_selector("#token-dialog[open]")
             page.fill("#token-input", TOKEN)
@@ -82,7 +85,7 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.fill("#start-time-scale", "8")
             page.click("#start-button")
             page.wait_for_function(
-                "document.querySelectorAll('#view-top circle.uav').length == 2", timeout=WAIT_MS
+                "document.querySelectorAll('#map circle.uav').length == 2", timeout=WAIT_MS
             )
             page.wait_for_function(f"{POINTS_JS} >= 3", timeout=WAIT_MS)
             first_positions, first_points = uav_positions(page), pcrb_points(page)
@@ -93,13 +96,20 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             assert page.text_content("#mission-state") == "tracking"
             for kind in ("truth", "estimate"):
                 drawn = page.eval_on_selector_all(
-                    f"#view-top .{kind}", "es => es.map(e => Number(e.dataset.target))"
+                    f"#map .{kind}", "es => es.map(e => Number(e.dataset.target))"
                 )
                 assert sorted(drawn) == [0, 1], (kind, drawn)
             series = page.eval_on_selector_all(
                 "#chart-pcrb polyline.series", "ls => ls.map(l => l.dataset.series)"
             )
-            assert series == ["sum", "t1", "t2"], series
+            assert series == ["sum", "target 0", "target 1"], series
+            sinr = page.eval_on_selector_all(
+                "#chart-sinr polyline.series", "ls => ls.map(l => l.dataset.series)"
+            )
+            assert sinr == ["UAV 0", "UAV 1"], sinr  # numbered from 0, as the API and the CSV
+            assert page.locator("#map image.tile").count() == 0  # no tile layer by default
+            origin = service.base_url.replace("http", "ws", 1)
+            assert asked and all(u.startswith((service.base_url, origin)) for u in asked), asked
             shot = tmp_path / "dashboard.png"
             page.screenshot(path=str(shot), full_page=True)
             if SCREENSHOT_COPY:

@@ -1,9 +1,12 @@
-"""GET /missions/{id}/tlog: a mission's MAVLink logs, zipped or one vehicle's; clear 404s;
-the ``forward`` field's validation."""
+"""A mission's downloads: GET /missions/{id}/tlog (its MAVLink logs, zipped or one
+vehicle's; clear 404s), telemetry.csv (the rows of its telemetry.csv) and report.html (one
+self-contained file); the ``forward`` field's validation."""
 
 from __future__ import annotations
 
+import csv
 import io
+import re
 import zipfile
 from collections import Counter
 
@@ -23,7 +26,7 @@ def heartbeats_by_system(data: bytes, tmp_path) -> Counter:
     return counts
 
 
-def test_a_mission_s_flight_logs_download(service, client, stub_swarm, tmp_path):
+def test_a_mission_s_flight_logs_csv_and_report_download(service, client, stub_swarm, tmp_path):
     swarm = stub_swarm(2, speedup=20)
     body = {"policy": "hover-zf", "vehicles": swarm.connection_strings, "slots": 10,
             "time_scale": 20, "forward": ["udpout:127.0.0.1:9"]}  # fmt: skip
@@ -59,6 +62,28 @@ def test_a_mission_s_flight_logs_download(service, client, stub_swarm, tmp_path)
         "vehicle-0.tlog",
         "vehicle-1.tlog",
     ]
+
+    table = client.get(f"/missions/{mission_id}/telemetry.csv")
+    assert table.status_code == 200 and table.headers["content-type"].startswith("text/csv")
+    assert f'filename="mission-{mission_id}.csv"' in table.headers["content-disposition"]
+    assert table.text.replace("\r\n", "\n") == (folder / "telemetry.csv").read_text().replace(
+        "\r\n", "\n"
+    )  # the file's columns and rows
+    rows = list(csv.DictReader(io.StringIO(table.text)))
+    assert [int(r["slot"]) for r in rows] == list(range(1, 11))
+    assert -35.37 < float(rows[-1]["uav0_lat_deg"]) < -35.35  # the default site (CMAC)
+
+    report = client.get(f"/missions/{mission_id}/report.html")
+    assert report.status_code == 200 and report.headers["content-type"].startswith("text/html")
+    page = report.text
+    assert f"<h1>Mission {mission_id}</h1>" in page and page.count("<svg") == 3
+    assert "m² + (m/s)²" in page and "all 10 slots flown; all vehicles landed" in page
+    assert page.count("<td>landed</td>") == 2  # each vehicle's phase as the mission ended
+    assert f'href="/api/v1/missions/{mission_id}/tlog?vehicle=1"' in page
+    # self-contained: no script, nothing fetched from elsewhere
+    assert "<script" not in page and not re.search(r'(src|href)="(https?:)?//', page)
+    assert client.get("/missions/999/report.html").status_code == 404
+    assert client.get("/missions/999/telemetry.csv").status_code == 404
 
 
 def test_no_flight_log_is_a_404_that_says_why(service, client):

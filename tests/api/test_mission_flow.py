@@ -219,6 +219,15 @@ def test_abort_mid_flight_holds_then_returns(service, client):
     # the vehicles were sent home (ArduPilot RTL) and had landed and disarmed at the end
     assert modes_while_returning & {"BRAKE", "RTL", "LAND"}, modes_while_returning
     assert done["vehicle_states"] and not any(v["armed"] for v in done["vehicle_states"])
+    assert [v["phase"] for v in done["vehicle_states"]] == ["landed", "landed"]
+    assert rest[-1]["reason"] == "test abort; all vehicles landed"
+    # the stream followed each vehicle down: its phase and its height, not its last slot's
+    reports = [m["vehicles"] for m in rest if m["type"] == "vehicles"]
+    for i in range(2):
+        phases = [r[i]["phase"] for r in reports]
+        assert {"returning", "landing"} <= set(phases) and phases[-1] == "landed", phases
+        heights = [r[i]["height_m"] for r in reports]
+        assert max(heights) > 20.0 and abs(heights[-1]) <= 1.0, heights
     again = client.post(f"/missions/{mission['id']}/abort")
     assert again.status_code == 409
 

@@ -1,5 +1,6 @@
-"""History survives a restart; a mission cut short by the stop is ``interrupted``; the token
-is generated once (0600) and printed once."""
+"""History survives a restart; a mission cut short by the stop is ``aborted`` once its vehicles
+landed (``interrupted`` if the service went down first); the token is generated once (0600)
+and printed once."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def database(request) -> Iterator[PostgresServer | None]:
         yield pg
 
 
-def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_path, database):
+def test_restart_keeps_history_and_the_stopped_mission_whose_vehicles_landed(tmp_path, database):
     env = {} if database is None else {"SWARM_ISAC_DATABASE_URL": database.url}
     first = ServiceProcess(tmp_path / "data", **env).start()
     try:
@@ -57,10 +58,12 @@ def test_restart_keeps_history_and_marks_the_running_mission_interrupted(tmp_pat
             assert kept["state"] == "completed" and kept["slot"] == 20
             assert client.get(f"/missions/{done['id']}/telemetry").json()["items"] == before
             cut = client.get(f"/missions/{running['id']}").json()
-            assert cut["state"] == "interrupted" and cut["reason"].startswith(INTERRUPTED_REASON)
+            # the vehicles came home and landed before the service went down, and it says so
+            assert cut["state"] == "aborted", cut["reason"]
+            assert cut["reason"] == "service stopped; all vehicles landed"
             assert cut["slot"] >= 1
-            # the vehicles were told to come home before the service went down
             assert "returning" in [t["state"] for t in cut["transitions"]]
+            assert [v["phase"] for v in cut["vehicle_states"]] == ["landed", "landed"]
             assert client.post(f"/missions/{running['id']}/abort").status_code == 409
     finally:
         second.stop()

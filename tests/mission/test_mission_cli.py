@@ -68,6 +68,19 @@ def test_mission_cli_bad_input_is_one_line(argv, needle, capsys, tmp_path):
     assert len(err) == 1 and needle in err[0] and err[0].startswith("swarm-isac: error:")
 
 
+def test_mission_cli_names_every_malformed_connection_before_opening_any(capsys, tmp_path):
+    argv = ["mission", "--vehicle", "udpout:127.0.0.1:14550", "--vehicle", "udp:localhost",
+            "--vehicle", "tcp:127.0.0.1:70000", "--target-vehicle", "bogus",
+            "--out", str(tmp_path / "out")]  # fmt: skip
+    assert main(argv) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err.startswith("swarm-isac: error: --vehicle: 'udp:localhost' is not a connection")
+    assert "it should look like udpin:HOST:PORT, udpout:HOST:PORT" in err
+    assert "--vehicle: port 70000 is outside the allowed range 1..65535" in err
+    assert "--target-vehicle: 'bogus' is not a connection string" in err
+    assert "(?:" not in err and not (tmp_path / "out").exists()
+
+
 KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k",
              "--slots", "3", "--time-scale", "10000", "--json"]  # fmt: skip
 

@@ -118,8 +118,12 @@ def test_vehicles_are_connected_at_once_and_every_silent_one_is_named(stub_swarm
     silent = [_silent_vehicle(), _silent_vehicle()]
     spec = stub_spec([*swarm.connection_strings, *silent], connect_timeout_s=5.0)
     start = time.monotonic()
-    summary = fly(spec)
+    rec = Recorder()
+    summary = fly(spec, rec)
     assert summary["state"] == "failed"
+    # nothing took off: no return is pretended, and nobody is said to have landed
+    assert [s for s, _ in rec.states] == ["preflight", "failed"]
+    assert summary["all_vehicles_landed"] is None
     reason = summary["reason"]
     assert reason.startswith(f"{silent[0]}: no heartbeat"), reason
     assert f"; {silent[1]}: no heartbeat" in reason, reason  # the second too, not only the first

@@ -32,7 +32,9 @@ class VehicleState:
     HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines
     (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all;
     geodetic: (lat deg, lon deg, altitude m AMSL) and velocity_ned_mps: (3,) from the last
-    GLOBAL_POSITION_INT (None before one; the mavlink link only).
+    GLOBAL_POSITION_INT (None before one; the mavlink link only); battery_pct: the
+    remaining charge, % (None: not reported), battery_v: the battery voltage, V (None: not
+    reported), from SYS_STATUS (mavlink) or the Telemetry battery stream (mavsdk).
     """
 
     armed: bool = False
@@ -43,6 +45,8 @@ class VehicleState:
     texts_heard: int = 0
     geodetic: tuple[float, float, float] | None = None
     velocity_ned_mps: np.ndarray | None = None
+    battery_pct: float | None = None
+    battery_v: float | None = None
 
     def snapshot(self) -> VehicleState:
         """An independent copy (the links hand these out while their reader threads write)."""
@@ -51,7 +55,7 @@ class VehicleState:
         vel = None if self.velocity_ned_mps is None else self.velocity_ned_mps.copy()
         return VehicleState(
             self.armed, self.mode, pos, self.last_heartbeat, texts, self.texts_heard,
-            self.geodetic, vel,
+            self.geodetic, vel, self.battery_pct, self.battery_v,
         )  # fmt: skip
 
     def add_text(self, text: str) -> None:

@@ -233,6 +233,11 @@ class MavlinkLink:
                 self._prearm_text = msg.text
         elif kind == "SYS_STATUS":  # until the first, pre-arm checks count as failing
             self._prearm = prearm_passing(msg, self.flavour)
+            with self._lock:  # UINT16_MAX mV and -1 % say "not known"
+                known_v = msg.voltage_battery != 0xFFFF
+                self._state.battery_v = msg.voltage_battery * 1e-3 if known_v else None
+                known_pct = msg.battery_remaining >= 0
+                self._state.battery_pct = float(msg.battery_remaining) if known_pct else None
         elif kind == "PARAM_VALUE":
             self._params[msg.param_id] = float(msg.param_value)
 

@@ -106,6 +106,7 @@ class MavsdkLink:
         self._telemetry.subscribe_flight_mode(self._on_mode)
         self._telemetry.subscribe_status_text(self._on_text)
         self._telemetry.subscribe_health(self._on_health)
+        self._telemetry.subscribe_battery(self._on_battery)
         with self._lock:
             self._state.last_heartbeat = time.monotonic()
 
@@ -124,6 +125,13 @@ class MavsdkLink:
         with self._lock:
             self._state.mode = getattr(mode, "name", str(mode))
             self._state.last_heartbeat = time.monotonic()
+
+    def _on_battery(self, battery, _user) -> None:
+        """MAVSDK 4 reports the charge in % (0..100) and NaN for what is not known."""
+        pct, volts = float(battery.remaining_percent), float(battery.voltage_v)
+        with self._lock:
+            self._state.battery_pct = pct if np.isfinite(pct) else None
+            self._state.battery_v = volts if np.isfinite(volts) else None
 
     def _on_health(self, health, _user) -> None:
         with self._lock:
