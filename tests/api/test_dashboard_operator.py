@@ -3,8 +3,9 @@ vehicles, a target start and velocity of their own) and watches it through landi
 form's refusals appear next to their fields, the map places the vehicles and the target at
 the latitude and longitude the API reports (north up, a true scale bar, tiles from the
 configured tile URL, here a loopback server), every vehicle's phase goes through tracking,
-returning and landing to landed, and the CSV and report buttons download what the API
-serves. Needs /usr/bin/chromium, as test_dashboard_browser.py.
+returning and landing to landed, and the CSV, report and flight-log buttons download what
+the API serves (a kinematic mission's flight-log button is disabled). Needs
+/usr/bin/chromium, as test_dashboard_browser.py.
 
 ``SWARM_ISAC_DASHBOARD_SCREENSHOT_RETURN=docs/dashboard-return.png`` keeps a screenshot taken
 while the vehicles return."""
@@ -17,6 +18,7 @@ import shutil
 import struct
 import threading
 import time
+import zipfile
 import zlib
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -304,10 +306,12 @@ def check_units(page, mission) -> None:
 
 
 def check_downloads(page, api, mission_id: int, tmp_path: Path) -> None:
-    """The CSV and report buttons save what the API serves."""
+    """The CSV, report and flight-log buttons save what the API serves; a kinematic mission
+    (no MAVLink) has no flight log, and its button says so by being disabled."""
     for button, name, path in (
         ("#csv-button", f"mission-{mission_id}.csv", "telemetry.csv"),
         ("#report-button", f"mission-{mission_id}-report.html", "report.html"),
+        ("#tlog-button", f"mission-{mission_id}-tlogs.zip", "tlog"),
     ):
         with page.expect_download(timeout=WAIT_MS) as download:
             page.click(button)
@@ -320,3 +324,13 @@ def check_downloads(page, api, mission_id: int, tmp_path: Path) -> None:
     first = dict(zip(csv_lines[0].split(","), csv_lines[1].split(","), strict=True))
     assert abs(float(first["target_x_m"]) - TARGET_M[0]) < 5  # the form's target, a slot on
     assert "<h1>Mission" in (tmp_path / f"mission-{mission_id}-report.html").read_text()
+    with zipfile.ZipFile(tmp_path / f"mission-{mission_id}-tlogs.zip") as archive:
+        assert archive.namelist() == ["vehicle-0.tlog", "vehicle-1.tlog"]
+
+    body = {"policy": "hover-zf", "vehicles": {"stub": 1}, "link": "kinematic", "slots": 2,
+            "time_scale": 50}  # fmt: skip
+    kinematic = api.post("/missions", json=body).json()["id"]
+    wait_for_mission(api, kinematic, lambda m: m["state"] == "completed")
+    page.wait_for_selector(f"#missions tbody tr[data-id='{kinematic}']", timeout=WAIT_MS)
+    page.click(f"#missions tbody tr[data-id='{kinematic}']")
+    page.wait_for_selector("#tlog-button[disabled]", state="attached", timeout=WAIT_MS)

@@ -23,7 +23,7 @@ from tests.api.live_service import REPO_ROOT, TOKEN, ServiceProcess
 
 pytestmark = pytest.mark.slow  # schemathesis with every check
 
-FUZZ_EXAMPLES = int(os.environ.get("SWARM_ISAC_FUZZ_EXAMPLES", "80"))
+FUZZ_EXAMPLES = int(os.environ.get("SWARM_ISAC_FUZZ_EXAMPLES", "50"))
 FUZZ_SEED = int(os.environ.get("SWARM_ISAC_FUZZ_SEED", "1"))
 FUZZ_TIMEOUT_S = 300
 

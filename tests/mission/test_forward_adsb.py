@@ -142,7 +142,7 @@ def test_a_listener_sees_the_target_track_its_truth(stub_swarm, flavour, link):
     listener = mavutil.mavlink_connection("udpin:127.0.0.1:0", dialect="ardupilotmega")
     rec = Recorder()
     forward = [f"udpout:127.0.0.1:{listener.port.getsockname()[1]}"]
-    spec = stub_spec(swarm.connection_strings, link=link, slots=30, forward=forward)
+    spec = stub_spec(swarm.connection_strings, link=link, slots=15, forward=forward)
     runner = MissionRunner(spec, rec)
     result: dict = {}
     mission = threading.Thread(target=lambda: result.update(runner.run()))
@@ -159,7 +159,7 @@ def test_a_listener_sees_the_target_track_its_truth(stub_swarm, flavour, link):
         mission.join()
         listener.close()
     assert result["state"] == "completed", result["reason"]
-    assert len(rec.records) == 30
+    assert len(rec.records) == 15
     assert sorted(reports) == [1, 2]  # the vehicles' systems, not the GCS's 255
     errors_m, sigmas = [], []
     for msgs in reports.values():

@@ -11,7 +11,7 @@ from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.links.base import VehicleState
 from swarm_isac.mission.spec import VehiclePhase
 from swarm_isac.mission.telemetry import vehicle_phase
-from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
+from tests.mission.helpers import SCALE, Recorder, stub_spec
 
 FLIGHT = ["climbing", "transit", "tracking", "returning", "landing", "landed"]
 
@@ -38,9 +38,17 @@ def phases_of(reports: list[list[dict]], i: int) -> list[str]:
 def test_every_vehicle_reports_its_phase_position_and_battery_until_it_has_landed(
     stub_swarm, flavour, link
 ):
+    from swarm_isac.mission.runner import MissionRunner
+
     swarm = stub_swarm(2, flavour=flavour, speedup=SCALE)
     rec = VehicleRecorder()
-    summary = fly(stub_spec(swarm.connection_strings, link=link, slots=10), rec)
+    runner = MissionRunner(stub_spec(swarm.connection_strings, link=link, slots=10), rec)
+    seen: list[tuple[list, tuple | None]] = []  # (the report's geodetic, the vehicle's own)
+    rec.hook = lambda record: seen.extend(
+        (v["geodetic"], link.state().geodetic)
+        for v, link in zip(record["vehicles"], runner.links, strict=True)
+    )
+    summary = runner.run()
     assert summary["state"] == "completed", summary["reason"]
     assert summary["reason"] == "all 10 slots flown; all vehicles landed"
     assert summary["all_vehicles_landed"] is True
@@ -57,32 +65,15 @@ def test_every_vehicle_reports_its_phase_position_and_battery_until_it_has_lande
     for v in last:
         assert v["battery_v"] == pytest.approx(12.6, abs=0.01)
         assert v["connected"] and 0.0 <= v["link_age_s"] < 2.0
-    if link == "mavlink":  # the geodetic position agrees with the vehicle's own GLOBAL_POSITION_INT
+    if link == "mavlink":  # it reads the stub's SYS_STATUS and GLOBAL_POSITION_INT
         assert all(v["battery_pct"] == 90.0 for v in last)
-
-
-def test_the_geodetic_position_of_a_report_is_the_vehicles_own(stub_swarm):
-    """The report's lat/lon/alt (from the mission frame and bs_geodetic) against the vehicle's
-    own GLOBAL_POSITION_INT, read by the test from the tlog-free link state: within 0.1 m."""
-    from swarm_isac.mission.runner import MissionRunner
-
-    swarm = stub_swarm(2, speedup=SCALE)
-    seen: list[tuple[list, tuple]] = []
-
-    class Compare(Recorder):
-        def on_slot(self, record):
-            super().on_slot(record)
-            for v, link in zip(record["vehicles"], runner.links, strict=True):
-                seen.append((v["geodetic"], link.state().geodetic))
-
-    runner = MissionRunner(stub_spec(swarm.connection_strings, slots=8), Compare())
-    assert runner.run()["state"] == "completed"
-    assert len(seen) == 16
-    for (lat, lon, alt), (glat, glon, galt) in seen:
-        north_m = (lat - glat) * 111_320.0
-        east_m = (lon - glon) * 111_320.0 * np.cos(np.radians(glat))
-        # one slot's motion at most lies between the two reads (a 50 Hz stream, 10 m/s)
-        assert np.hypot(north_m, east_m) < 1.0 and abs(alt - galt) < 1.0
+        # the report's lat/lon/alt (the mission frame through bs_geodetic) is the vehicle's
+        # own, within the slot of motion that may lie between the two reads
+        assert len(seen) == 20
+        for (lat, lon, alt), (glat, glon, galt) in seen:
+            north_m = (lat - glat) * 111_320.0
+            east_m = (lon - glon) * 111_320.0 * np.cos(np.radians(glat))
+            assert np.hypot(north_m, east_m) < 1.0 and abs(alt - galt) < 1.0
 
 
 STATE = VehicleState(armed=True, mode="RTL")
