@@ -93,6 +93,7 @@ class LiveMission:
     last_state: str = "created"
     swarm: StubSwarm | None = None
     ended: bool = False  # its end is recorded (by its thread, or by the shutdown)
+    final: tuple[str, str, Any] | None = None  # its final (state, reason, at), stored at its end
     done: threading.Event = field(default_factory=threading.Event)
 
 
@@ -104,13 +105,19 @@ class _Recorder:
         self.live = live
 
     def on_state(self, state, reason: str) -> None:
+        """Store and show a state; a final one is stored with the summary (``_finish``), so
+        that no reader sees a mission ended without its summary."""
         state, at = jsonable(state), utc_now()
         self.live.last_state = state
-        self.manager.store.record_state(self.live.id, state, reason, at)
-        transitions = [*self.live.view["transitions"], {"at": at, "state": state, "reason": reason}]
-        self.manager.update_view(
-            self.live, state=state, reason=reason, updated_at=at, transitions=transitions
-        )
+        if state in TERMINAL_STATES:
+            self.live.final = (state, reason, at)
+        else:
+            self.manager.store.record_state(self.live.id, state, reason, at)
+            transitions = [*self.live.view["transitions"], {"at": at, "state": state,
+                                                            "reason": reason}]  # fmt: skip
+            self.manager.update_view(
+                self.live, state=state, reason=reason, updated_at=at, transitions=transitions
+            )
         self.manager.hub.publish(
             self.live.id, json.dumps(state_message(self.live.id, state, reason, final=False))
         )
@@ -313,6 +320,8 @@ class MissionManager:
                 return
             live.ended = True
         self.store.record_end(live.id, summary, vehicles)
+        if live.final is not None:  # the summary first: a reader never sees an end without it
+            self.store.record_state(live.id, *live.final)
         row = self.store.get(live.id)
         state, reason = row.state, row.reason
         landed = bool(summary and summary.get("all_vehicles_landed"))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 import time
 
 import pytest
@@ -23,7 +24,23 @@ def test_start_watch_and_finish(service, client):
     assert {"id", "state", "reason", "slot"} <= mission.keys()
     assert mission["state"] in {"created", "preflight"} and mission["slot"] == 0
 
+    seen: list[tuple[str, bool]] = []  # (state, has a summary) as a poller saw them
+
+    def poll() -> None:
+        with service.client() as poller:
+            while True:
+                now = poller.get(f"/missions/{mission['id']}").json()
+                seen.append((now["state"], now["summary"] is not None))
+                if now["state"] in ("completed", "aborted", "failed"):
+                    return
+                time.sleep(0.005)
+
+    poller = threading.Thread(target=poll)
+    poller.start()
     messages = watch(service, mission["id"])
+    poller.join(timeout=30)
+    # no reader sees the mission ended without its summary
+    assert seen[-1] == ("completed", True) and ("completed", False) not in seen
     slots = [m["record"]["slot"] for m in messages if m["type"] == "slot"]
     assert slots == list(range(1, 31))
     assert messages[-1]["type"] == "state" and messages[-1]["final"]
