@@ -24,7 +24,7 @@ from swarm_isac.mission.links.connection import check_connection
 from swarm_isac.mission.links.forward import parse_forward
 from swarm_isac.mission.links.tlog import find_tlogs
 from swarm_isac.mission.spec import MissionSpec, MissionState
-from swarm_isac.mission.telemetry import write_mission_csv
+from swarm_isac.mission.telemetry import summarise_mission, write_mission_csv
 from swarm_isac.policies import FALLBACK_POLICY
 
 
@@ -204,14 +204,32 @@ def run(args: argparse.Namespace) -> int:
     runner = MissionRunner(spec, ProgressLine(spec.slots), log_dir=out)
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {}
-    worker = threading.Thread(target=lambda: result.update(runner.run()), name="mission")
-    worker.start()
+    done = threading.Event()  # not Thread.join: a join cut by Ctrl-C may report it dead
+
+    def fly() -> None:
+        try:
+            result.update(runner.run())
+        finally:
+            done.set()
+
+    # a daemon: after a second Ctrl-C the command may end while its vehicles, already told to
+    # return and land, are still on their way
+    threading.Thread(target=fly, name="mission", daemon=True).start()
     try:
-        while worker.is_alive():
-            worker.join(0.2)
+        while not done.wait(0.2):
+            pass
     except KeyboardInterrupt:
         runner.abort("interrupted by the operator (Ctrl-C)")
-        worker.join()
+        try:
+            while not done.wait(0.2):
+                pass
+        except KeyboardInterrupt:
+            print(
+                "second Ctrl-C: not waiting for the landing (the vehicles were told to return "
+                "and land, and fly on without this ground station); writing what was flown",
+                file=sys.stderr,
+            )
+    result = result or summarise_mission(runner)  # the mission as it stands now
     write_mission_csv(runner.records, out / "telemetry.csv")
     (out / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
     runner.cfg.save(out / "config.yaml")

@@ -135,3 +135,48 @@ def test_the_cli_mission_flies_the_link_s_vehicle_and_standoff_unless_told_other
     assert main(argv) == 0
     told = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (told["vehicle_response"], told["min_target_standoff_m"]) == ("ideal", 5.0)
+
+
+def test_a_second_ctrl_c_writes_what_was_flown_without_waiting_for_the_landing(
+    stub_swarm, tmp_path
+):
+    """Ctrl-C once: the vehicles are told to return and land, and the command waits for it.
+    Ctrl-C again: it stops waiting, writes telemetry.csv and summary.json as they stand (the
+    mission returning), and exits; the vehicles fly on home without it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    swarm = stub_swarm(2, speedup=10)
+    out = tmp_path / "mission"
+    argv = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
+            "mission", *(a for c in swarm.connection_strings for a in ("--vehicle", c)),
+            "--policy", "hover-zf", "--slots", "100000", "--time-scale", "10", "--out",
+            str(out)]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen(argv, env=env, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, restore_signals=True)  # fmt: skip
+    lines: list[str] = []
+
+    def wait_for(text: str) -> None:
+        deadline = time.monotonic() + 90
+        while not any(text in line for line in lines):
+            assert proc.poll() is None and time.monotonic() < deadline, lines
+            lines.append(proc.stderr.readline())
+
+    wait_for("[tracking]")
+    time.sleep(1.5)  # slots of 0.1 s
+    proc.send_signal(signal.SIGINT)
+    wait_for("[returning] interrupted by the operator (Ctrl-C)")
+    proc.send_signal(signal.SIGINT)
+    rest, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1, err
+    assert "second Ctrl-C: not waiting for the landing" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["state"] == "returning" and summary["slots_flown"] >= 1
+    rows = (out / "telemetry.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + summary["slots_flown"]
+    assert "mission returning" in rest
