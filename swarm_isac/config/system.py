@@ -31,6 +31,7 @@ from swarm_isac.config.zones import NoFlyZone, ZoneShape
 from swarm_isac.vehicles.response import ResponseName, WaypointCommand, response_params
 
 Vec3 = tuple[float, float, float]
+Interval = tuple[float, float]  # (low, high)
 
 
 class ConfigError(ValueError):
@@ -69,6 +70,13 @@ TARGET_START_KEYS = frozenset({"target_start_position_m", "target_start_velocity
 # the single target's keys: the K = 1 form of ``targets``
 SINGLE_TARGET_KEYS = TARGET_START_KEYS | {"target_acceleration_mps2", "target_motion"}
 SCENARIOS_DIR = resources.files("swarm_isac") / "data" / "scenarios"
+# where each surveillance interval may lie: range m, theta rad, varphi rad, radial velocity m/s
+SURVEILLANCE_DOMAINS = {
+    "surveillance_range_m": (0.0, np.inf),
+    "surveillance_theta_rad": (0.0, np.pi),
+    "surveillance_varphi_rad": (-np.pi, np.pi),
+    "surveillance_radial_velocity_mps": (-np.inf, np.inf),
+}
 
 
 @functools.cache
@@ -268,6 +276,31 @@ class SystemConfig(BaseModel):
         "position sigma wider than the range); false = the paper's tracker, never restarted",
     )
 
+    # detection and clutter (swarm_isac.isac.detection; not yet wired into the env core)
+    detection: Literal["perfect", "swerling1"] = Field(
+        "perfect", description="perfect: every echo detected (the paper's); swerling1: each "
+        "sensor detects each target with P_D = p_fa^(1 / (1 + SINR)) (Swerling 1)"
+    )  # fmt: skip
+    p_fa: float = Field(1e-4, gt=0, lt=1, description="false-alarm probability P_FA, (0, 1)")
+    clutter_rate: float = Field(
+        0.0, ge=0, le=1000, description="mean number of false detections per sensor per slot "
+        "(Poisson), uniform over the surveillance region; 0 to 1000"
+    )  # fmt: skip
+    surveillance_range_m: Interval = Field(
+        (0.0, 300.0), description="the region's range d, m: every shipped scenario's targets "
+        "(the any-target family reaches sqrt(250^2 + 150^2) = 291.5 m from the BS)"
+    )  # fmt: skip
+    surveillance_theta_rad: Interval = Field(
+        (0.0, np.pi / 2), description="polar angle from the zenith, rad: the upper hemisphere "
+        "the BS's upward-facing array looks into"
+    )  # fmt: skip
+    surveillance_varphi_rad: Interval = Field(
+        (-np.pi, np.pi), description="azimuth atan2(y, x), rad: all round"
+    )
+    surveillance_radial_velocity_mps: Interval = Field(
+        (-20.0, 20.0), description="radial velocity, m/s: a small UAS's top speed either way"
+    )
+
     @model_validator(mode="after")
     def _check_layout(self) -> SystemConfig:
         motions = {spec.motion.model for spec in self.target_specs}
@@ -308,6 +341,7 @@ class SystemConfig(BaseModel):
                 f"uav_start_positions_m: every altitude must be >= altitude_floor_m = "
                 f"{self.altitude_floor_m} m"
             )
+        self._check_surveillance_region()
         if self.target_family is None:
             self._check_target_starts(pos)
         self._check_zone_starts(pos)
@@ -339,6 +373,16 @@ class SystemConfig(BaseModel):
                     f"{where}: the target starts {gap:.3g} m from a UAV start, inside "
                     f"min_target_standoff_m (allowed range: >= {self.min_target_standoff_m} m "
                     "from every UAV start)"
+                )
+
+    def _check_surveillance_region(self) -> None:
+        """Each surveillance interval is low < high within its coordinate's domain."""
+        for name, (floor, ceiling) in SURVEILLANCE_DOMAINS.items():
+            lo, hi = getattr(self, name)
+            if not (floor <= lo < hi <= ceiling and np.isfinite([lo, hi]).all()):
+                raise ValueError(
+                    f"{name}: needs finite low < high, both in [{floor:.6g}, {ceiling:.6g}], "
+                    f"got [{lo}, {hi}]"
                 )
 
     def _check_zone_starts(self, uav_starts: np.ndarray) -> None:

@@ -73,3 +73,12 @@ imm:
   initial_turn_rate_sigma_dps: 5.0
 pole_guard_sigmas: 3.0  # direction cosines where the zenith is within 3 sigma of the prediction (0 = never)
 track_reinit: false  # the paper's tracker is never restarted; true: a lost track restarts from the measurement
+
+# detection and clutter (swarm_isac/isac/detection.py)
+detection: perfect  # every echo detected (the paper's); swerling1: P_D = p_fa^(1 / (1 + SINR)) per sensor
+p_fa: 1.0e-4  # false-alarm probability
+clutter_rate: 0.0  # false detections per sensor per slot (Poisson mean), uniform over the region
+surveillance_range_m: [0.0, 300.0]  # m: every shipped scenario's targets (any-target: up to 291.5 m)
+surveillance_theta_rad: [0.0, 1.5707963267948966]  # polar angle from the zenith: the upper hemisphere
+surveillance_varphi_rad: [-3.141592653589793, 3.141592653589793]  # azimuth: all round
+surveillance_radial_velocity_mps: [-20.0, 20.0]  # a small UAS's top speed either way
