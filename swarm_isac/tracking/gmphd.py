@@ -1,0 +1,114 @@
+"""The GM-PHD predictor and updater (Vo & Ma, "The Gaussian mixture probability hypothesis
+density filter", IEEE Trans. SP 54(11), 2006), extended to the BS's nonlinear h.
+
+Prediction (their Proposition 1): each surviving component w, m, P -> p_S w, F m,
+F P F^T + Q with the tracker's constant-velocity F and Q (``motion``); the birth intensity
+(``birth``) joins the predicted mixture. Update (Proposition 2, with the EKF linearisation
+of their Section V-A, as Stone Soup's ``PHDUpdater`` over an ``ExtendedKalmanUpdater``): h
+is linearised at each predicted component's mean (``measurement.measurement_jacobian``) and
+every component meets every measurement. The posterior holds, for each measurement z and
+component j, the Kalman update of j with z (angle residuals wrapped, ``measurement.
+wrap_angles``), and each component once more as missed, weight (1 - p_D) w. Ordered as
+Stone Soup orders it: measurement-major detections, then the missed copies. The update's
+components inherit their prior's label.
+
+Per environment (``mixture``'s note); the update is vectorised over components and
+measurements, (J, Z, ...). The Gaussian likelihoods are taken in the log domain (the
+range variance of the CRB-derived Psi is ~1e-9 m^2; densities overflow and underflow).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import logsumexp
+
+from swarm_isac.tracking.ekf import covariance_update, innovation_covariance, predict_covariance
+from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
+from swarm_isac.tracking.mixture import GaussianMixture
+
+LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def phd_predict(
+    posterior: GaussianMixture, f: np.ndarray, q: np.ndarray, survival_probability: float
+) -> GaussianMixture:
+    """Proposition 1, the surviving targets' intensity: weights p_S w, means F m, covariances
+    F P F^T + Q (eqs. MotionStatePrediction, MSEMatrixPrediction per component). posterior:
+    J components of dimension n; f, q: (n, n) (``motion.transition_matrix``,
+    ``motion.process_noise``); survival_probability: p_S in [0, 1]. Labels kept."""
+    return GaussianMixture(
+        survival_probability * posterior.weights,
+        posterior.means @ f.T,
+        predict_covariance(posterior.covs, f, q),
+        posterior.labels,
+    )
+
+
+def gaussian_log_likelihood(residual: np.ndarray, innov_cov: np.ndarray) -> np.ndarray:
+    """log q = log N(r; 0, S) = -(r^T S^-1 r + log det(2 pi S)) / 2 of residuals r (..., m)
+    with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...)."""
+    solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
+    _, logdet = np.linalg.slogdet(innov_cov)
+    m = residual.shape[-1]
+    return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
+
+
+def detection_weights(
+    log_detected_weight: np.ndarray, log_likelihood: np.ndarray, clutter_density: float
+) -> np.ndarray:
+    """Proposition 2's updated weights, w_j(z) = p_D,j w_j q_j(z) / (kappa(z) +
+    sum_l p_D,l w_l q_l(z)), in the log domain. log_detected_weight: (J,) log p_D,j w_j;
+    log_likelihood: (J, Z) log q_j(z); clutter_density: kappa, uniform over the measurement
+    space (1 / (m rad^2 m/s)). Returns (J, Z)."""
+    numerators = log_detected_weight[:, None] + log_likelihood
+    with np.errstate(divide="ignore"):  # kappa = 0: no clutter
+        log_kappa = np.log(clutter_density)
+    log_norms = np.logaddexp(log_kappa, logsumexp(numerators, axis=0))  # (Z,)
+    with np.errstate(invalid="ignore"):  # -inf - -inf where nothing explains z
+        weights = np.exp(numerators - log_norms)
+    return np.nan_to_num(weights, nan=0.0)
+
+
+def phd_update(
+    predicted: GaussianMixture,
+    measurements: np.ndarray,
+    meas_cov: np.ndarray,
+    bs_position: np.ndarray,
+    detection_probability: float | np.ndarray,
+    clutter_density: float,
+) -> tuple[GaussianMixture, np.ndarray]:
+    """Proposition 2 with h linearised at each predicted mean (module docstring).
+
+    predicted: J components of dimension n >= 6; measurements: (Z, 4) [d (m), theta (rad),
+    varphi (rad), v (m/s)]; meas_cov: (Z, 4, 4) each measurement's Psi; bs_position: (3,) m;
+    detection_probability: p_D, a scalar or (J,) per predicted component (p_D at the
+    component, e.g. from its SINR); clutter_density: kappa (``detection_weights``).
+    Returns (the posterior, J (Z + 1) components: for z_0 components 0..J-1, z_1 ..., then
+    the missed; and ``explained`` (Z,), sum_j w_j(z): the share of each measurement that the
+    predicted targets explain, in [0, 1)).
+    """
+    j, z = len(predicted), measurements.shape[0]
+    p_d = np.broadcast_to(np.asarray(detection_probability, dtype=float), (j,))
+    missed = predicted.with_weights((1.0 - p_d) * predicted.weights)
+    if z == 0 or j == 0:
+        return missed, np.zeros(z)
+    jac_j = measurement_jacobian(predicted.means, bs_position)  # (J, 4, n)
+    jac = np.broadcast_to(jac_j[:, None], (j, z, *jac_j.shape[1:]))
+    covs = np.broadcast_to(predicted.covs[:, None], (j, z, *predicted.covs.shape[1:]))
+    psi = np.broadcast_to(meas_cov[None], (j, *meas_cov.shape))
+    innov_cov = innovation_covariance(jac, covs @ np.swapaxes(jac, -1, -2), psi)  # (J, Z, 4, 4)
+    residual = wrap_angles(measurements[None] - measure(predicted.means, bs_position)[:, None])
+    log_q = gaussian_log_likelihood(residual, innov_cov)  # (J, Z)
+    with np.errstate(divide="ignore"):  # p_D w = 0
+        log_detected = np.log(p_d * predicted.weights)
+    weights = detection_weights(log_detected, log_q, clutter_density)  # (J, Z)
+    post_covs, gain = covariance_update(covs, jac, psi)  # (J, Z, n, n), (J, Z, n, 4)
+    post_means = predicted.means[:, None] + np.einsum("jzia,jza->jzi", gain, residual)
+    n = predicted.means.shape[1]
+    detected = GaussianMixture(
+        weights.T.reshape(-1),
+        np.swapaxes(post_means, 0, 1).reshape(-1, n),
+        np.swapaxes(post_covs, 0, 1).reshape(-1, n, n),
+        np.tile(predicted.labels, z),
+    )
+    return GaussianMixture.concatenate(detected, missed), weights.sum(axis=0)

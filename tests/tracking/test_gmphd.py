@@ -1,0 +1,208 @@
+"""The GM-PHD components one by one: update (per-component p_D), mixture reduction, births,
+track extraction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+from swarm_isac.tracking.birth import edge_birth, measurement_birth
+from swarm_isac.tracking.extract import ExtractionRules, TrackExtractor
+from swarm_isac.tracking.gmphd import gaussian_log_likelihood, phd_predict, phd_update
+from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
+from swarm_isac.tracking.mixture import (
+    UNLABELLED,
+    GaussianMixture,
+    LabelSource,
+    MixtureReduction,
+    cap,
+    merge,
+    merge_pair,
+    prune,
+    reduce_mixture,
+    relabel_duplicates,
+)
+from swarm_isac.tracking.motion import process_noise, transition_matrix
+
+BS = np.array([0.0, 0.0, 10.0])
+PSI = np.diag([1.0, 1e-4, 1e-4, 0.25])
+
+
+def two_components() -> GaussianMixture:
+    means = np.array([[300.0, 200.0, 100.0, 1.0, 2.0, 0.0], [400.0, -100.0, 80.0, 0.0, 3.0, 1.0]])
+    covs = np.stack([np.diag([4.0, 4.0, 4.0, 1.0, 1.0, 1.0]), np.diag([9.0] * 3 + [2.0] * 3)])
+    return GaussianMixture(np.array([0.8, 0.6]), means, covs, np.array([3, 7]))
+
+
+def test_update_weights_follow_proposition_2_with_a_p_d_per_component():
+    """The weights by hand: missed (1 - p_D,j) w_j; detected p_D,j w_j q_j(z) / (kappa +
+    sum_l p_D,l w_l q_l(z)), q from scipy on the linearised innovation."""
+    prior = two_components()
+    p_d = np.array([0.9, 0.4])
+    kappa = 1e-7
+    truth = prior.means + np.array([1.0, -1.0, 0.5, 0.0, 0.0, 0.0])
+    z = np.concatenate([measure(truth, BS), [[500.0, 1.0, 0.2, 3.0]]])  # two echoes, clutter
+    post, explained = phd_update(prior, z, np.broadcast_to(PSI, (3, 4, 4)), BS, p_d, kappa)
+    assert len(post) == 2 * 3 + 2
+    np.testing.assert_allclose(post.weights[-2:], (1 - p_d) * prior.weights)
+    np.testing.assert_array_equal(post.labels, np.tile(prior.labels, 4))
+    q = np.empty((2, 3))
+    for j in range(2):
+        h = measurement_jacobian(prior.means[j], BS)
+        s = h @ prior.covs[j] @ h.T + PSI
+        for k in range(3):
+            r = wrap_angles(z[k] - measure(prior.means[j], BS))
+            q[j, k] = multivariate_normal.pdf(r, np.zeros(4), s)
+    num = (p_d * prior.weights)[:, None] * q
+    expected = num / (kappa + num.sum(axis=0))
+    np.testing.assert_allclose(post.weights[:6].reshape(3, 2).T, expected, rtol=1e-10, atol=1e-300)
+    np.testing.assert_allclose(explained, expected.sum(axis=0), rtol=1e-10)
+    assert explained[0] > 0.99 and explained[1] > 0.99 and explained[2] < 1e-6
+    # the detected copy of component j moved towards its echo, the missed copy did not
+    prior_error = np.linalg.norm(prior.means[0, :3] - truth[0, :3])
+    assert np.linalg.norm(post.means[0, :3] - truth[0, :3]) < 0.8 * prior_error
+    np.testing.assert_array_equal(post.means[-2:], prior.means)
+
+
+def test_scalar_and_constant_per_component_p_d_agree_and_no_measurements_leave_missed():
+    prior = two_components()
+    z = measure(prior.means, BS)
+    psi = np.broadcast_to(PSI, (2, 4, 4))
+    a, _ = phd_update(prior, z, psi, BS, 0.7, 1e-6)
+    b, _ = phd_update(prior, z, psi, BS, np.full(2, 0.7), 1e-6)
+    np.testing.assert_array_equal(a.weights, b.weights)
+    none, explained = phd_update(prior, np.zeros((0, 4)), np.zeros((0, 4, 4)), BS, 0.7, 1e-6)
+    np.testing.assert_allclose(none.weights, 0.3 * prior.weights)
+    assert explained.shape == (0,)
+
+
+def test_log_likelihood_survives_a_tiny_range_variance():
+    """With the CRB's ~1e-9 m^2 range variance the density is ~1e4 per metre: finite logs."""
+    s = np.diag([1e-9, 1e-8, 1e-8, 1e-6])
+    r = np.array([1e-3, 0.0, 0.0, 0.0])  # 30 sigma off: a density that underflows
+    log_q = gaussian_log_likelihood(r, s)
+    assert np.isfinite(log_q) and log_q < -400
+    assert gaussian_log_likelihood(np.zeros(4), s) == pytest.approx(
+        multivariate_normal.logpdf(np.zeros(4), np.zeros(4), s)
+    )
+
+
+def test_predict_scales_by_p_s_and_propagates_with_f_q():
+    prior = two_components()
+    f, q = transition_matrix(0.5), process_noise(0.5, 0.1)
+    pred = phd_predict(prior, f, q, 0.95)
+    np.testing.assert_allclose(pred.weights, 0.95 * prior.weights)
+    np.testing.assert_allclose(pred.means[:, :3], prior.means[:, :3] + 0.5 * prior.means[:, 3:])
+    np.testing.assert_allclose(pred.covs[0], f @ prior.covs[0] @ f.T + q)
+    np.testing.assert_array_equal(pred.labels, prior.labels)
+
+
+def test_merge_pair_matches_moments_and_caps_the_weight():
+    m1, m2 = np.array([0.0, 0.0]), np.array([2.0, 0.0])
+    p1, p2 = np.eye(2), 2.0 * np.eye(2)
+    w, m, p = merge_pair(0.75, m1, p1, 0.25, m2, p2, weight_cap=np.inf)
+    assert w == 1.0
+    np.testing.assert_allclose(m, [0.5, 0.0])
+    # E[x x^T] - m m^T of the two-component mixture
+    second = 0.75 * (p1 + np.outer(m1, m1)) + 0.25 * (p2 + np.outer(m2, m2))
+    np.testing.assert_allclose(p, second - np.outer(m, m))
+    assert merge_pair(0.75, m1, p1, 0.5, m2, p2, weight_cap=1.0)[0] == 1.0
+
+
+def cluster_mixture() -> GaussianMixture:
+    """Two clusters in 1-D-like 2-D states and one light outlier."""
+    means = np.array([[0.0, 0.0], [0.5, 0.0], [100.0, 0.0], [100.3, 0.0], [50.0, 0.0]])
+    return GaussianMixture(
+        np.array([0.5, 0.3, 0.45, 0.2, 1e-7]),
+        means,
+        np.broadcast_to(np.eye(2), (5, 2, 2)).copy(),
+        np.array([1, 2, 3, 3, 4]),
+    )
+
+
+def test_prune_merge_cap_vo_ma_options_keep_the_weight():
+    """Table II's own choices (no redistribution, no cap): merging conserves the weight,
+    pruning and capping drop what they remove."""
+    mx = cluster_mixture()
+    pruned = prune(mx, 1e-5, redistribute=False)
+    assert len(pruned) == 4 and pruned.weights.sum() == pytest.approx(1.45)
+    merged = merge(pruned, 4.0, weight_cap=np.inf)
+    assert len(merged) == 2
+    np.testing.assert_allclose(merged.weights, [0.8, 0.65])  # heaviest cluster first
+    np.testing.assert_array_equal(merged.labels, [1, 3])  # the heaviest's label
+    np.testing.assert_allclose(merged.means[0], [0.3 * 0.5 / 0.8, 0.0])
+    capped = cap(merged, 1, redistribute=False)
+    assert len(capped) == 1 and capped.weights[0] == pytest.approx(0.8)
+
+
+def test_stone_soup_options_redistribute_and_cap():
+    mx = cluster_mixture()
+    pruned = prune(mx, 1e-5, redistribute=True)
+    assert pruned.weights.sum() == pytest.approx(mx.weights.sum())
+    red = reduce_mixture(mx, MixtureReduction(1e-5, 4.0, 1), LabelSource())
+    assert len(red) == 1 and red.weights[0] == pytest.approx(0.8 + 0.65 + 1e-7)
+
+
+def test_duplicate_labels_keep_the_heaviest():
+    mx = GaussianMixture(
+        np.array([0.2, 0.9, 0.4]), np.zeros((3, 2)), np.zeros((3, 2, 2)), np.array([5, 5, 5])
+    )
+    source = LabelSource()
+    source.fresh(10)
+    out = relabel_duplicates(mx, source)
+    np.testing.assert_array_equal(out.labels, [11, 5, 10])
+
+
+def test_labels_for_births_only():
+    mx = GaussianMixture(
+        np.ones(3), np.zeros((3, 2)), np.zeros((3, 2, 2)), np.array([UNLABELLED, 4, UNLABELLED])
+    )
+    np.testing.assert_array_equal(LabelSource().label(mx).labels, [0, 4, 1])
+
+
+def test_edge_birth_flies_inward_from_the_ring():
+    births = edge_birth(np.array([10.0, 20.0, 0.0]), 500.0, 120.0, 8, 15.0, 0.01, 20.0, 5.0)
+    assert len(births) == 8 and (births.labels == UNLABELLED).all()
+    offset = births.means[:, :2] - [10.0, 20.0]
+    np.testing.assert_allclose(np.linalg.norm(offset, axis=1), 500.0)
+    np.testing.assert_allclose(births.means[:, 2], 120.0)
+    inward = -np.einsum("ki,ki->k", offset, births.means[:, 3:5]) / 500.0
+    np.testing.assert_allclose(inward, 15.0)
+    np.testing.assert_allclose(births.covs[0].diagonal(), [400.0] * 3 + [25.0] * 3)
+
+
+def test_measurement_birth_inverts_h_and_discounts_explained_echoes():
+    truth = np.array([[300.0, 200.0, 100.0, 1.0, 2.0, 0.5], [-200.0, 400.0, 60.0, 0, 0, 0]])
+    z = measure(truth, BS)
+    births = measurement_birth(
+        z, np.broadcast_to(PSI, (2, 4, 4)), BS, 0.1, 50.0, explained=np.array([0.99, 0.0])
+    )
+    np.testing.assert_allclose(births.means[:, :3], truth[:, :3])
+    np.testing.assert_allclose(measure(births.means, BS), z, atol=1e-9)  # radial v kept
+    np.testing.assert_allclose(births.weights, [0.1 * 0.01, 0.1])
+
+
+def labelled(weights: dict[int, float]) -> GaussianMixture:
+    k = len(weights)
+    means = np.arange(k, dtype=float)[:, None] * np.ones((k, 6))
+    return GaussianMixture(
+        np.array(list(weights.values()), float),
+        means,
+        np.broadcast_to(np.eye(6), (k, 6, 6)).copy(),
+        np.array(list(weights.keys()), dtype=np.int64),
+    )
+
+
+def test_extractor_confirms_m_of_n_and_deletes_after_low_slots():
+    ex = TrackExtractor(ExtractionRules(0.5, 2, 3, 0.1, 2))
+    assert len(ex.step(labelled({1: 0.8, 2: 0.3}))) == 0  # one slot over: not yet
+    assert len(ex.step(labelled({1: 0.3, 2: 0.3}))) == 0
+    out = ex.step(labelled({1: 0.9, 2: 0.6}))  # 2 of 3 for label 1
+    np.testing.assert_array_equal(out.labels, [1])
+    assert out.weights[0] == pytest.approx(0.9) and out.means.shape == (1, 6)
+    out = ex.step(labelled({1: 0.05, 2: 0.7}))  # 1 low once: kept; 2 confirmed
+    np.testing.assert_array_equal(out.labels, [1, 2])
+    out = ex.step(labelled({2: 0.7}))  # 1 gone: low twice in a row -> deleted
+    np.testing.assert_array_equal(out.labels, [2])
+    assert ex.confirmed == {2}
