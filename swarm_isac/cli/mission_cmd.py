@@ -75,6 +75,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="wall s to wait for every vehicle's EKF origin, position and pre-arm checks (60)",
     )
     parser.add_argument("--on-vehicle-lost", choices=("continue", "return_all"), default="continue")
+    parser.add_argument(
+        "--geofence",
+        type=geofence_box,
+        metavar="XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
+        help="the box every command stays in, m in the BS frame (ENU, z up; default "
+        "-1000,-1000,0,1000,1000,300): set it to the site's before a real flight; with a "
+        "leading minus write --geofence=-200,-200,0,200,200,120",
+    )
     parser.add_argument("--signing-key", help="sign every command (MAVLink 2; --link mavlink)")
     parser.add_argument(
         "--forward",
@@ -99,6 +107,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, help="output folder (runs/mission-POLICY)")
     parser.add_argument("--json", action="store_true", help="print the summary as the last line")
     add_config_options(parser)
+
+
+def geofence_box(text: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """argparse type: 'xmin,ymin,zmin,xmax,ymax,zmax' (m) -> (min corner, max corner)."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 6:
+        raise argparse.ArgumentTypeError(
+            f"expected XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (m, six numbers), got {text!r}"
+        )
+    return tuple(values[:3]), tuple(values[3:])
 
 
 def check_connections(args: argparse.Namespace) -> None:
@@ -196,6 +217,11 @@ def run(args: argparse.Namespace) -> int:
             "signing_key": args.signing_key,
             "forward": args.forward,
             "target_vehicle": args.target_vehicle,
+            **(
+                {}
+                if args.geofence is None
+                else {"geofence_min_m": args.geofence[0], "geofence_max_m": args.geofence[1]}
+            ),
         }
     )
     # the default for the system it flies (its link's vehicles), said on stderr

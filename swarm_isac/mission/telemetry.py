@@ -220,7 +220,8 @@ def summarise_mission(runner: MissionView) -> dict:
     slot latency p50/p99 in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace
     (K,); all_vehicles_landed (after the return, whether every vehicle landed and disarmed;
     None when none had been told to arm); the vehicle_response the mission predicted its
-    vehicles with, its min_target_standoff_m and the closest_target_approach_m (any UAV to any
+    vehicles with, its min_target_standoff_m, the geofence it kept (geofence_min_m,
+    geofence_max_m: corners (3,) m) and the closest_target_approach_m (any UAV to any
     target's truth, at the slots' ends), and closest_no_fly_zone_m (the least clearance of any
     UAV from any no-fly zone, at the slots' ends; None without zones);
     track_reinitialisations (how many times a lost track was started again from a
@@ -248,6 +249,8 @@ def summarise_mission(runner: MissionView) -> dict:
         "n_targets": cfg.n_targets,
         "vehicle_response": cfg.vehicle_response,
         "min_target_standoff_m": cfg.min_target_standoff_m,
+        "geofence_min_m": list(runner.spec.geofence_min_m),
+        "geofence_max_m": list(runner.spec.geofence_max_m),
         "closest_target_approach_m": closest_approach_m(records),
         "closest_no_fly_zone_m": closest_zone_m(
             cfg.no_fly_zones, [r["uav_positions"] for r in records] or np.zeros((0, 3))

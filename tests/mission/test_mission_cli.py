@@ -81,6 +81,27 @@ def test_mission_cli_names_every_malformed_connection_before_opening_any(capsys,
     assert "(?:" not in err and not (tmp_path / "out").exists()
 
 
+def test_the_mission_keeps_the_geofence_it_is_given_and_refuses_one_its_target_is_outside(
+    tmp_path, capsys
+):
+    box = "--geofence=-100,-100,0,100,100,80"
+    argv = [*BASE, "--vehicle", "k", box, "--slots", "4", "--time-scale", "10000", "--json",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (summary["geofence_min_m"], summary["geofence_max_m"]) == ([-100, -100, 0],
+                                                                      [100, 100, 80])  # fmt: skip
+    assert main([*BASE, "--geofence=-50,-50,0,50,50,100", "--out", str(tmp_path)]) == 2
+    (err,) = capsys.readouterr().err.strip().splitlines()
+    assert err == (
+        "swarm-isac: error: config.target_start_position_m: the target must start inside the "
+        "geofence (-50, -50, 0) .. (50, 50, 100) m, got (60, 0, 60)"
+    )
+    with pytest.raises(SystemExit):
+        main([*BASE, "--geofence", "1,2,3"])
+    assert "expected XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (m, six numbers)" in capsys.readouterr().err
+
+
 KINEMATIC = ["mission", "--link", "kinematic", "--vehicle", "k", "--vehicle", "k",
              "--slots", "3", "--time-scale", "10000", "--json"]  # fmt: skip
 
