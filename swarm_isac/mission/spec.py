@@ -105,7 +105,8 @@ class MissionSpec(BaseModel):
     vehicles: one connection string per UAV, in the order of the configuration's UAVs:
     pymavlink form for ``mavlink`` and ``mavsdk`` (``udpout:127.0.0.1:14550``,
     ``udpin:0.0.0.0:14550``, ``tcp:127.0.0.1:5760``, a serial device ``/dev/ttyUSB0,57600``
-    (mavlink only)); for ``kinematic`` any label per UAV, e.g. ``["kinematic"] * N``.
+    (mavsdk takes it as ``serial:///dev/ttyUSB0:57600``)); for ``kinematic`` any label per
+    UAV, e.g. ``["kinematic"] * N``.
     scenario: the named preset of the system (``swarm_isac.config.scenario_names``).
     config: SystemConfig overrides on the scenario (its ``n_uavs`` is len(vehicles), its
     ``slots`` is ``slots``). targets: the targets to track, each its start and true motion

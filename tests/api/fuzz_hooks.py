@@ -8,7 +8,7 @@ schema-valid. Malformed ones are sent unchanged (the service must refuse them).
 
 ``filter_failure``: JSON Schema cannot relate two fields, so a schema-valid mission request
 may still break one of the cross-field rules that the schema states in words (the same
-rules as README "Mission service"); the service answers such a request 422 naming the
+rules as docs/service.md, "A mission request"); the service answers such a request 422 naming the
 rule. A 422 for a schema-valid request is accepted only when every error it names is one of
 ``CROSS_FIELD_RULES``; anything else is still a failure.
 """
