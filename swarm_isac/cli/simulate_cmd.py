@@ -103,6 +103,13 @@ def run_and_report(
         f"{summary['position_rmse_m']:.4g} m, position NEES {nees:.3g} (3 if consistent): "
         f"{nees_advice(nees, cfg)}"
     )
+    first = summary["median_first_track_slot"]
+    print(
+        f"GOSPA (c = {summary['gospa_cutoff_m']:g} m, p = {summary['gospa_p']:g}): mean "
+        f"{summary['mean_gospa']:.4g} m, false tracks per slot "
+        f"{summary['false_tracks_per_slot']:.3g}, median first track at slot "
+        f"{'never' if first is None else f'{first:g}'}"
+    )
     if "family" in summary:
         fam = summary["family"]
         p10, p50, p90 = fam["pcrb_trace_p10_p50_p90"]

@@ -27,6 +27,7 @@ from swarm_isac.config.motion import (
     TargetMotion,
     TargetSpec,
 )
+from swarm_isac.config.rfs import GmPhdParams
 from swarm_isac.config.zones import NoFlyZone, ZoneShape
 from swarm_isac.vehicles.response import ResponseName, WaypointCommand, response_params
 
@@ -256,10 +257,15 @@ class SystemConfig(BaseModel):
         "models too",
     )
     reward_comm_db: bool = Field(True, description="comm. penalty in dB (false: linear)")
-    tracker: Literal["ekf", "imm"] = Field(
-        "ekf", description="ekf: the paper's; imm: constant velocity + coordinated turn"
-    )
+    tracker: Literal["ekf", "imm", "gm-phd"] = Field(
+        "ekf", description="ekf: the paper's; imm: constant velocity + coordinated turn; "
+        "gm-phd: the GM-PHD filter, told neither the targets nor the association (env.rfs)"
+    )  # fmt: skip
     imm: ImmConfig = Field(default_factory=ImmConfig, description="the IMM, when tracker = imm")
+    gmphd: GmPhdParams = Field(
+        default_factory=GmPhdParams, description="the GM-PHD, when tracker = gm-phd; GOSPA's "
+        "cut-off and exponent for every tracker"
+    )  # fmt: skip
     pole_guard_sigmas: float = Field(
         3.0,
         ge=0,
@@ -276,7 +282,7 @@ class SystemConfig(BaseModel):
         "position sigma wider than the range); false = the paper's tracker, never restarted",
     )
 
-    # detection and clutter (swarm_isac.isac.detection; not yet wired into the env core)
+    # detection and clutter (swarm_isac.isac.detection; tracker gm-phd, env.rfs)
     detection: Literal["perfect", "swerling1"] = Field(
         "perfect", description="perfect: every echo detected (the paper's); swerling1: each "
         "sensor detects each target with P_D = p_fa^(1 / (1 + SINR)) (Swerling 1)"
@@ -342,6 +348,7 @@ class SystemConfig(BaseModel):
                 f"{self.altitude_floor_m} m"
             )
         self._check_surveillance_region()
+        self._check_tracker()
         if self.target_family is None:
             self._check_target_starts(pos)
         self._check_zone_starts(pos)
@@ -374,6 +381,30 @@ class SystemConfig(BaseModel):
                     f"min_target_standoff_m (allowed range: >= {self.min_target_standoff_m} m "
                     "from every UAV start)"
                 )
+
+    def _check_tracker(self) -> None:
+        """Missed detections and clutter need the GM-PHD; the GM-PHD is an EKF-linearised
+        filter that is never restarted."""
+        if self.tracker != "gm-phd":
+            if self.detection != "perfect" or self.clutter_rate > 0:
+                raise ValueError(
+                    f"tracker: {self.tracker!r} is told which echo is which target and cannot "
+                    f"miss one; detection = {self.detection!r}, clutter_rate = "
+                    f"{self.clutter_rate} need tracker = 'gm-phd' (or detection = 'perfect', "
+                    "clutter_rate = 0)"
+                )
+            return
+        for name, bad, allowed in (
+            ("track_reinit", self.track_reinit, "false"),
+            ("ekf_iterations", self.ekf_iterations != 1, "1"),
+        ):
+            if bad:
+                raise ValueError(
+                    f"{name}: tracker = 'gm-phd' needs {name} = {allowed} (its tracks are born "
+                    "and deleted by the filter, its update is the EKF's single linearisation)"
+                )
+        if self.imm != ImmConfig():
+            raise ValueError("imm: set for tracker = 'imm' only, not with tracker = 'gm-phd'")
 
     def _check_surveillance_region(self) -> None:
         """Each surveillance interval is low < high within its coordinate's domain."""

@@ -9,8 +9,10 @@ predicted state); the caller's waypoints and beams are applied
 
 K targets (``targets``; K = 1 is the paper's system, bit for bit): every target has its own
 truth, tracker and PCRB, the association of measurements to targets being known; rho is the
-sum of their trace(PCRB) (``objective: max``: the largest). Target axes come after the batch
-axis, (B, K, ...); the trackers run on (B K, ...) stacks.
+sum of their trace(PCRB) (``objective: max``: the largest). ``tracker: gm-phd`` (``env.rfs``)
+knows neither: it gets each slot's detections and clutter as a set, and its confirmed tracks
+fill the K target slots; the PCRB is then taken at the truth over the slot's detections.
+Target axes come after the batch axis, (B, K, ...); the trackers run on (B K, ...) stacks.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.config.zones import ZoneShape, zones_clearance_m
 from swarm_isac.env.family import target_starts
+from swarm_isac.env.rfs import GmPhdBank, TrackMetrics, track_metrics
 from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
@@ -82,7 +85,9 @@ class SlotResult:
     uav_positions: (B, N, 3); beams: (B, M, N+K) as normalised; violations: (B, N) bool,
     communication SINR below gamma_min; done: last slot played; target_pcrb_trace: (B, K)
     each target's trace(PCRB); track_reinitialised: (B, K) bool, the tracks found lost this
-    slot and started again from its measurement (``track_reinit``, ``tracking.tracker``).
+    slot and started again from its measurement (``track_reinit``, ``tracking.tracker``);
+    tracks: GOSPA and its parts, false tracks, targets tracked (``env.rfs.TrackMetrics``; for
+    ekf/imm of the K estimates, for gm-phd of its confirmed tracks).
     """
 
     links: LinkReport
@@ -98,6 +103,7 @@ class SlotResult:
     done: bool
     target_pcrb_trace: np.ndarray
     track_reinitialised: np.ndarray
+    tracks: TrackMetrics
 
 
 def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np.ndarray:
@@ -260,6 +266,8 @@ class IsacCore:
         # the other models' episodes are what they were before it existed
         singer = any(spec.motion.model == "singer" for spec in specs)
         motion_rng = self._seeds.spawn_per_environment() if singer else None
+        detects = cfg.detection != "perfect" or cfg.clutter_rate > 0  # so too detection's
+        self.detection_rng = self._seeds.spawn_per_environment() if detects else None
         paths = [
             truth_path(
                 spec.motion,
@@ -283,7 +291,10 @@ class IsacCore:
             draws = init_rng.standard_normal((b, k, 6)).reshape(b * k, 6)
             state = state + draws @ np.linalg.cholesky(m0).T
         covariance = np.broadcast_to(m0, (b * k, 6, 6)).copy()
-        self.tracker = Tracker(cfg, self.bs, state, covariance)
+        if cfg.tracker == "gm-phd":
+            self.tracker = GmPhdBank(cfg, self.bs, self.f, self.q, state, covariance, b)
+        else:
+            self.tracker = Tracker(cfg, self.bs, state, covariance)
         self.estimate, self.covariance = self._per_target(state, covariance)
         self.pcrb = self.covariance.copy()
         self.slot = 0
@@ -375,36 +386,22 @@ class IsacCore:
         draws = self.measurement_rng.standard_normal((self.batch, cfg.n_targets, 4))
         noise = draws.reshape(n, 4) * np.sqrt(crb_true)
         truth_flat = truth.reshape(n, 6)
-        y = measure(truth_flat, self.bs) + noise
-
-        pred_flat = self.state_pred.reshape(n, 6)
-        if cfg.pcrb_evaluate_at == "predicted":
-            at_pred = evaluate_links(
-                cfg, self.uav_positions, self.state_pred[..., :3], w, fading, shared
-            )
-            psi_hat = _diag(at_pred.crb_fused.reshape(n, 4))
+        h = measure(truth_flat, self.bs)
+        y = h + noise
+        if cfg.tracker == "gm-phd":  # env.rfs: measurement sets; the PCRB at the truth
+            at_pred = evaluate_links(cfg, self.uav_positions, self.state_pred[..., :3], w,
+                                     fading, shared)  # fmt: skip
+            self.pcrb = self.tracker.sense(self.detection_rng, h, draws, at_truth, at_pred,
+                                           self.pcrb, truth)  # fmt: skip
         else:
-            psi_hat = psi_true
-        self.tracker.update(y, psi_hat)  # the paper's EKF (or IEKF), or the IMM, per target
-        if self.tracker.reinitialised.any():  # lost tracks: again from y, at its own CRB
-            at = position_from_measurement(y, self.bs).reshape(truth[..., :3].shape)
-            at_y = evaluate_links(cfg, self.uav_positions, at, w, fading, shared)
-            self.tracker.restart(y, _diag(at_y.crb_fused.reshape(n, 4)))
+            self._update(y, truth, psi_true, w, fading, shared)
         self.estimate, self.covariance = self._per_target(
             self.tracker.estimate, self.tracker.covariance
         )
-        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and cfg.tracker == "ekf":
-            self.pcrb = self.covariance  # H and Psi at the predicted state: the EKF's own M_t
-        else:
-            at = truth_flat if cfg.pcrb_evaluate_at == "true" else pred_flat
-            psi = psi_true if cfg.pcrb_evaluate_at == "true" else psi_hat
-            pcrb = pcrb_step(
-                self.pcrb.reshape(n, 6, 6), self.f, self.q, measurement_jacobian(at, self.bs), psi
-            )
-            self.pcrb = pcrb.reshape(self.pcrb.shape)
         self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
+        scored = self.tracker.confirmed() if cfg.tracker == "gm-phd" else (self.estimate,)
         result = SlotResult(
             at_truth,
             self.rho.copy(),
@@ -419,9 +416,38 @@ class IsacCore:
             self.slot >= cfg.slots,
             self.target_rho.copy(),
             self.tracker.reinitialised.reshape(self.batch, cfg.n_targets).copy(),
+            track_metrics(cfg, truth, *scored),
         )
         self._predict()
         return result
+
+    def _update(self, y, truth, psi_true, w, fading, shared) -> None:
+        """The EKF's (or IMM's) update and PCRB step, the association known: y (B K, 4) the
+        measurements, psi_true (B K, 4, 4) their Psi; the rest as ``step`` has them."""
+        cfg, n = self.cfg, self.batch * self.cfg.n_targets
+        truth_flat, pred_flat = truth.reshape(n, 6), self.state_pred.reshape(n, 6)
+        if cfg.pcrb_evaluate_at == "predicted":
+            at_pred = evaluate_links(
+                cfg, self.uav_positions, self.state_pred[..., :3], w, fading, shared
+            )
+            psi_hat = _diag(at_pred.crb_fused.reshape(n, 4))
+        else:
+            psi_hat = psi_true
+        self.tracker.update(y, psi_hat)  # the paper's EKF (or IEKF), or the IMM, per target
+        if self.tracker.reinitialised.any():  # lost tracks: again from y, at its own CRB
+            at = position_from_measurement(y, self.bs).reshape(truth[..., :3].shape)
+            at_y = evaluate_links(cfg, self.uav_positions, at, w, fading, shared)
+            self.tracker.restart(y, _diag(at_y.crb_fused.reshape(n, 4)))
+        if cfg.pcrb_evaluate_at == "predicted" and cfg.ekf_iterations == 1 and cfg.tracker == "ekf":
+            # H and Psi at the predicted state: the EKF's own M_t
+            self.pcrb = self.tracker.covariance.reshape(self.pcrb.shape)
+        else:
+            at = truth_flat if cfg.pcrb_evaluate_at == "true" else pred_flat
+            psi = psi_true if cfg.pcrb_evaluate_at == "true" else psi_hat
+            pcrb = pcrb_step(
+                self.pcrb.reshape(n, 6, 6), self.f, self.q, measurement_jacobian(at, self.bs), psi
+            )
+            self.pcrb = pcrb.reshape(self.pcrb.shape)
 
 
 def _diag(values: np.ndarray) -> np.ndarray:

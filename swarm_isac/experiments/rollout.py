@@ -25,7 +25,9 @@ class EpisodeRecords:
     sinr_bs_sensing: (E, T, K); sinr_uav_sensing: (E, T, K, N); sinr_comm: (E, T, N) linear;
     crb_fused: (E, T, K, 4); uav_positions: (E, T+1, N, 3) m (index 0 = start); truth,
     estimate: (E, T+1, K, 6) (index 0 = zeta_0 and the initial estimate); covariance:
-    (E, T+1, K, 6, 6) each tracker's own covariance of ``estimate``.
+    (E, T+1, K, 6, 6) each tracker's own covariance of ``estimate``; gospa: (E, T, 4) per
+    slot GOSPA (m) and its localisation, missed and false parts (m^p); false_tracks: (E, T)
+    int; target_tracked: (E, T, K) bool (``env.rfs.TrackMetrics``).
     """
 
     pcrb_trace: np.ndarray
@@ -40,6 +42,9 @@ class EpisodeRecords:
     covariance: np.ndarray
     safety_interventions: int
     target_pcrb_trace: np.ndarray
+    gospa: np.ndarray
+    false_tracks: np.ndarray
+    target_tracked: np.ndarray
 
     def violation_rate(self, gamma_min: float) -> float:
         """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
@@ -76,6 +81,23 @@ class EpisodeRecords:
         gaps = self.uav_positions[:, 1:, :, None] - self.truth[:, 1:, None, :, :3]
         return float(np.linalg.norm(gaps, axis=-1).min())
 
+    def multi_target_scores(self) -> dict:
+        """Mean GOSPA (m) over slots and episodes and its parts' means (m^p), false tracks
+        per slot, and each target's first slot with an estimate within GOSPA's cut-off (the
+        first confirmed track, for gm-phd): mean and median over the targets that got one,
+        and how many (of E K) never did (None where none did)."""
+        tracked = self.target_tracked.any(axis=1)  # (E, K)
+        first = np.argmax(self.target_tracked, axis=1)[tracked] + 1.0
+        names = ("mean_gospa", "mean_gospa_localisation", "mean_gospa_missed", "mean_gospa_false")
+        scores = dict(zip(names, self.gospa.mean(axis=(0, 1)).tolist(), strict=True))
+        return {
+            **scores,
+            "false_tracks_per_slot": float(self.false_tracks.mean()),
+            "mean_first_track_slot": float(first.mean()) if first.size else None,
+            "median_first_track_slot": float(np.median(first)) if first.size else None,
+            "targets_never_tracked": int((~tracked).sum()),
+        }
+
     @property
     def mean_return(self) -> float:
         """Mean over episodes of the episode's sum of eq. Reward."""
@@ -99,7 +121,7 @@ def rollout(
     positions = [obs.uav_positions]
     truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
     covariance = [core.covariance.copy()]
-    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k")
+    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k", "gospa", "false", "tracked")
     rows: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     interventions = 0
     done = False
@@ -119,6 +141,17 @@ def rollout(
                 res.links.sinr_comm,
                 res.links.crb_fused,
                 res.target_pcrb_trace,
+                np.stack(
+                    [
+                        res.tracks.gospa,
+                        res.tracks.localisation,
+                        res.tracks.missed,
+                        res.tracks.false,
+                    ],
+                    axis=-1,
+                ),  # fmt: skip
+                res.tracks.false_tracks,
+                res.tracks.tracked,
             ),
             strict=True,
         ):
@@ -144,6 +177,9 @@ def rollout(
         np.stack(covariance, axis=1),
         interventions,
         stack["rho_k"],
+        stack["gospa"],
+        stack["false"],
+        stack["tracked"],
     )
 
 
@@ -206,6 +242,9 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         "tracker": cfg.tracker,
         "target_motion": "+".join(spec.motion.model for spec in cfg.target_specs),
         **records.tracking_errors(),
+        **records.multi_target_scores(),
+        "gospa_cutoff_m": cfg.gmphd.gospa_cutoff_m,
+        "gospa_p": cfg.gmphd.gospa_p,
         "violation_rate": records.violation_rate(cfg.gamma_min),
         "mean_return": records.mean_return,
         "median_comm_sinr_db": float(np.median(linear_to_db(records.sinr_comm))),
@@ -242,7 +281,8 @@ def family_spread(records: EpisodeRecords, cfg: SystemConfig) -> dict:
 def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
     """One row per episode and slot; SINRs in dB (edge), positions in m, CRBs in SI. With
     K > 1 targets every per-target column is there once per target, suffixed _t0.._t{K-1},
-    and each target's trace(PCRB) is added as pcrb_trace_t{k}."""
+    and each target's trace(PCRB) is added as pcrb_trace_t{k}. The last five columns are the
+    slot's GOSPA (m), its localisation, missed and false parts (m^p) and false tracks."""
     e, t, n = records.sinr_comm.shape
     k = records.truth.shape[2]
 
@@ -256,6 +296,7 @@ def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
     header += target_columns([f"target_{a}" for a in state], k)
     header += target_columns([f"estimate_{a}" for a in state], k)
+    header += ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks"]
     body = np.concatenate(
         [
             np.stack(np.meshgrid(np.arange(e), np.arange(1, t + 1), indexing="ij"), -1),
@@ -269,6 +310,8 @@ def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
             records.uav_positions[:, 1:].reshape(e, t, 3 * n),
             records.truth[:, 1:].reshape(e, t, 6 * k),
             records.estimate[:, 1:].reshape(e, t, 6 * k),
+            records.gospa,
+            records.false_tracks[..., None],
         ],
         axis=-1,
     ).reshape(e * t, -1)

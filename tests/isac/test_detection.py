@@ -205,7 +205,9 @@ def test_configuration_keys_and_region():
     region = SurveillanceRegion.of(cfg)
     assert region.bounds.tolist() == [[0, 300], [0, np.pi / 2], [-np.pi, np.pi], [-20, 20]]
     assert region.volume == pytest.approx(300 * np.pi**2 * 40)
-    on = build_config(overrides={"detection": "swerling1", "clutter_rate": 5, "p_fa": 1e-3})
+    on = build_config(
+        overrides={"tracker": "gm-phd", "detection": "swerling1", "clutter_rate": 5, "p_fa": 1e-3}
+    )
     assert (on.detection, on.clutter_rate, on.p_fa) == ("swerling1", 5.0, 1e-3)
     for overrides, needle in [
         ({"detection": "swerling3"}, "detection: Input should be 'perfect' or 'swerling1'"),

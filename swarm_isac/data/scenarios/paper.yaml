@@ -82,3 +82,19 @@ surveillance_range_m: [0.0, 300.0]  # m: every shipped scenario's targets (any-t
 surveillance_theta_rad: [0.0, 1.5707963267948966]  # polar angle from the zenith: the upper hemisphere
 surveillance_varphi_rad: [-3.141592653589793, 3.141592653589793]  # azimuth: all round
 surveillance_radial_velocity_mps: [-20.0, 20.0]  # a small UAS's top speed either way
+
+# the GM-PHD tracker (tracker: gm-phd; swarm_isac/env/rfs.py) and GOSPA (every tracker)
+gmphd:
+  survival_probability: 0.99  # p_S per slot
+  birth_weight: 0.05  # a measurement-driven birth's weight (times the unexplained share)
+  birth_transverse_velocity_sigma_mps: 10.0  # a birth's sigma of the unmeasured velocity
+  prune_threshold: 1.0e-5  # components lighter are dropped
+  merge_threshold: 4.0  # squared Mahalanobis distance under which components merge
+  max_components: 100  # per environment
+  confirm_threshold: 0.5  # confirmed: weight >= 0.5 ...
+  confirm_m: 2  # ... in 2 ...
+  confirm_n: 3  # ... of the last 3 slots
+  delete_threshold: 0.05  # deleted: weight under 0.05 ...
+  delete_slots: 2  # ... 2 slots in a row
+  gospa_cutoff_m: 20.0  # GOSPA's cut-off c, m (alpha = 2)
+  gospa_p: 2.0  # GOSPA's exponent
