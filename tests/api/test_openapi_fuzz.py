@@ -25,7 +25,7 @@ pytestmark = pytest.mark.slow  # schemathesis with every check
 
 FUZZ_EXAMPLES = int(os.environ.get("SWARM_ISAC_FUZZ_EXAMPLES", "50"))
 FUZZ_SEED = int(os.environ.get("SWARM_ISAC_FUZZ_SEED", "1"))
-FUZZ_TIMEOUT_S = 300
+FUZZ_TIMEOUT_S = 600  # a guard against a hang: on a loaded 2-core machine the run took over 300 s
 
 
 @pytest.fixture(scope="module")

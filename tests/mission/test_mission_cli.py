@@ -175,7 +175,7 @@ def test_a_second_ctrl_c_writes_what_was_flown_without_waiting_for_the_landing(
     out = tmp_path / "mission"
     argv = [sys.executable, "-c", "from swarm_isac.cli import main; raise SystemExit(main())",
             "mission", *(a for c in swarm.connection_strings for a in ("--vehicle", c)),
-            "--policy", "hover-zf", "--slots", "100000", "--time-scale", "10", "--out",
+            "--policy", "hover-zf", "--slots", "200", "--time-scale", "10", "--out",
             str(out)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(argv, env=env, text=True, stdout=subprocess.PIPE,
@@ -188,8 +188,7 @@ def test_a_second_ctrl_c_writes_what_was_flown_without_waiting_for_the_landing(
             assert proc.poll() is None and time.monotonic() < deadline, lines
             lines.append(proc.stderr.readline())
 
-    wait_for("[tracking]")
-    time.sleep(1.5)  # slots of 0.1 s
+    wait_for("slot 20/200")  # a line every 20 slots of 0.1 s: 18 s of tracking still to go
     proc.send_signal(signal.SIGINT)
     wait_for("[returning] interrupted by the operator (Ctrl-C)")
     proc.send_signal(signal.SIGINT)
@@ -197,7 +196,7 @@ def test_a_second_ctrl_c_writes_what_was_flown_without_waiting_for_the_landing(
     assert proc.returncode == 1, err
     assert "second Ctrl-C: not waiting for the landing" in err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["state"] == "returning" and summary["slots_flown"] >= 1
+    assert summary["state"] == "returning" and 20 <= summary["slots_flown"] < 200
     rows = (out / "telemetry.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + summary["slots_flown"]
     assert "mission returning" in rest
