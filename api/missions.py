@@ -184,7 +184,11 @@ class MissionManager:
             return request
         try:  # the system the mission flies: its link's vehicles, unless config says else
             cfg = build_config(
-                {"scenario": request.scenario, **flight_defaults(request.link), **request.config},
+                {
+                    "scenario": request.scenario,
+                    **flight_defaults(request.link, request.scenario, request.config),
+                    **request.config,
+                },
                 {"n_uavs": request.vehicle_count, "slots": request.slots},
             )
         except ConfigError:

@@ -73,7 +73,7 @@ def test_paper_scenario_is_the_defaults_and_names_every_key():
 
 def test_every_scenario_builds_and_records_its_name():
     assert scenario_names() == [
-        "any-target", "far-target", "paper", "turning-target", "two-targets"
+        "any-target", "far-target", "intruders", "paper", "turning-target", "two-targets"
     ]  # fmt: skip
     for name in scenario_names():
         assert load_config(scenario=name).scenario == name
@@ -110,8 +110,8 @@ def test_a_saved_config_carries_its_scenario(tmp_path):
 
 def test_unknown_scenario_is_one_line_naming_the_known_ones():
     expected = (
-        "scenario: unknown name 'foo' (known: any-target, far-target, paper, turning-target, "
-        "two-targets)"
+        "scenario: unknown name 'foo' (known: any-target, far-target, intruders, paper, "
+        "turning-target, two-targets)"
     )
     for load in (lambda: load_config(scenario="foo"), lambda: build_config({"scenario": "foo"})):
         with pytest.raises(ConfigError) as err:

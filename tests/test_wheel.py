@@ -116,6 +116,6 @@ def test_the_wheel_installs_the_shipped_policies_and_they_act(tmp_path):
         # the same two episodes as in the manifest's 20 (float32 actors, another batch size)
         np.testing.assert_allclose(got, want, rtol=1e-4)
     assert result["scenarios"] == [
-        "any-target", "far-target", "paper", "turning-target", "two-targets"
+        "any-target", "far-target", "intruders", "paper", "turning-target", "two-targets"
     ]  # fmt: skip
     assert result["far"] == [200, 0, 80]

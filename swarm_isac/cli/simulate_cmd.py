@@ -98,17 +98,19 @@ def run_and_report(
         traces = ", ".join(f"{v:.4g}" for v in summary["per_target_mean_pcrb_trace"])
         print(f"{cfg.n_targets} targets, rho = {cfg.objective} of their trace(PCRB): {traces}")
     nees = summary["position_nees_mean"]
-    print(
-        f"tracker {cfg.tracker} on {summary['target_motion']} motion: position RMSE "
-        f"{summary['position_rmse_m']:.4g} m, position NEES {nees:.3g} (3 if consistent): "
-        f"{nees_advice(nees, cfg)}"
-    )
+    if nees is not None:  # gm-phd: its target slots are not its targets; GOSPA scores it
+        print(
+            f"tracker {cfg.tracker} on {summary['target_motion']} motion: position RMSE "
+            f"{summary['position_rmse_m']:.4g} m, position NEES {nees:.3g} (3 if consistent): "
+            f"{nees_advice(nees, cfg)}"
+        )
     first = summary["median_first_track_slot"]
     print(
         f"GOSPA (c = {summary['gospa_cutoff_m']:g} m, p = {summary['gospa_p']:g}): mean "
         f"{summary['mean_gospa']:.4g} m, false tracks per slot "
-        f"{summary['false_tracks_per_slot']:.3g}, median first track at slot "
-        f"{'never' if first is None else f'{first:g}'}"
+        f"{summary['false_tracks_per_slot']:.3g}, median time to the first track "
+        f"{'never' if first is None else f'{first:g} slots'} (of "
+        f"{summary['targets_entered']} targets, {summary['targets_never_tracked']} never tracked)"
     )
     if "family" in summary:
         fam = summary["family"]

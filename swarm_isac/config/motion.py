@@ -119,6 +119,27 @@ class TargetSpec(BaseModel):
     motion: TargetMotion = Field(
         default_factory=ConstantAcceleration, description="the target's true motion"
     )
+    appear_slot: int = Field(
+        1, ge=1, description="the first slot it is in the air (1: from the start); before it "
+        "it is neither detected nor scored (tracker gm-phd)"
+    )  # fmt: skip
+    leave_slot: int | None = Field(
+        None, ge=1, description="the last slot it is in the air (null: to the end)"
+    )
+
+    @model_validator(mode="after")
+    def _check_slots(self) -> TargetSpec:
+        if self.leave_slot is not None and self.leave_slot < self.appear_slot:
+            raise ValueError(
+                f"leave_slot: needs leave_slot >= appear_slot = {self.appear_slot}, got "
+                f"{self.leave_slot}"
+            )
+        return self
+
+    @property
+    def always_present(self) -> bool:
+        """In the air every slot: what the trackers told the targets (ekf, imm) need."""
+        return self.appear_slot == 1 and self.leave_slot is None
 
 
 MAX_TARGETS = 8

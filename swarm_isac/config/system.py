@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from swarm_isac.config.family import TargetFamily
+from swarm_isac.config.family import IntruderFamily, TargetFamily
 from swarm_isac.config.motion import (
     ConstantAcceleration,
     ImmConfig,
@@ -171,6 +171,11 @@ class SystemConfig(BaseModel):
         None, description="draw each episode's target start from this family; null = the fixed "
         "start above"
     )  # fmt: skip
+    intruder_family: IntruderFamily | None = Field(
+        None, description="draw each episode's intruders into the K target slots of "
+        "``targets`` (births at the region's edge, straight across, gone when out; "
+        "config.family); needs tracker gm-phd; null = the targets as listed"
+    )  # fmt: skip
     target_acceleration_mps2: Vec3 = (0.02, -0.02, 0.02)
     target_motion: TargetMotion = Field(
         default_factory=ConstantAcceleration,
@@ -288,6 +293,11 @@ class SystemConfig(BaseModel):
         "sensor detects each target with P_D = p_fa^(1 / (1 + SINR)) (Swerling 1)"
     )  # fmt: skip
     p_fa: float = Field(1e-4, gt=0, lt=1, description="false-alarm probability P_FA, (0, 1)")
+    detection_gain_db: float = Field(
+        0.0, ge=0, le=60, description="the detector's integration gain, dB, [0, 60]: it "
+        "decides on the sensing SINR times this (the echo samples it integrates in a slot); "
+        "the CRBs stay the paper's"
+    )  # fmt: skip
     clutter_rate: float = Field(
         0.0, ge=0, le=1000, description="mean number of false detections per sensor per slot "
         "(Poisson), uniform over the surveillance region; 0 to 1000"
@@ -303,6 +313,13 @@ class SystemConfig(BaseModel):
     surveillance_varphi_rad: Interval = Field(
         (-np.pi, np.pi), description="azimuth atan2(y, x), rad: all round"
     )
+    search_theta_rad: Interval | None = Field(
+        None, description="the polar angles search-zf's raster covers, rad, within "
+        "[0, pi/2]; null: surveillance_theta_rad"
+    )  # fmt: skip
+    search_dwell_slots: int = Field(
+        2, ge=1, le=100, description="slots search-zf keeps a beam on each raster cell, 1 to 100"
+    )
     surveillance_radial_velocity_mps: Interval = Field(
         (-20.0, 20.0), description="radial velocity, m/s: a small UAS's top speed either way"
     )
@@ -316,6 +333,8 @@ class SystemConfig(BaseModel):
                 "truth_process_noise: adds NCV noise to the paper's constant_acceleration "
                 f"truth only, not to target_motion {other!r}"
             )
+        if self.intruder_family is not None and self.target_family is not None:
+            raise ValueError("intruder_family: draws its own target starts; set target_family=null")
         if self.targets is not None and self.target_family is not None:
             raise ValueError(
                 "targets: a target_family draws one target per episode (set "
@@ -349,7 +368,7 @@ class SystemConfig(BaseModel):
             )
         self._check_surveillance_region()
         self._check_tracker()
-        if self.target_family is None:
+        if self.target_family is None and self.intruder_family is None:
             self._check_target_starts(pos)
         self._check_zone_starts(pos)
         if self.n_uavs > 1:
@@ -383,8 +402,8 @@ class SystemConfig(BaseModel):
                 )
 
     def _check_tracker(self) -> None:
-        """Missed detections and clutter need the GM-PHD; the GM-PHD is an EKF-linearised
-        filter that is never restarted."""
+        """Missed detections, clutter and targets that come and go need the GM-PHD; the
+        GM-PHD is an EKF-linearised filter that is never restarted."""
         if self.tracker != "gm-phd":
             if self.detection != "perfect" or self.clutter_rate > 0:
                 raise ValueError(
@@ -393,7 +412,19 @@ class SystemConfig(BaseModel):
                     f"{self.clutter_rate} need tracker = 'gm-phd' (or detection = 'perfect', "
                     "clutter_rate = 0)"
                 )
+            coming = [j for j, t in enumerate(self.target_specs) if not t.always_present]
+            if self.intruder_family is not None or coming:
+                what = "intruder_family" if self.intruder_family else f"targets[{coming[0]}]"
+                raise ValueError(
+                    f"{what}: targets that appear (appear_slot) or leave (leave_slot) need "
+                    f"tracker = 'gm-phd' (tracker {self.tracker!r} is told every target)"
+                )
             return
+        if self.intruder_family is not None and self.targets is None:
+            raise ValueError(
+                "intruder_family: list the K target slots it fills in targets (their starts "
+                "are drawn; see scenario 'intruders')"
+            )
         for name, bad, allowed in (
             ("track_reinit", self.track_reinit, "false"),
             ("ekf_iterations", self.ekf_iterations != 1, "1"),
@@ -414,6 +445,13 @@ class SystemConfig(BaseModel):
                 raise ValueError(
                     f"{name}: needs finite low < high, both in [{floor:.6g}, {ceiling:.6g}], "
                     f"got [{lo}, {hi}]"
+                )
+        if self.search_theta_rad is not None:
+            lo, hi = self.search_theta_rad
+            if not 0.0 <= lo < hi <= np.pi / 2:
+                raise ValueError(
+                    f"search_theta_rad: needs 0 <= low < high <= pi/2 = {np.pi / 2:.6g}, got "
+                    f"[{lo}, {hi}]"
                 )
 
     def _check_zone_starts(self, uav_starts: np.ndarray) -> None:

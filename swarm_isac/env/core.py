@@ -23,7 +23,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.config.zones import ZoneShape, zones_clearance_m
-from swarm_isac.env.family import target_starts
+from swarm_isac.env.family import edge_prior, intruder_starts, presence, target_starts
 from swarm_isac.env.rfs import GmPhdBank, TrackMetrics, track_metrics
 from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
@@ -53,7 +53,9 @@ class Observation:
     rest at their waypoints); keep_out: the spheres about the predicted targets the UAVs
     stay out of (``min_target_standoff_m`` plus ``target_standoff_sigmas`` sigma of each
     predicted position, swept ``target_standoff_lookahead_s`` along its velocity; None: no
-    standoff).
+    standoff); target_tracked: (B, K) bool, the target slots holding a confirmed track
+    (``tracker: gm-phd``; an empty slot's estimate is a prior, not a target; None: every
+    slot is a target, as ekf and imm are told).
     """
 
     comm_sinr: np.ndarray
@@ -64,6 +66,7 @@ class Observation:
     target_rho: np.ndarray
     uav_velocities: np.ndarray | None = None
     keep_out: KeepOut | None = None
+    target_tracked: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -255,13 +258,22 @@ class IsacCore:
         family = cfg.target_family
         fading_rng, self.measurement_rng, init_rng = self._seeds.spawn(3)
         self.fading_rng = fading_rng if cfg.fading else None
-        if family is None:
+        if family is None and cfg.intruder_family is None:
             start = np.broadcast_to(cfg.target_state0, (b, k, 6))
             acceleration = np.broadcast_to(cfg.target_acceleration0, (b, k, 3))
-        else:  # one target (the configuration refuses a family with a list of targets)
+        elif family is not None:  # one target (the configuration refuses a list with it)
             start, acceleration = target_starts(family, cfg, self._seeds.spawn_per_environment())
             start, acceleration = start[:, None], acceleration[:, None]
         specs = cfg.target_specs
+        if cfg.intruder_family is not None:  # the K slots' intruders, drawn per episode
+            start, appear, leave = intruder_starts(
+                cfg.intruder_family, cfg, self._seeds.spawn_per_environment()
+            )
+            acceleration = np.zeros((b, k, 3))
+        else:
+            appear = np.array([spec.appear_slot for spec in specs])
+            leave = np.array([spec.leave_slot or cfg.slots for spec in specs])
+        self.present = presence(appear, leave, b, cfg.slots)  # (B, T+1, K)
         # Singer's accelerations take one more stream, drawn only where it is used, so that
         # the other models' episodes are what they were before it existed
         singer = any(spec.motion.model == "singer" for spec in specs)
@@ -291,12 +303,15 @@ class IsacCore:
             draws = init_rng.standard_normal((b, k, 6)).reshape(b * k, 6)
             state = state + draws @ np.linalg.cholesky(m0).T
         covariance = np.broadcast_to(m0, (b * k, 6, 6)).copy()
+        self.m0 = covariance.reshape(b, k, 6, 6).copy()
+        self.pcrb = self.m0.copy()
+        if cfg.intruder_family is not None:  # told nothing of the intruders: the edge prior
+            state, covariance = edge_prior(cfg.intruder_family, cfg, b)
         if cfg.tracker == "gm-phd":
             self.tracker = GmPhdBank(cfg, self.bs, self.f, self.q, state, covariance, b)
         else:
             self.tracker = Tracker(cfg, self.bs, state, covariance)
         self.estimate, self.covariance = self._per_target(state, covariance)
-        self.pcrb = self.covariance.copy()
         self.slot = 0
         self.comm_sinr = np.zeros((b, cfg.n_uavs))
         self._set_rho()
@@ -309,7 +324,10 @@ class IsacCore:
         return state.reshape(b, k, 6), cov.reshape(b, k, 6, 6)
 
     def _set_rho(self) -> None:
+        """Each target's trace(PCRB) (0 while it is not in the air) and their objective."""
         self.target_rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
+        if not self.present.all():
+            self.target_rho = np.where(self.present[:, self.slot], self.target_rho, 0.0)
         self.rho = objective(self.target_rho, self.cfg)
 
     def _predict(self) -> None:
@@ -333,16 +351,22 @@ class IsacCore:
             self.target_rho.copy(),
             None if self.response.ideal else self.motion.velocity_mps.copy(),
             self._keep_out(),
+            self._tracked(),
         )
 
+    def _tracked(self) -> np.ndarray | None:
+        """(B, K) bool, the target slots that hold a confirmed track (gm-phd); None: all."""
+        return self.tracker.slot_label >= 0 if self.cfg.tracker == "gm-phd" else None
+
     def _keep_out(self) -> KeepOut | None:
-        """The standoff about each predicted target (None: no standoff)."""
+        """The standoff about each predicted target (None: no standoff); with gm-phd about
+        the confirmed tracks only (an empty slot is no target to keep away from)."""
         cfg = self.cfg
         ahead = np.arange(0.0, cfg.target_standoff_lookahead_s + 1e-9, cfg.slot_duration_s)
         margin = 0.0 if self.response.ideal else REACH_MARGIN_M
         return KeepOut.around(
             self.state_pred, self.cov_pred[..., :3, :3], cfg.min_target_standoff_m,
-            cfg.target_standoff_sigmas, tuple(ahead.tolist()), margin,
+            cfg.target_standoff_sigmas, tuple(ahead.tolist()), margin, self._tracked(),
         )  # fmt: skip
 
     def step(
@@ -380,7 +404,10 @@ class IsacCore:
         fading = Fading.draw(self.fading_rng, self.batch, cfg.n_uavs, cfg.n_targets)
 
         shared = uav_links(cfg, self.uav_positions, fading)  # the same at both target sets
-        at_truth = evaluate_links(cfg, self.uav_positions, truth[..., :3], w, fading, shared)
+        association = "unknown" if cfg.tracker == "gm-phd" else "known"
+        at_truth = evaluate_links(
+            cfg, self.uav_positions, truth[..., :3], w, fading, shared, association
+        )
         crb_true = at_truth.crb_fused.reshape(n, 4)
         psi_true = _diag(crb_true)
         draws = self.measurement_rng.standard_normal((self.batch, cfg.n_targets, 4))
@@ -389,10 +416,10 @@ class IsacCore:
         h = measure(truth_flat, self.bs)
         y = h + noise
         if cfg.tracker == "gm-phd":  # env.rfs: measurement sets; the PCRB at the truth
-            at_pred = evaluate_links(cfg, self.uav_positions, self.state_pred[..., :3], w,
-                                     fading, shared)  # fmt: skip
-            self.pcrb = self.tracker.sense(self.detection_rng, h, draws, at_truth, at_pred,
-                                           self.pcrb, truth)  # fmt: skip
+            here = self.present[:, self.slot]  # (B, K): the targets in the air
+            pcrb = self.tracker.sense(self.detection_rng, h, draws, at_truth, self.uav_positions,
+                                      w, self.pcrb, truth, here)  # fmt: skip
+            self.pcrb = np.where(here[..., None, None], pcrb, self.m0)  # M_0 again on entry
         else:
             self._update(y, truth, psi_true, w, fading, shared)
         self.estimate, self.covariance = self._per_target(
@@ -401,7 +428,7 @@ class IsacCore:
         self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
-        scored = self.tracker.confirmed() if cfg.tracker == "gm-phd" else (self.estimate,)
+        scored = self.tracker.confirmed() if cfg.tracker == "gm-phd" else (self.estimate, None)
         result = SlotResult(
             at_truth,
             self.rho.copy(),
@@ -416,7 +443,7 @@ class IsacCore:
             self.slot >= cfg.slots,
             self.target_rho.copy(),
             self.tracker.reinitialised.reshape(self.batch, cfg.n_targets).copy(),
-            track_metrics(cfg, truth, *scored),
+            track_metrics(cfg, truth, *scored, self.present[:, self.slot]),
         )
         self._predict()
         return result

@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.config.family import TargetFamily
+from swarm_isac.config.family import IntruderFamily, TargetFamily
 from swarm_isac.env.seeding import BatchRng
+from swarm_isac.isac.detection import poisson_counts
 
 
 def _uniform(rng: BatchRng, bounds: tuple[float, float], batch: int) -> np.ndarray:
@@ -89,3 +90,65 @@ def target_starts(
         axis=1,
     )
     return np.concatenate([position, velocity], axis=1), acceleration
+
+
+def intruder_starts(
+    family: IntruderFamily, cfg: SystemConfig, rng: BatchRng
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each environment's intruders (``IntruderFamily``): zeta_0 (B, K, 6) [m, m/s], the state
+    at slot 0 of the straight level path that crosses the edge circle inward at the birth
+    slot; the first and last slot each is in the air, appear (B, K) and leave (B, K), 1-based
+    (appear = slots + 1 for a target slot with no birth: never in the air)."""
+    b, k, slots, dt = rng.batch, cfg.n_targets, cfg.slots, cfg.slot_duration_s
+    count = np.maximum(poisson_counts(rng.random((b, 1))[:, 0], family.births_per_episode, k), 1)
+    window = max(1, int(np.floor(family.birth_window * slots)))
+    birth = np.sort(1 + np.floor(window * rng.random((b, k))).astype(int), axis=1)  # ordered
+    azimuth = 2.0 * np.pi * rng.random((b, k))
+    altitude = _uniform_k(rng, family.altitude_m, b, k)
+    speed = _uniform_k(rng, family.speed_mps, b, k)
+    spread = np.deg2rad(family.heading_spread_deg)
+    heading = azimuth + np.pi + spread * (2.0 * rng.random((b, k)) - 1.0)
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    edge = bs[:2] + family.edge_radius_m * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
+    velocity = speed[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1)  # (B, K, 2)
+    # the chord: |edge + v t - bs| = R again at t = -2 (edge - bs) . v / |v|^2
+    crossing = -2.0 * np.einsum("bki,bki->bk", edge - bs[:2], velocity) / speed**2  # s
+    leave = np.minimum(birth + np.floor(crossing / dt).astype(int), slots)
+    start_xy = edge - velocity * (birth * dt)[..., None]  # slot 0 of the straight path
+    zeros = np.zeros((b, k, 1))
+    start = np.concatenate([start_xy, altitude[..., None], velocity, zeros], axis=-1)
+    born = np.arange(k)[None] < count[:, None]
+    return start, np.where(born, birth, slots + 1), np.where(born, leave, slots)
+
+
+def _uniform_k(rng: BatchRng, bounds: tuple[float, float], batch: int, k: int) -> np.ndarray:
+    lo, hi = bounds
+    return lo + (hi - lo) * rng.random((batch, k))
+
+
+def presence(appear: np.ndarray, leave: np.ndarray, batch: int, slots: int) -> np.ndarray:
+    """Which targets are in the air in each slot, (B, T+1, K) bool, from their first and last
+    slots appear and leave, (K,) or (B, K), 1-based; index 0 (zeta_0, before slot 1) is as
+    slot 1."""
+    t = np.arange(slots + 1)
+    t[0] = 1
+    first = np.broadcast_to(appear, (batch, np.shape(appear)[-1]))[:, None]
+    last = np.broadcast_to(leave, first[:, 0].shape)[:, None]
+    return (t[None, :, None] >= first) & (t[None, :, None] <= last)
+
+
+def edge_prior(
+    family: IntruderFamily, cfg: SystemConfig, batch: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The K target slots' start for a tracker told nothing of the intruders: slot k at
+    rest on the edge circle at azimuth 2 pi k / K, at the middle of ``altitude_m``, with
+    sigma the edge radius in position and the top speed in velocity. Returns states
+    (B K, 6) and covariances (B K, 6, 6)."""
+    k = cfg.n_targets
+    azimuth = 2.0 * np.pi * np.arange(k) / k
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    xy = bs[:2] + family.edge_radius_m * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
+    state = np.concatenate([xy, np.full((k, 1), np.mean(family.altitude_m)), np.zeros((k, 3))], -1)
+    sigma = np.r_[np.full(3, family.edge_radius_m), np.full(3, family.speed_mps[1])]
+    cov = np.broadcast_to(np.diag(sigma**2), (batch * k, 6, 6)).copy()
+    return np.tile(state, (batch, 1)), cov

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_isac.config import SystemConfig
+from swarm_isac.config import SystemConfig, db_to_linear
 from swarm_isac.isac.crb import sensing_crb
 from swarm_isac.isac.detection import (
     SurveillanceRegion,
@@ -44,7 +44,7 @@ from swarm_isac.isac.detection import (
     draw_detections,
     sensor_sinrs,
 )
-from swarm_isac.isac.links import LinkReport
+from swarm_isac.isac.links import LinkReport, point_sensing_sinrs
 from swarm_isac.tracking.ekf import covariance_update, predict_covariance
 from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules
 from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker
@@ -59,7 +59,7 @@ class TrackMetrics:
     ``gmphd`` cut-off c and p) of the estimates' positions against the K true positions;
     localisation, missed, false (B,) m^p, its parts (summing to gospa^p); false_tracks (B,)
     int, estimates GOSPA leaves unassigned; tracked (B, K) bool, an estimate within c of
-    target k."""
+    target k; present (B, K) bool, the targets in the air (the others are not scored)."""
 
     gospa: np.ndarray
     localisation: np.ndarray
@@ -67,21 +67,27 @@ class TrackMetrics:
     false: np.ndarray
     false_tracks: np.ndarray
     tracked: np.ndarray
+    present: np.ndarray
 
 
 def track_metrics(
-    cfg: SystemConfig, truth: np.ndarray, estimates: np.ndarray, mask: np.ndarray | None = None
+    cfg: SystemConfig,
+    truth: np.ndarray,
+    estimates: np.ndarray,
+    mask: np.ndarray | None,
+    present: np.ndarray,
 ) -> TrackMetrics:
     """``TrackMetrics`` of truth (B, K, >=3) against estimates (B, M, >=3) (positions m are
-    the first three), mask (B, M) bool the real estimates (None: all)."""
+    the first three), mask (B, M) bool the real estimates (None: all), present (B, K) bool
+    the targets in the air."""
     c, p = cfg.gmphd.gospa_cutoff_m, cfg.gmphd.gospa_p
     t, e = truth[..., :3], estimates[..., :3]
-    score = gospa(t, e, c, p, estimate_mask=mask)
+    score = gospa(t, e, c, p, truth_mask=present, estimate_mask=mask)
     real = np.ones(e.shape[:2], bool) if mask is None else mask
     gap = np.linalg.norm(t[:, :, None] - e[:, None], axis=-1)  # (B, K, M)
-    tracked = (np.where(real[:, None], gap, np.inf) < c).any(axis=-1)
+    tracked = (np.where(real[:, None], gap, np.inf) < c).any(axis=-1) & present
     return TrackMetrics(score.distance, score.localisation, score.missed, score.false,
-                        real.sum(axis=1) - score.assigned, tracked)  # fmt: skip
+                        real.sum(axis=1) - score.assigned, tracked, present.copy())  # fmt: skip
 
 
 def detected_pcrb_step(
@@ -100,10 +106,17 @@ def detected_pcrb_step(
     return np.where(seen[:, None, None], updated, predicted)
 
 
-def p_detect_any(cfg: SystemConfig, report: LinkReport) -> np.ndarray:
-    """P(some sensor with a positive CI weight detects target k), (B, K), at ``report``'s
-    SINRs (``detection_probability`` per sensor, independent draws)."""
-    p = detection_probability(sensor_sinrs(report), cfg.p_fa, cfg.detection)  # (B, S, K)
+def sensor_detection(cfg: SystemConfig, sinr: np.ndarray) -> np.ndarray:
+    """Each sensor's P_D (``detection_probability``) at sensing SINRs ``sinr`` (B, S, K)
+    linear times the detector's integration gain (``detection_gain_db``): (B, S, K)."""
+    gained = sinr * db_to_linear(cfg.detection_gain_db)
+    return detection_probability(gained, cfg.p_fa, cfg.detection)
+
+
+def p_detect_any(cfg: SystemConfig, sinr: np.ndarray) -> np.ndarray:
+    """P(some sensor with a positive CI weight detects), (B, K), at each sensor's sensing
+    SINR ``sinr`` (B, S, K) (``sensor_detection``, independent draws)."""
+    p = sensor_detection(cfg, sinr)
     weighted = np.asarray(cfg.weights) > 0
     return 1.0 - np.prod(1.0 - p[:, weighted], axis=1)
 
@@ -144,24 +157,25 @@ class GmPhdBank:
         self.cov_pred = predict_covariance(self.covariance, self.f, self.q)
 
     def sense(self, rng, measurement: np.ndarray, noise: np.ndarray, at_truth: LinkReport,
-              at_pred: LinkReport, pcrb: np.ndarray, truth: np.ndarray) -> np.ndarray:  # fmt: skip
+              uav_positions: np.ndarray, beams: np.ndarray, pcrb: np.ndarray,
+              truth: np.ndarray, present: np.ndarray) -> np.ndarray:  # fmt: skip
         """One slot: draw detections and clutter on ``rng`` (the detection stream, None for
         perfect detection and no clutter), build each environment's measurement set, step
         its filter, and fill the target slots. measurement: (B K, 4) h(zeta_true); noise:
-        (B, K, 4) N(0, 1) (the measurement stream); at_truth, at_pred: the links at the true
-        and the predicted states; pcrb (B, K, 6, 6) the last slot's; truth (B, K, 6).
+        (B, K, 4) N(0, 1) (the measurement stream); at_truth: the links at the true states
+        (association unknown); uav_positions (B, N, 3) m and beams (B, M, N+K) the slot's,
+        for each component's p_D; pcrb (B, K, 6, 6) the last slot's; truth (B, K, 6);
+        present (B, K) bool, the targets in the air (the others echo nothing).
         Returns this slot's PCRB (``detected_pcrb_step``), (B, K, 6, 6)."""
         cfg, b = self.cfg, self.batch
         measurement = measurement.reshape(noise.shape)
         crbs = sensing_crb(sensor_sinrs(at_truth), cfg.kappas, cfg.bandwidth_hz,
                            cfg.crb_sinr_power)  # (B, S, K, 4)  # fmt: skip
-        p_true = detection_probability(sensor_sinrs(at_truth), cfg.p_fa, cfg.detection)
+        p_true = sensor_detection(cfg, sensor_sinrs(at_truth)) * present[:, None, :]
         found = draw_detections(rng, measurement, noise, crbs, np.asarray(cfg.weights), p_true)
         sensors = cfg.n_uavs + 1
         clutter = (draw_clutter(rng, b, sensors, cfg.clutter_rate, self.region)
                    if cfg.clutter_rate > 0 else None)  # fmt: skip
-        p_pred = np.minimum(p_detect_any(cfg, at_pred), 1.0)  # (B, K)
-        pred = self.state_pred.reshape(b, -1, 6)
         for env, tracker in enumerate(self.trackers):
             seen = found.detected[env]
             z, var = [found.measurement[env][seen]], [found.variance[env][seen]]
@@ -174,8 +188,10 @@ class GmPhdBank:
             psi[:, np.arange(4), np.arange(4)] = var_all
 
             def p_d(mixture: GaussianMixture, env: int = env) -> np.ndarray:
-                gap = mixture.means[:, None, :3] - pred[env][None, :, :3]
-                return p_pred[env][np.argmin(np.linalg.norm(gap, axis=-1), axis=1)]
+                at = slice(env, env + 1)
+                sinr = point_sensing_sinrs(cfg, uav_positions[at], mixture.means[None, :, :3],
+                                           beams[at])  # (1, S, J)  # fmt: skip
+                return p_detect_any(cfg, sinr)[0]
 
             self.tracks[env] = tracker.step(z_all, psi, p_d)
             self._fill_slots(env)

@@ -56,15 +56,20 @@ class KeepOut:
     def around(
         cls, state: np.ndarray, position_cov_m2: np.ndarray, standoff_m: float, sigmas: float,
         ahead_s: tuple[float, ...] = (0.0,), margin_m: float = 0.0,
+        real: np.ndarray | None = None,
     ) -> KeepOut | None:  # fmt: skip
         """The standoff ``standoff_m`` plus ``sigmas`` times sqrt(trace) of each target's
         position covariance (B, K, 3, 3) m^2, plus ``margin_m``, about its predicted ``state``
-        (B, K, 6) (position m, velocity m/s), swept ``ahead_s``; None for a zero standoff."""
+        (B, K, 6) (position m, velocity m/s), swept ``ahead_s``; None for a zero standoff.
+        real: (B, K) bool, the targets to keep away from (None: all); the others get radius
+        -1 m, which no point is inside."""
         if standoff_m <= 0:
             return None
         spread = np.sqrt(np.maximum(np.trace(position_cov_m2, axis1=-2, axis2=-1), 0.0))
         state = np.asarray(state, dtype=float)
         radii = standoff_m + sigmas * spread + margin_m
+        if real is not None:
+            radii = np.where(real, radii, -1.0)
         return cls(state[..., :3], state[..., 3:6], radii, ahead_s)
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ class EpisodeRecords:
     estimate: (E, T+1, K, 6) (index 0 = zeta_0 and the initial estimate); covariance:
     (E, T+1, K, 6, 6) each tracker's own covariance of ``estimate``; gospa: (E, T, 4) per
     slot GOSPA (m) and its localisation, missed and false parts (m^p); false_tracks: (E, T)
-    int; target_tracked: (E, T, K) bool (``env.rfs.TrackMetrics``).
+    int; target_tracked, target_present: (E, T, K) bool (``env.rfs.TrackMetrics``).
     """
 
     pcrb_trace: np.ndarray
@@ -45,6 +45,7 @@ class EpisodeRecords:
     gospa: np.ndarray
     false_tracks: np.ndarray
     target_tracked: np.ndarray
+    target_present: np.ndarray
 
     def violation_rate(self, gamma_min: float) -> float:
         """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
@@ -75,19 +76,24 @@ class EpisodeRecords:
             "nees_mean": float(self.nees().mean()),
         }
 
-    def closest_target_approach_m(self) -> float:
-        """The smallest distance, m, of any UAV from any target's true position over slots
-        1..T of every episode."""
+    def closest_target_approach_m(self) -> float | None:
+        """The smallest distance, m, of any UAV from any target in the air (its true position)
+        over slots 1..T of every episode; None where no target was."""
         gaps = self.uav_positions[:, 1:, :, None] - self.truth[:, 1:, None, :, :3]
-        return float(np.linalg.norm(gaps, axis=-1).min())
+        dist = np.where(self.target_present[:, :, None], np.linalg.norm(gaps, axis=-1), np.inf)
+        closest = float(dist.min())
+        return closest if np.isfinite(closest) else None
 
     def multi_target_scores(self) -> dict:
         """Mean GOSPA (m) over slots and episodes and its parts' means (m^p), false tracks
-        per slot, and each target's first slot with an estimate within GOSPA's cut-off (the
-        first confirmed track, for gm-phd): mean and median over the targets that got one,
-        and how many (of E K) never did (None where none did)."""
+        per slot, and each target's time to its first estimate within GOSPA's cut-off (the
+        first confirmed track, for gm-phd), in slots from its entry (1: in its first slot in
+        the air): mean and median over the targets that got one, and how many of those that
+        were ever in the air never did (None where none did)."""
         tracked = self.target_tracked.any(axis=1)  # (E, K)
-        first = np.argmax(self.target_tracked, axis=1)[tracked] + 1.0
+        entered = self.target_present.any(axis=1)
+        entry = np.argmax(self.target_present, axis=1)
+        first = (np.argmax(self.target_tracked, axis=1) - entry)[tracked] + 1.0
         names = ("mean_gospa", "mean_gospa_localisation", "mean_gospa_missed", "mean_gospa_false")
         scores = dict(zip(names, self.gospa.mean(axis=(0, 1)).tolist(), strict=True))
         return {
@@ -95,13 +101,20 @@ class EpisodeRecords:
             "false_tracks_per_slot": float(self.false_tracks.mean()),
             "mean_first_track_slot": float(first.mean()) if first.size else None,
             "median_first_track_slot": float(np.median(first)) if first.size else None,
-            "targets_never_tracked": int((~tracked).sum()),
+            "targets_entered": int(entered.sum()),
+            "targets_never_tracked": int((entered & ~tracked).sum()),
         }
 
     @property
     def mean_return(self) -> float:
         """Mean over episodes of the episode's sum of eq. Reward."""
         return float(self.reward.sum(axis=1).mean())
+
+
+# gm-phd: target slot k holds whichever track it was given, not target k, so no error of
+# estimate k against truth k means anything; GOSPA scores it (multi_target_scores)
+UNPAIRED_ERRORS = dict.fromkeys(("mean_sq_error", "position_rmse_m", "position_nees_mean",
+                                 "nees_mean"))  # fmt: skip
 
 
 def rollout(
@@ -121,7 +134,7 @@ def rollout(
     positions = [obs.uav_positions]
     truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
     covariance = [core.covariance.copy()]
-    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k", "gospa", "false", "tracked")
+    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k", "gospa", "false", "tracked", "here")
     rows: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     interventions = 0
     done = False
@@ -152,6 +165,7 @@ def rollout(
                 ),  # fmt: skip
                 res.tracks.false_tracks,
                 res.tracks.tracked,
+                res.tracks.present,
             ),
             strict=True,
         ):
@@ -180,6 +194,7 @@ def rollout(
         stack["gospa"],
         stack["false"],
         stack["tracked"],
+        stack["here"],
     )
 
 
@@ -241,7 +256,7 @@ def summarise(records: EpisodeRecords, cfg: SystemConfig, policy: str, seed: int
         **per_target,
         "tracker": cfg.tracker,
         "target_motion": "+".join(spec.motion.model for spec in cfg.target_specs),
-        **records.tracking_errors(),
+        **(records.tracking_errors() if cfg.tracker != "gm-phd" else UNPAIRED_ERRORS),
         **records.multi_target_scores(),
         "gospa_cutoff_m": cfg.gmphd.gospa_cutoff_m,
         "gospa_p": cfg.gmphd.gospa_p,

@@ -211,6 +211,13 @@ def clutter_cap(rate: float) -> int:
     return int(np.argmax(above < CLUTTER_TAIL))
 
 
+def poisson_counts(uniform: np.ndarray, rate: float, cap: int) -> np.ndarray:
+    """Poisson(``rate``) counts by inversion of its CDF at U[0, 1) draws ``uniform`` (...,),
+    cut to at most ``cap``: int (...,)."""
+    cdf = np.cumsum(_poisson_pmf(rate)[: cap + 1])
+    return np.minimum(np.searchsorted(cdf, uniform, side="right"), cap)
+
+
 def draw_clutter(
     rng: Draws, batch: int, sensors: int, rate: float, region: SurveillanceRegion
 ) -> Clutter:
@@ -224,8 +231,7 @@ def draw_clutter(
     cap = clutter_cap(rate)
     if cap == 0:
         return Clutter(np.zeros((batch, sensors, 0, 4)), np.zeros((batch, sensors, 0), bool))
-    cdf = np.cumsum(_poisson_pmf(rate)[: cap + 1])
-    counts = np.minimum(np.searchsorted(cdf, rng.random((batch, sensors)), side="right"), cap)
+    counts = poisson_counts(rng.random((batch, sensors)), rate, cap)
     lo, hi = region.bounds.T
     points = lo + (hi - lo) * rng.random((batch, sensors, cap, 4))
     width = int(counts.max())

@@ -7,6 +7,7 @@ UAV senses every target, and each target's CRBs are fused on their own (eq. Fuse
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from swarm_isac.isac.channels import (
     uav_sensing_gain,
 )
 from swarm_isac.isac.crb import fused_crb, sensing_crb
-from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, uav_sensing_sinr
+from swarm_isac.isac.sinr import bs_sensing_sinr, comm_sinr, strongest_beam, uav_sensing_sinr
 
 
 @dataclass(frozen=True)
@@ -139,21 +140,27 @@ def evaluate_links(
     beams: np.ndarray,
     fading: Fading,
     shared: UavLinks | None = None,
+    association: Literal["known", "unknown"] = "known",
 ) -> LinkReport:
     """All SINRs and every target's fused CRB for B environments.
 
     uav_positions: (B, N, 3) m; target_positions: (B, K, 3) m; beams: (B, M, N+K) complex,
     already power-normalised, columns [w_1..w_N, w_t1..w_tK]. shared: ``uav_links`` of these
     positions and fading, when the caller evaluates the same slot at other target positions
-    (true and predicted).
+    (true and predicted). association: "known", target k's signal is beam t_k's echo (the
+    paper's); "unknown", the echo of the target beam that illuminates it most
+    (``sinr.strongest_beam``; ``tracker: gm-phd``).
     """
     uav = shared if shared is not None else uav_links(cfg, uav_positions, fading)
     g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, target_positions, fading)
     gains = array_gains(np.concatenate([uav.steering, a_t], axis=1), beams)
     n = uav_positions.shape[1]
     gu, gt = gains[:, :n, :], gains[:, n:, :]
-    s_bs = bs_sensing_sinr(g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w)
-    s_uav = uav_sensing_sinr(g_uav, gt, cfg.rcs_target, cfg.uav_interference_w, cfg.noise_w)
+    own = strongest_beam(gt, n) if association == "unknown" else None
+    s_bs = bs_sensing_sinr(g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w, own=own)
+    s_uav = uav_sensing_sinr(
+        g_uav, gt, cfg.rcs_target, cfg.uav_interference_w, cfg.noise_w, own=own
+    )
     s_comm = comm_sinr(
         uav.comm,
         gu,
@@ -168,3 +175,25 @@ def evaluate_links(
     sinr_all = np.concatenate([s_bs[:, :, None], s_uav], axis=2)  # (B, K, N+1) [BS, u_1..u_N]
     crbs = sensing_crb(sinr_all, cfg.kappas, cfg.bandwidth_hz, cfg.crb_sinr_power)
     return LinkReport(s_bs, s_uav, s_comm, fused_crb(crbs, cfg.weights))
+
+
+def point_sensing_sinrs(
+    cfg: SystemConfig, uav_positions: np.ndarray, points: np.ndarray, beams: np.ndarray
+) -> np.ndarray:
+    """Each sensor's sensing SINR (linear) of an echo off each of P points (B, P, 3) m, on
+    line of sight, under beams (B, M, N+K) (power-normalised): the signal the target beam
+    that illuminates the point most (association unknown), the rest interference. UAVs at
+    (B, N, 3) m. Returns (B, S, P), sensors [BS, u_1..u_N]. What a tracker that does not
+    know the fading expects at a hypothesised target (the GM-PHD's p_D(x))."""
+    b, n, p = uav_positions.shape[0], uav_positions.shape[1], points.shape[1]
+    los = Fading.draw(None, b, n, p)
+    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, points, los)
+    gt = array_gains(a_t, beams)  # (B, P, N+K)
+    own = strongest_beam(gt, n)
+    s_bs = bs_sensing_sinr(
+        g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w, n_uavs=n, own=own
+    )
+    s_uav = uav_sensing_sinr(
+        g_uav, gt, cfg.rcs_target, cfg.uav_interference_w, cfg.noise_w, own=own
+    )
+    return np.concatenate([s_bs[:, None], np.moveaxis(s_uav, 2, 1)], axis=1)

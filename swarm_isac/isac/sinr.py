@@ -10,6 +10,11 @@ ISAC literature): target k's sensing signal is its own beam's echo off it, and i
 interference every other beam's echo off it (the UAV beams, as the paper has it, and the
 other targets' beams). A UAV's communication interference counts every target's echo of
 every beam, and with ``count_target_leakage`` the direct leakage of every target beam.
+
+Where the association is not known (``tracker: gm-phd``: the beam of target slot k need not
+be on target k), ``own`` gives each target's signal beam instead: ``strongest_beam``, the
+target beam that illuminates it most; its echo is the signal and every other beam's echo
+interference, as above.
 """
 
 from __future__ import annotations
@@ -17,13 +22,26 @@ from __future__ import annotations
 import numpy as np
 
 
-def _own_beam_share(echo: np.ndarray, n_uavs: int) -> tuple[np.ndarray, np.ndarray]:
+def strongest_beam(gt: np.ndarray, n_uavs: int) -> np.ndarray:
+    """Each point's most illuminating target beam, (B, P) in 0..K-1, from gt (B, P, N+K)."""
+    return np.argmax(np.abs(gt[..., n_uavs:]), axis=-1)
+
+
+def _own_beam_share(
+    echo: np.ndarray, n_uavs: int, own: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(signal, interference) of echo powers (B, K, R, N+K) at R receivers: target k's own
-    beam N + k, and the sum over every other beam. Returns two (B, K, R) arrays.
+    beam N + k (``own`` (B, K): N + own[b, k] instead), and the sum over every other beam.
+    Returns two (B, K, R) arrays.
 
     The UAV beams' share is summed first, as in the single-target form, so that K = 1 adds
     the same numbers in the same order as before targets were a list."""
     k = echo.shape[1]
+    if own is not None:
+        targets = echo[..., n_uavs:]
+        pick = np.broadcast_to(own[:, :, None, None], (*targets.shape[:-1], 1))
+        signal = np.take_along_axis(targets, pick, axis=-1)[..., 0]
+        return signal, echo[..., :n_uavs].sum(axis=-1) + targets.sum(axis=-1) - signal
     signal = np.stack([echo[:, j, :, n_uavs + j] for j in range(k)], axis=1)
     interference = echo[..., :n_uavs].sum(axis=-1)
     if k > 1:
@@ -33,26 +51,30 @@ def _own_beam_share(echo: np.ndarray, n_uavs: int) -> tuple[np.ndarray, np.ndarr
 
 
 def bs_sensing_sinr(
-    beta_bs: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float
-) -> np.ndarray:
-    """Eq. BSSensingSINR per target. beta_bs: (B, K) complex; gt: (B, K, N+K). Returns (B, K).
+    beta_bs: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float,
+    n_uavs: int | None = None, own: np.ndarray | None = None,
+) -> np.ndarray:  # fmt: skip
+    """Eq. BSSensingSINR per target (or point). beta_bs: (B, K) complex; gt: (B, K, N+K'),
+    n_uavs N (None: N+K' - K, K' = K). Returns (B, K).
 
-    Signal: target k's beam's echo; interference: every other beam's echo off target k.
+    Signal: target k's beam's echo (``own`` (B, K): that target beam's); interference:
+    every other beam's echo off target k.
     """
-    n = gt.shape[-1] - gt.shape[1]
+    n = gt.shape[-1] - gt.shape[1] if n_uavs is None else n_uavs
     echo = np.abs(rcs * beta_bs[:, :, None] * gt) ** 2
-    signal, interference = _own_beam_share(echo[:, :, None, :], n)
+    signal, interference = _own_beam_share(echo[:, :, None, :], n, own)
     return (signal / (interference + interference_w + noise_w))[:, :, 0]
 
 
 def uav_sensing_sinr(
-    beta_un: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float
-) -> np.ndarray:
-    """Eq. UAVSensingSINR per target and UAV. beta_un: (B, K, N) complex; gt: (B, K, N+K).
-    Returns (B, K, N)."""
+    beta_un: np.ndarray, gt: np.ndarray, rcs: float, interference_w: float, noise_w: float,
+    own: np.ndarray | None = None,
+) -> np.ndarray:  # fmt: skip
+    """Eq. UAVSensingSINR per target (or point) and UAV. beta_un: (B, K, N) complex; gt:
+    (B, K, N+K'); ``own`` as in ``bs_sensing_sinr``. Returns (B, K, N)."""
     n = beta_un.shape[-1]
     echo = np.abs(rcs * beta_un[:, :, :, None] * gt[:, :, None, :]) ** 2
-    signal, interference = _own_beam_share(echo, n)
+    signal, interference = _own_beam_share(echo, n, own)
     return signal / (interference + interference_w + noise_w)
 
 

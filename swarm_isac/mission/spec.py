@@ -26,6 +26,7 @@ from swarm_isac.config import (
     SystemConfig,
     build_config,
     format_validation_error,
+    load_scenario,
 )
 from swarm_isac.config.motion import TargetList
 from swarm_isac.mission.links.forward import MAX_FORWARDS, ForwardTarget
@@ -39,15 +40,20 @@ MISSION_STANDOFF_M = 20.0  # config.min_target_standoff_m of a mission unless it
 # ends each slot at its waypoint (measured on SITL: docs/results.md, "The flight gap")
 
 
-def flight_defaults(link: str) -> dict[str, Any]:
-    """The configuration keys a mission over ``link`` flies unless its config sets them: the
-    link's autopilot response, lead targets, the 20 m standoff, and a lost track started
-    again from the next measurement (said in the log and the slot record)."""
+def flight_defaults(
+    link: str, scenario: str = DEFAULT_SCENARIO, config: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The configuration keys a mission over ``link`` flies unless its ``config`` sets them:
+    the link's autopilot response, lead targets, the 20 m standoff, and, for the trackers
+    told their targets (ekf, imm: ``config``'s tracker, else ``scenario``'s), a lost track
+    started again from the next measurement (said in the log and the slot record; the
+    GM-PHD's tracks are born and deleted by the filter)."""
+    tracker = (config or {}).get("tracker", load_scenario(scenario).get("tracker", "ekf"))
     return {
         "vehicle_response": LINK_RESPONSES[link],
         "min_target_standoff_m": MISSION_STANDOFF_M,
         "waypoint_command": "lead",
-        "track_reinit": True,
+        **({"track_reinit": True} if tracker != "gm-phd" else {}),
     }
 
 
@@ -196,7 +202,7 @@ class MissionSpec(BaseModel):
                 "once, as scenario)"
             )
         fixed: dict[str, Any] = {"n_uavs": n, "slots": self.slots, "scenario": named}
-        flight = flight_defaults(self.link)
+        flight = flight_defaults(self.link, named, self.config)
         if self.targets is not None:
             if "targets" in self.config:
                 raise ConfigError("config.targets: give the targets once, as targets")

@@ -10,6 +10,7 @@ from swarm_isac.policies.base import Policy
 from swarm_isac.policies.ga import GeneticPolicy
 from swarm_isac.policies.model_based import ApproachPolicy, HoverPolicy, RandomPolicy
 from swarm_isac.policies.planner import PlannerPolicy
+from swarm_isac.policies.search import SearchPolicy
 from swarm_isac.policies.shipped import (
     FALLBACK_POLICY,
     SHIPPED_DIR,
@@ -23,6 +24,7 @@ BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "hover-zf": lambda cfg, seed: HoverPolicy(cfg, "zf"),
     "approach-zf": lambda cfg, seed: ApproachPolicy(cfg),
     "mpc-zf": lambda cfg, seed: PlannerPolicy(cfg),  # deterministic: one table of draws
+    "search-zf": lambda cfg, seed: SearchPolicy(cfg),
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
     "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }
@@ -91,6 +93,7 @@ __all__ = [
     "PlannerPolicy",
     "Policy",
     "RandomPolicy",
+    "SearchPolicy",
     "UnknownPolicyError",
     "best_shipped",
     "default_policy",

@@ -75,8 +75,9 @@ class GmPhdTracker:
     ) -> ExtractedTracks:
         """One slot with measurements (Z, 4) [d, theta, varphi, v] and their Psi (Z, 4, 4);
         detection_probability: p_D, a scalar or a function of the predicted mixture (J
-        components) giving each component's p_D (J,) (from the SINR at its mean, say).
-        Returns the confirmed tracks."""
+        components) giving each component's p_D (J,) (from the SINR at its mean, say); a
+        function also weighs each measurement-driven birth by its p_D. Returns the
+        confirmed tracks."""
         cfg = self.config
         predicted = self._predict()
         p_d = detection_probability
@@ -87,5 +88,9 @@ class GmPhdTracker:
         self.posterior = reduce_mixture(updated, cfg.reduction, self.labels)
         births = measurement_birth(measurements, meas_cov, self.bs, cfg.birth_weight,
                                    cfg.birth_transverse_velocity_var, explained)  # fmt: skip
+        if callable(detection_probability) and len(births):
+            # a detection where no sensor could detect a target is clutter's: each birth
+            # weighed by p_D at its measurement under this slot's beams
+            births = births.with_weights(births.weights * detection_probability(births))
         self._births = births.take(births.weights >= cfg.reduction.prune_threshold)
         return self.extractor.step(self.posterior)

@@ -47,6 +47,8 @@ CROSS_FIELD_RULES = [
     ("targets", "below altitude_floor_m"),  # a target starts at or above the floor
     ("targets", "inside min_target_standoff_m"),  # and outside every UAV start's standoff
     ("targets", "must start inside the geofence"),
+    ("targets", "or leave (leave_slot) need tracker = 'gm-phd'"),  # ekf, imm: told every target
+    ("targets", "needs leave_slot >= appear_slot"),
 ]
 
 

@@ -87,14 +87,14 @@ BAD_FIELDS = [
     (
         {"scenario": "nowhere"},
         "scenario",
-        "unknown name 'nowhere' (known: any-target, far-target, paper, turning-target, "
+        "unknown name 'nowhere' (known: any-target, far-target, intruders, paper, turning-target, "
         "two-targets)",
     ),
     ({"scenario": 3}, "scenario", "valid string"),
     (
         {"config": {"scenario": "nowhere"}},
         "config.scenario",
-        "known: any-target, far-target, paper, turning-target",
+        "known: any-target, far-target, intruders, paper, turning-target",
     ),
     ({"config": {"scenario": "far-target"}}, "config.scenario", "differs from scenario"),
     (
@@ -175,7 +175,7 @@ def test_openapi_and_its_docs_are_served_without_a_cdn(shared_service):
     assert httpx.get(f"{base}/docs-assets/swagger-ui-bundle.js").status_code == 200
     request = schema["components"]["schemas"]["MissionCreate"]["properties"]
     assert request["scenario"]["enum"] == [
-        "any-target", "far-target", "paper", "turning-target", "two-targets"
+        "any-target", "far-target", "intruders", "paper", "turning-target", "two-targets"
     ]  # fmt: skip
     assert request["scenario"]["default"] == "paper"
     assert "trained for the mission's own geometry" in request["policy"]["description"]

@@ -116,7 +116,7 @@ def test_unknown_scenario_exits_2_with_one_line_naming_the_known_ones(tmp_path, 
     assert out.returncode == 2
     assert out.stderr.splitlines() == [
         "swarm-isac: error: scenario: unknown name 'nowhere' (known: any-target, far-target, "
-        "paper, turning-target, two-targets)"
+        "intruders, paper, turning-target, two-targets)"
     ]
     assert list(tmp_path.iterdir()) == []  # nothing was run or written
 
@@ -126,7 +126,8 @@ def test_help_names_the_scenarios(command):
     out = cli(*command.split(), "--help")
     assert out.returncode == 0
     text = " ".join(out.stdout.split()).replace("- ", "-")  # argparse wraps at hyphens
-    assert "--scenario NAME" in text and "any-target, far-target, paper, turning-target" in text
+    assert "--scenario NAME" in text
+    assert "any-target, far-target, intruders, paper, turning-target" in text
 
 
 def replay_input(slots=5, n=2, fading="los", evaluate_at="true", seed=0):

@@ -16,6 +16,7 @@ from swarm_isac.config import ConfigError, build_config
 from swarm_isac.env import IsacCore
 from swarm_isac.env.rfs import p_detect_any
 from swarm_isac.experiments.rollout import rollout, summarise, write_slots_csv
+from swarm_isac.isac.detection import sensor_sinrs
 from swarm_isac.policies import make_policy
 
 CUTOFF = 20.0  # the default GOSPA cut-off, m
@@ -59,7 +60,7 @@ def test_a_target_no_sensor_detects_stays_missed_and_gospa_counts_it():
     cfg = build_config({"scenario": "two-targets", "tracker": "gm-phd", "detection": "swerling1",
                         "p_fa": 1e-2, "clutter_rate": 2, "slots": 25})  # fmt: skip
     results, _ = play(cfg, batch=3, seed=5)
-    p_detect = np.stack([p_detect_any(cfg, r.links) for r in results])  # (T, B, K)
+    p_detect = np.stack([p_detect_any(cfg, sensor_sinrs(r.links)) for r in results])  # (T, B, K)
     assert p_detect[..., 1].mean() < 0.05 < 0.3 < p_detect[..., 0].mean()
     tracked = np.stack([r.tracks.tracked for r in results])
     assert tracked[-5:, :, 0].all() and not tracked[:, :, 1].any()

@@ -87,3 +87,20 @@ def test_a_two_target_mission_flies_stub_vehicles(stub_swarm, tmp_path):
             [final[k]["covariance"][0][0], final[k]["covariance"][5][5]]
         )
     assert "beam_power_w_target_t1" in rows[0] and "target_x_m" not in rows[0]
+
+
+def test_an_intruders_kinematic_mission_flies_the_gm_phd_and_equals_the_simulation():
+    """The intruders scenario's GM-PHD is not restarted (``track_reinit`` is a mission default
+    for ekf and imm only), and the mission flies what the simulation predicts."""
+    spec = MissionSpec(
+        policy="search-zf", vehicles=["kinematic"] * 4, link="kinematic", slots=12,
+        time_scale=1e5, seed=2, scenario="intruders", position_tolerance_m=1e-3,
+    )  # fmt: skip
+    cfg = spec.check()
+    assert cfg.tracker == "gm-phd" and not cfg.track_reinit
+    assert MissionSpec(**{**spec.model_dump(), "scenario": "paper"}).check().track_reinit
+    rec = Recorder()
+    summary = MissionRunner(spec, rec).run()
+    sim = rollout(make_policy("search-zf", cfg, 2), cfg, episodes=1, seed=2)
+    assert summary["state"] == "completed" and summary["n_targets"] == 4
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-5)

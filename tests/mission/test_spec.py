@@ -70,8 +70,8 @@ def test_the_scenario_is_the_base_of_the_config():
     [
         (
             {"scenario": "nowhere"},
-            "scenario: unknown name 'nowhere' (known: any-target, far-target, paper, "
-            "turning-target, two-targets)",
+            "scenario: unknown name 'nowhere' (known: any-target, far-target, intruders, "
+            "paper, turning-target, two-targets)",
         ),
         ({"config": {"scenario": "far-target"}}, "config.scenario: 'far-target' differs"),
         ({"config": {"scenario": "nowhere"}}, "config.scenario: 'nowhere' differs"),

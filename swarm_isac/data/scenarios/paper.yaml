@@ -18,6 +18,7 @@ no_fly_margin_m: 0.0  # kept from every zone, on top of half a slot's largest st
 target_start_position_m: [60.0, 0.0, 60.0]
 target_start_velocity_mps: [-1.0, 1.0, -1.0]
 target_family: null  # one fixed start (any-target.yaml: a family of them)
+intruder_family: null  # the targets as listed (intruders.yaml: 1-4 unannounced intruders)
 target_acceleration_mps2: [0.02, -0.02, 0.02]
 target_motion: {model: constant_acceleration}  # the paper's; or coordinated_turn, singer, waypoints
 targets: null  # one target, the keys above; or a list of K (two-targets.yaml)
@@ -77,11 +78,14 @@ track_reinit: false  # the paper's tracker is never restarted; true: a lost trac
 # detection and clutter (swarm_isac/isac/detection.py)
 detection: perfect  # every echo detected (the paper's); swerling1: P_D = p_fa^(1 / (1 + SINR)) per sensor
 p_fa: 1.0e-4  # false-alarm probability
+detection_gain_db: 0.0  # the detector's integration gain on the sensing SINR (the CRBs keep the SINR)
 clutter_rate: 0.0  # false detections per sensor per slot (Poisson mean), uniform over the region
 surveillance_range_m: [0.0, 300.0]  # m: every shipped scenario's targets (any-target: up to 291.5 m)
 surveillance_theta_rad: [0.0, 1.5707963267948966]  # polar angle from the zenith: the upper hemisphere
 surveillance_varphi_rad: [-3.141592653589793, 3.141592653589793]  # azimuth: all round
 surveillance_radial_velocity_mps: [-20.0, 20.0]  # a small UAS's top speed either way
+search_theta_rad: null  # search-zf's raster: the region's polar angles
+search_dwell_slots: 2  # slots search-zf lights each raster cell
 
 # the GM-PHD tracker (tracker: gm-phd; swarm_isac/env/rfs.py) and GOSPA (every tracker)
 gmphd:

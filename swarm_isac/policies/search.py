@@ -1,0 +1,85 @@
+"""``search-zf``: approach-zf whose spare target beams search the surveillance region.
+
+With ``tracker: gm-phd`` a target slot holds a confirmed track or nothing
+(``Observation.target_tracked``). approach-zf steers every target beam at its slot's
+estimate, which for an empty slot is a prior (the intruders' edge ring) or a deleted track's
+coasted state: those beams look where nothing is known to be. ``search-zf`` keeps
+approach-zf's UAVs (each flies toward its slot's estimate, a track or the slot's prior on the
+edge, so the UAVs also search where targets enter), its zero-forcing UAV beams and its power
+control, and steers the beam of each empty slot at a raster cell instead; the beams of
+confirmed tracks stay maximum-ratio on them.
+
+The raster (``search_cells``): the BS's 8 x 8 array resolves directions in direction
+cosines (psi, phi) = (x, y) / d, its beams about 2 / M_x by 2 / M_y wide (first nulls); the
+cells are the points of that square grid inside the polar interval ``search_theta_rad``
+(default the region's, ``surveillance_theta_rad``: the upper hemisphere, 49 cells) and the
+azimuths ``surveillance_varphi_rad``, in rows of phi. Slot k's beam takes cell
+(r K + k) mod C in dwell round r = (t - 1) // ``search_dwell_slots``: the K beams sweep
+interleaved, each cell is lit for ``search_dwell_slots`` slots in a row (2, the default:
+what the GM-PHD's 2-of-3 confirmation needs), and the
+whole region once every ceil(C / K) dwell rounds (with no track). A cell's beam is designed
+as for a target at ``search_range_m`` along its direction (the range enters only the UAVs'
+modelled echo interference).
+
+Power (stated rule, hover-zf's): each UAV gets the least power that meets gamma_min plus the
+margin on line of sight, and the K target beams, tracks and search alike, share the rest
+equally. With every slot tracked, or with ekf and imm (told every target), search-zf is
+approach-zf bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_isac.config import SystemConfig
+from swarm_isac.env.core import Observation
+from swarm_isac.policies.model_based import ApproachPolicy, model_beams
+
+
+def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
+    """The raster's cells as points ``range_m`` from the BS, (C, 3) m, in rows of phi (module
+    doc); the grid at spacing 2 / M_x in psi and 2 / M_y in phi, centred on the zenith."""
+    psi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.mx)
+    phi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.my)
+    grid_phi, grid_psi = np.meshgrid(phi, psi, indexing="ij")
+    psi, phi = grid_psi.ravel(), grid_phi.ravel()
+    sin_theta = np.hypot(psi, phi)
+    inside = sin_theta <= 1.0
+    theta = np.arcsin(np.minimum(sin_theta, 1.0))
+    azimuth = np.arctan2(phi, psi)
+    t_lo, t_hi = cfg.search_theta_rad or cfg.surveillance_theta_rad
+    a_lo, a_hi = cfg.surveillance_varphi_rad
+    inside &= (theta >= t_lo) & (theta <= t_hi) & (azimuth >= a_lo) & (azimuth <= a_hi)
+    up = np.sqrt(np.maximum(1.0 - sin_theta**2, 0.0))
+    unit = np.stack([psi, phi, up], axis=-1)[inside]
+    if unit.shape[0] == 0:
+        raise ValueError(
+            "search_theta_rad: no raster cell of search-zf lies in it and "
+            "surveillance_varphi_rad; widen them"
+        )
+    return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
+
+
+class SearchPolicy(ApproachPolicy):
+    """``search-zf`` (module doc): approach-zf with the empty slots' beams on the raster."""
+
+    def __init__(self, cfg: SystemConfig, search_range_m: float = 150.0) -> None:
+        super().__init__(cfg)
+        self.name = "search-zf"
+        self.dwell_slots = cfg.search_dwell_slots
+        self.cells = search_cells(cfg, search_range_m)
+
+    def looks(self, obs: Observation) -> np.ndarray:
+        """Where each target beam points, (B, K, 3) m: the slot's estimate where it holds a
+        confirmed track, else its raster cell for this slot."""
+        estimate = obs.target_estimate[..., :3]
+        if obs.target_tracked is None:
+            return estimate
+        k = estimate.shape[1]
+        rounds = (obs.slot - 1) // self.dwell_slots
+        cell = self.cells[(rounds * k + np.arange(k)) % self.cells.shape[0]]  # (K, 3)
+        return np.where(obs.target_tracked[..., None], estimate, cell[None])
+
+    def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
+        beams, _ = model_beams(self.cfg, waypoints, self.looks(obs), self.kind, self.sinr_target)
+        return beams

@@ -1,0 +1,74 @@
+"""search-zf: approach-zf whose beams without a confirmed track sweep a raster."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarm_isac.config import ConfigError, build_config
+from swarm_isac.env import IsacCore
+from swarm_isac.env.core import Observation
+from swarm_isac.isac.array import direction_cosines
+from swarm_isac.policies import make_policy
+from swarm_isac.policies.search import search_cells
+
+
+def test_the_raster_covers_the_hemisphere_at_the_arrays_resolution():
+    cfg = build_config({})
+    cells = search_cells(cfg, 150.0)
+    assert cells.shape == (49, 3)  # the 0.25-spaced grid inside the unit disc
+    np.testing.assert_allclose(np.linalg.norm(cells, axis=-1), 150.0)
+    psi, phi = direction_cosines(cells, np.zeros(3))
+    np.testing.assert_allclose(np.unique(np.round(psi, 9)), np.arange(-4, 5) * 2 / cfg.mx)
+    assert (cells[:, 2] >= 0).all() and np.hypot(psi, phi).max() <= 1.0
+    fence = search_cells(build_config({"scenario": "intruders"}), 150.0)
+    theta = np.arccos(fence[:, 2] / 150.0)
+    assert len(fence) == 8 and (theta >= 1.0).all() and (theta <= 1.45).all()
+
+
+def observation(cfg, slot, tracked):
+    b, k = tracked.shape
+    estimate = np.zeros((b, k, 6))
+    estimate[..., :3] = [30.0, 40.0, 50.0]
+    return Observation(np.zeros((b, cfg.n_uavs)), np.broadcast_to(cfg.uav_positions0,
+                       (b, cfg.n_uavs, 3)).copy(), np.zeros(b), estimate, slot, np.zeros((b, k)),
+                       target_tracked=tracked)  # fmt: skip
+
+
+def test_tracked_slots_keep_their_track_and_empty_ones_sweep_every_cell_for_a_dwell():
+    cfg = build_config({"scenario": "intruders"})
+    policy = make_policy("search-zf", cfg, 0)
+    cells = policy.cells
+    tracked = np.array([[True, False, False, False], [False] * 4])
+    lit = {}
+    rounds = -(-len(cells) // cfg.n_targets)
+    for slot in range(1, rounds * cfg.search_dwell_slots + 1):
+        looks = policy.looks(observation(cfg, slot, tracked))
+        assert looks[0, 0].tolist() == [30.0, 40.0, 50.0]  # the track keeps its beam
+        for point in looks[1]:
+            gap = np.linalg.norm(cells - point, axis=-1)
+            assert gap.min() < 1e-9  # on a cell
+            lit.setdefault(int(np.argmin(gap)), []).append(slot)
+    assert sorted(lit) == list(range(len(cells)))  # every cell, within ceil(C / K) rounds
+    for slots in lit.values():  # each lit for a dwell of consecutive slots
+        assert len(slots) % cfg.search_dwell_slots == 0
+        assert slots[1] - slots[0] == 1
+
+
+def test_told_every_target_search_zf_is_approach_zf_bit_for_bit():
+    cfg = build_config({"slots": 3})
+    core = IsacCore(cfg, batch=2, seed=1)
+    obs = core.observation()
+    assert obs.target_tracked is None
+    search = make_policy("search-zf", cfg, 0).act(obs)
+    approach = make_policy("approach-zf", cfg, 0).act(obs)
+    assert search.beams.tobytes() == approach.beams.tobytes()
+    assert search.waypoints.tobytes() == approach.waypoints.tobytes()
+
+
+def test_a_raster_outside_every_direction_is_refused():
+    cfg = build_config({"search_theta_rad": [1.5, 1.55], "surveillance_varphi_rad": [0.0, 0.1]})
+    with pytest.raises(ValueError, match="search_theta_rad: no raster cell of search-zf"):
+        make_policy("search-zf", cfg, 0)
+    with pytest.raises(ConfigError, match="search_dwell_slots"):
+        build_config({"search_dwell_slots": 0})
