@@ -32,7 +32,13 @@ METRICS: dict[str, tuple[str, str]] = {
     "violation_rate": ("share", "UAV-slots whose communication SINR fell under gamma_min"),
     "tracking_error_m_mean": ("m", "mean distance of each UAV from the waypoint it was sent"),
     "tracking_error_m_p95": ("m", "95th percentile of that distance"),
-    "closest_target_approach_m": ("m", "closest any UAV came to any target's true position"),
+    "closest_target_approach_m": ("m", "closest any UAV came to any target in the air"),
+    "mean_gospa": (
+        "m",
+        "mean over slots of GOSPA (alpha 2, cut-off gospa_cutoff_m, p 2): the track error that "
+        "also counts missed and false targets; lower is better",
+    ),
+    "false_tracks_per_slot": ("count", "mean number of tracks matching no target, per slot"),
     "min_target_standoff_m": ("m", "the distance the safety filter keeps from the targets"),
     "closest_no_fly_zone_m": ("m", "least clearance of any UAV from any no-fly zone"),
     "safety_interventions": ("count", "waypoints the safety filter changed"),

@@ -163,8 +163,12 @@ def slot_record(
     ``estimate_geodetic`` (3,)) are [lat deg, lon deg, altitude m] from the mission's
     ``bs_geodetic`` (``frames.mission_to_geodetic``). ``track_reinitialised`` (K,) bool per
     target (and each target's own): its track was found lost this slot and started again
-    from the slot's measurement (``track_reinit``, ``tracking.tracker``)."""
-    links, cfg = res.links, runner.cfg
+    from the slot's measurement (``track_reinit``, ``tracking.tracker``). ``in_air`` and
+    ``tracked`` per target: in the air this slot (``appear_slot``, ``leave_slot``, the
+    intruders), and an estimate within GOSPA's cut-off of it; ``gospa_m`` (alpha 2, the
+    ``gmphd`` cut-off and p), its ``gospa_localisation``, ``gospa_missed`` and
+    ``gospa_false`` parts (m^p) and ``false_tracks`` (``env.rfs.TrackMetrics``)."""
+    links, cfg, tracks = res.links, runner.cfg, res.tracks
 
     def geodetic(points_m: np.ndarray) -> list:
         return _nums(mission_to_geodetic(points_m, cfg.bs_geodetic, cfg.bs_position_m))
@@ -181,6 +185,8 @@ def slot_record(
             "sinr_uav_sensing": _nums(links.sinr_uav_sensing[0, k]),
             "crb_fused": _nums(links.crb_fused[0, k]),
             "track_reinitialised": bool(res.track_reinitialised[0, k]),
+            "in_air": bool(tracks.present[0, k]),
+            "tracked": bool(tracks.tracked[0, k]),
         }
         for k in range(res.truth.shape[1])
     ]
@@ -205,6 +211,11 @@ def slot_record(
         "beam_powers_w": _nums(np.sum(np.abs(res.beams[0]) ** 2, axis=0)),
         "violations": int(res.violations[0].sum()),
         "safety_interventions": int(interventions),
+        "gospa_m": _num(tracks.gospa[0]),
+        "gospa_localisation": _num(tracks.localisation[0]),
+        "gospa_missed": _num(tracks.missed[0]),
+        "gospa_false": _num(tracks.false[0]),
+        "false_tracks": int(tracks.false_tracks[0]),
         "vehicles": vehicle_reports(runner),
     }
 
@@ -225,7 +236,9 @@ def summarise_mission(runner: MissionView) -> dict:
     target's truth, at the slots' ends), and closest_no_fly_zone_m (the least clearance of any
     UAV from any no-fly zone, at the slots' ends; None without zones);
     track_reinitialisations (how many times a lost track was started again from a
-    measurement, over the slots and targets; 0 unless ``track_reinit``)."""
+    measurement, over the slots and targets; 0 unless ``track_reinit``); mean_gospa and its
+    parts' means (``slot_record``), false_tracks_per_slot and the gospa_cutoff_m (None
+    before any slot)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -269,18 +282,35 @@ def summarise_mission(runner: MissionView) -> dict:
         "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
+        **gospa_means(records),
+        "gospa_cutoff_m": cfg.gmphd.gospa_cutoff_m,
     }
 
 
+GOSPA_KEYS = ("gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks")
+
+
+def gospa_means(records: list[dict]) -> dict:
+    """mean_gospa (m), its parts' means (m^p) and false_tracks_per_slot over the slot
+    records, each None before any slot."""
+    names = ("mean_gospa", "mean_gospa_localisation", "mean_gospa_missed", "mean_gospa_false",
+             "false_tracks_per_slot")  # fmt: skip
+    values = np.array([[r[key] for key in GOSPA_KEYS] for r in records], float)
+    means = values.mean(axis=0) if records else [None] * len(names)
+    return {name: None if m is None else float(m) for name, m in zip(names, means, strict=True)}
+
+
 def closest_approach_m(records: list[dict]) -> float | None:
-    """The smallest distance, m, between any UAV and any target's true position over the
-    slot records (None before any slot)."""
+    """The smallest distance, m, between any UAV and any target in the air (its true
+    position) over the slot records (None before any slot, or with none in the air)."""
     if not records:
         return None
     uavs = np.array([r["uav_positions"] for r in records], dtype=float)  # (T, N, 3)
     targets = np.array([[t["truth"][:3] for t in r["targets"]] for r in records], float)
+    in_air = np.array([[t["in_air"] for t in r["targets"]] for r in records], bool)  # (T, K)
     gaps = np.linalg.norm(uavs[:, :, None] - targets[:, None], axis=-1)
-    return float(np.nanmin(gaps))
+    gaps = np.where(in_air[:, None], gaps, np.nan)
+    return None if np.isnan(gaps).all() else float(np.nanmin(gaps))
 
 
 def write_mission_csv(records: list[dict], path: Path) -> None:
@@ -294,7 +324,8 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
     m, then lat deg, lon deg, altitude m) and tracking errors (m), then per target: its sensing
     SINR at the BS (dB), its trace(PCRB), truth, estimate (each in ENU, then geodetic), and
     the variances of the estimate (the tracker covariance's diagonal, m^2 and
-    m^2/s^2); then the beam powers (W). With K > 1
+    m^2/s^2); then the beam powers (W), the safety interventions and lost vehicles, and the
+    slot's GOSPA (m), its parts (m^p) and false tracks (``GOSPA_KEYS``). With K > 1
     targets each per-target column is suffixed _t0.._t{K-1} (``env.core.target_columns``)."""
     if not records:
         return
@@ -313,7 +344,7 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
     header += target_columns(per_target, k)
     beams = [*(f"u{i}" for i in range(n)), *target_columns(["target"], k)]
     header += [f"beam_power_w_{b}" for b in beams]
-    header += ["safety_interventions", "lost_vehicles"]
+    header += ["safety_interventions", "lost_vehicles", *GOSPA_KEYS]
     writer = csv.writer(out)
     writer.writerow(header)
     for r in records:
@@ -328,7 +359,8 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
             row += [*t["truth_geodetic"], *t["estimate_geodetic"]]
             row += [t["covariance"][i][i] for i in range(6)]
         row += r["beam_powers_w"]
-        writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost])
+        gospa = [_fmt(r.get(key)) for key in GOSPA_KEYS]  # missions stored before GOSPA: ""
+        writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost, *gospa])
 
 
 def _fmt(v: object) -> str:

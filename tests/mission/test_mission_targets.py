@@ -89,7 +89,7 @@ def test_a_two_target_mission_flies_stub_vehicles(stub_swarm, tmp_path):
     assert "beam_power_w_target_t1" in rows[0] and "target_x_m" not in rows[0]
 
 
-def test_an_intruders_kinematic_mission_flies_the_gm_phd_and_equals_the_simulation():
+def test_an_intruders_kinematic_mission_flies_the_gm_phd_and_equals_the_simulation(tmp_path):
     """The intruders scenario's GM-PHD is not restarted (``track_reinit`` is a mission default
     for ekf and imm only), and the mission flies what the simulation predicts."""
     spec = MissionSpec(
@@ -104,3 +104,13 @@ def test_an_intruders_kinematic_mission_flies_the_gm_phd_and_equals_the_simulati
     sim = rollout(make_policy("search-zf", cfg, 2), cfg, episodes=1, seed=2)
     assert summary["state"] == "completed" and summary["n_targets"] == 4
     assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=1e-5)
+    # GOSPA per slot and its mean, as the simulation scores them; who was in the air
+    assert summary["mean_gospa"] == pytest.approx(sim.gospa[..., 0].mean(), rel=1e-5)
+    assert summary["gospa_cutoff_m"] == cfg.gmphd.gospa_cutoff_m
+    in_air = [[t["in_air"] for t in r["targets"]] for r in rec.records]
+    assert in_air == sim.target_present[0].tolist()
+    write_mission_csv(rec.records, tmp_path / "telemetry.csv")
+    with (tmp_path / "telemetry.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    np.testing.assert_allclose([float(r["gospa_m"]) for r in rows], sim.gospa[0, :, 0], rtol=1e-5)
+    assert {r["false_tracks"] for r in rows} <= {str(n) for n in range(5)}
