@@ -1,0 +1,97 @@
+"""Allocators on targets that come unannounced: GOSPA and its parts, false tracks and the
+time to the first track, per policy, on the ``intruders`` scenario (or any other).
+
+Each policy plays the same episodes (``--episodes``, ``--seed``: the geometry of episode b
+depends on the seed and b alone) through ``experiments.rollout`` in one batch, as
+``swarm-isac simulate`` does. Per policy the table has the mean GOSPA (m) with its 95 % BCa
+bootstrap interval over the episodes' means (``experiments.reports.seed_mean_interval``),
+the localisation, missed and false parts (m^p), false tracks per slot, the median and mean
+slots from a target's entry to its first track, how many of the targets that entered were
+never tracked, and the violation rate. The table goes to stdout (markdown) and, with
+``--out``, to OUT/intruders.csv.
+
+    python benchmarks/intruders.py                    # the docs/results.md table (20 episodes)
+    python benchmarks/intruders.py --policies search-zf hover-zf --episodes 4 --set slots=40
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+
+from swarm_isac.config import build_config, parse_sets
+from swarm_isac.experiments.reports import seed_mean_interval
+from swarm_isac.experiments.rollout import rollout, summarise
+from swarm_isac.policies import make_policy
+
+COLUMNS = [
+    "policy", "mean_gospa", "gospa_ci95_low", "gospa_ci95_high", "mean_gospa_localisation",
+    "mean_gospa_missed", "mean_gospa_false", "false_tracks_per_slot", "median_first_track_slot",
+    "mean_first_track_slot", "targets_entered", "targets_never_tracked", "violation_rate",
+]  # fmt: skip
+
+
+def score(policy: str, scenario: str, sets: dict, episodes: int, seed: int) -> dict:
+    """One policy's row (``COLUMNS``)."""
+    cfg = build_config({"scenario": scenario, **sets})
+    records = rollout(make_policy(policy, cfg, seed), cfg, episodes, seed)
+    summary = summarise(records, cfg, policy, seed)
+    low, high = seed_mean_interval(records.gospa[..., 0].mean(axis=1))  # over episodes
+    return {**{k: summary.get(k) for k in COLUMNS}, "gospa_ci95_low": low, "gospa_ci95_high": high}
+
+
+def markdown(rows: list[dict]) -> str:
+    """The table in docs/results.md's layout."""
+
+    def num(value, digits: int = 4) -> str:
+        return "never" if value is None else f"{value:.{digits}g}"
+
+    lines = [
+        "| policy | mean GOSPA, m (95 % CI) | localisation | missed | false | false tracks / slot "
+        "| first track, median (mean) slots | never tracked (of entered) | violations |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['policy']} | {r['mean_gospa']:.2f} ({r['gospa_ci95_low']:.2f}-"
+            f"{r['gospa_ci95_high']:.2f}) | {r['mean_gospa_localisation']:.2f} | "
+            f"{r['mean_gospa_missed']:.1f} | {r['mean_gospa_false']:.1f} | "
+            f"{r['false_tracks_per_slot']:.3f} | {num(r['median_first_track_slot'])} "
+            f"({num(r['mean_first_track_slot'], 3)}) | {r['targets_never_tracked']} (of "
+            f"{r['targets_entered']}) | {100 * r['violation_rate']:.1f} % |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--policies", nargs="+", default=["approach-zf", "mpc-zf", "search-zf", "hover-zf"]
+    )
+    parser.add_argument("--scenario", default="intruders")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=100)
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="a config key")
+    parser.add_argument("--out", type=Path, help="folder for intruders.csv")
+    args = parser.parse_args(argv)
+    sets = parse_sets(args.set)
+    rows = []
+    for policy in args.policies:
+        start = time.perf_counter()
+        rows.append(score(policy, args.scenario, sets, args.episodes, args.seed))
+        print(f"{policy}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+    print(markdown(rows))
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / "intruders.csv").open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
