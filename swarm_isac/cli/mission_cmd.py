@@ -275,6 +275,11 @@ def run(args: argparse.Namespace) -> int:
     )
     if (zone := result["closest_no_fly_zone_m"]) is not None:
         print(f"closest to a no-fly zone: {zone:.1f} m (kept: {runner.cfg.zone_clearance_m:g} m)")
+    if runner.cfg.tracker == "gm-phd" and result["mean_gospa"] is not None:
+        print(
+            f"GOSPA (c = {result['gospa_cutoff_m']:g} m): mean {result['mean_gospa']:.4g} m, "
+            f"false tracks per slot {result['false_tracks_per_slot']:.3g}"
+        )
     for departure in result["out_of_mission"]:
         print(f"out of the mission at slot {departure['slot']}: {departure['reason']}")
     if result["state"] != MissionState.completed.value:

@@ -200,3 +200,20 @@ def test_a_second_ctrl_c_writes_what_was_flown_without_waiting_for_the_landing(
     rows = (out / "telemetry.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + summary["slots_flown"]
     assert "mission returning" in rest
+
+
+def test_an_intruders_mission_reports_its_gospa(tmp_path, capsys):
+    argv = ["mission", "--link", "kinematic", *["--vehicle", "k"] * 4, "--scenario", "intruders",
+            "--policy", "search-zf", "--slots", "8", "--time-scale", "10000", "--out",
+            str(tmp_path), "--json"]  # fmt: skip
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    gospa = [line for line in lines if line.startswith("GOSPA (c = 20 m): mean ")]
+    assert gospa == [
+        f"GOSPA (c = 20 m): mean {summary['mean_gospa']:.4g} m, false tracks per slot "
+        f"{summary['false_tracks_per_slot']:.3g}"
+    ]
+    header = (tmp_path / "telemetry.csv").read_text().splitlines()[0].split(",")
+    assert header[-5:] == ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false",
+                           "false_tracks"]  # fmt: skip
