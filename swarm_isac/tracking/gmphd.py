@@ -92,17 +92,22 @@ def phd_update(
     missed = predicted.with_weights((1.0 - p_d) * predicted.weights)
     if z == 0 or j == 0:
         return missed, np.zeros(z)
+    # the covariances depend on z only through its Psi: computed once per distinct Psi (U of
+    # them; clutter shares one), then taken for every measurement that has it
+    distinct, of_z = np.unique(meas_cov.reshape(z, -1), axis=0, return_inverse=True)
+    u, psi_u = distinct.shape[0], distinct.reshape(-1, 4, 4)
     jac_j = measurement_jacobian(predicted.means, bs_position)  # (J, 4, n)
-    jac = np.broadcast_to(jac_j[:, None], (j, z, *jac_j.shape[1:]))
-    covs = np.broadcast_to(predicted.covs[:, None], (j, z, *predicted.covs.shape[1:]))
-    psi = np.broadcast_to(meas_cov[None], (j, *meas_cov.shape))
-    innov_cov = innovation_covariance(jac, covs @ np.swapaxes(jac, -1, -2), psi)  # (J, Z, 4, 4)
+    jac = np.broadcast_to(jac_j[:, None], (j, u, *jac_j.shape[1:]))
+    covs = np.broadcast_to(predicted.covs[:, None], (j, u, *predicted.covs.shape[1:]))
+    psi = np.broadcast_to(psi_u[None], (j, *psi_u.shape))
+    innov_cov = innovation_covariance(jac, covs @ np.swapaxes(jac, -1, -2), psi)  # (J, U, 4, 4)
     residual = wrap_angles(measurements[None] - measure(predicted.means, bs_position)[:, None])
-    log_q = gaussian_log_likelihood(residual, innov_cov)  # (J, Z)
+    log_q = gaussian_log_likelihood(residual, innov_cov[:, of_z.ravel()])  # (J, Z)
     with np.errstate(divide="ignore"):  # p_D w = 0
         log_detected = np.log(p_d * predicted.weights)
     weights = detection_weights(log_detected, log_q, clutter_density)  # (J, Z)
-    post_covs, gain = covariance_update(covs, jac, psi)  # (J, Z, n, n), (J, Z, n, 4)
+    post_covs, gain = covariance_update(covs, jac, psi)  # (J, U, n, n), (J, U, n, 4)
+    post_covs, gain = post_covs[:, of_z.ravel()], gain[:, of_z.ravel()]  # (J, Z, ...)
     post_means = predicted.means[:, None] + np.einsum("jzia,jza->jzi", gain, residual)
     n = predicted.means.shape[1]
     detected = GaussianMixture(
