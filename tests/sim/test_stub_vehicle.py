@@ -136,7 +136,15 @@ def test_brake_holds_and_land_disarms(gcs_for):
     g.target(100.0, 0.0, -10.0)
     assert g.wait("LOCAL_POSITION_NED", lambda m: m.x > 5.0, timeout=5.0) is not None
     assert g.set_mode(17) == ACCEPTED  # BRAKE
-    stopped = g.wait("LOCAL_POSITION_NED", lambda m: abs(m.vx) < 1e-3, timeout=5.0)
+    # at rest: two reports in a row still and at one place (a single |vx| ~ 0 can be the apex
+    # of the brake's overshoot, a long tick on a loaded host landing on it)
+    last = [None]
+
+    def at_rest(m) -> bool:
+        prev, last[0] = last[0], m
+        return prev is not None and abs(m.vx) < 1e-3 and abs(m.x - prev.x) < 1e-3
+
+    stopped = g.wait("LOCAL_POSITION_NED", at_rest, timeout=10.0)
     assert stopped is not None and stopped.x < 100.0
     assert g.command(mavlink.MAV_CMD_NAV_LAND) == ACCEPTED
     assert g.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=20.0) is not None
