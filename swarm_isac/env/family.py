@@ -20,9 +20,16 @@ from swarm_isac.env.seeding import BatchRng
 from swarm_isac.isac.detection import poisson_counts
 
 
-def _uniform(rng: BatchRng, bounds: tuple[float, float], batch: int) -> np.ndarray:
+def _uniform(rng: BatchRng, bounds: tuple[float, float], size: tuple[int, ...]) -> np.ndarray:
+    """U[low, high) draws of shape ``size`` (size[0] the batch)."""
     lo, hi = bounds
-    return lo + (hi - lo) * rng.random((batch, 1))[:, 0]
+    return lo + (hi - lo) * rng.random(size)
+
+
+def _on_edge(cfg: SystemConfig, radius_m: float, azimuth: np.ndarray) -> np.ndarray:
+    """Points (..., 2) m on the horizontal circle of ``radius_m`` about the BS at ``azimuth``."""
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    return bs[:2] + radius_m * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
 
 
 def vertical_speed_bounds(
@@ -51,10 +58,10 @@ def target_starts(
     """Each environment's target start zeta_0 (B, 6) [m, m/s] and acceleration (B, 3) m/s^2,
     drawn from ``family`` (see ``TargetFamily``) around the BS at ``cfg.bs_position_m``."""
     b = rng.batch
-    distance = _uniform(rng, family.horizontal_distance_m, b)
+    distance = _uniform(rng, family.horizontal_distance_m, (b, 1))[:, 0]
     azimuth = 2.0 * np.pi * rng.random((b, 1))[:, 0]
-    altitude = _uniform(rng, family.altitude_m, b)
-    speed = _uniform(rng, family.speed_mps, b)
+    altitude = _uniform(rng, family.altitude_m, (b, 1))[:, 0]
+    speed = _uniform(rng, family.speed_mps, (b, 1))[:, 0]
     direction = rng.standard_normal((b, 3))
     direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-12)
     accelerated = rng.random((b, 1)) < family.acceleration_probability  # (B, 1)
@@ -104,12 +111,12 @@ def intruder_starts(
     window = max(1, int(np.floor(family.birth_window * slots)))
     birth = np.sort(1 + np.floor(window * rng.random((b, k))).astype(int), axis=1)  # ordered
     azimuth = 2.0 * np.pi * rng.random((b, k))
-    altitude = _uniform_k(rng, family.altitude_m, b, k)
-    speed = _uniform_k(rng, family.speed_mps, b, k)
+    altitude = _uniform(rng, family.altitude_m, (b, k))
+    speed = _uniform(rng, family.speed_mps, (b, k))
     spread = np.deg2rad(family.heading_spread_deg)
     heading = azimuth + np.pi + spread * (2.0 * rng.random((b, k)) - 1.0)
     bs = np.asarray(cfg.bs_position_m, dtype=float)
-    edge = bs[:2] + family.edge_radius_m * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
+    edge = _on_edge(cfg, family.edge_radius_m, azimuth)
     velocity = speed[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1)  # (B, K, 2)
     # the chord: |edge + v t - bs| = R again at t = -2 (edge - bs) . v / |v|^2
     crossing = -2.0 * np.einsum("bki,bki->bk", edge - bs[:2], velocity) / speed**2  # s
@@ -119,11 +126,6 @@ def intruder_starts(
     start = np.concatenate([start_xy, altitude[..., None], velocity, zeros], axis=-1)
     born = np.arange(k)[None] < count[:, None]
     return start, np.where(born, birth, slots + 1), np.where(born, leave, slots)
-
-
-def _uniform_k(rng: BatchRng, bounds: tuple[float, float], batch: int, k: int) -> np.ndarray:
-    lo, hi = bounds
-    return lo + (hi - lo) * rng.random((batch, k))
 
 
 def presence(appear: np.ndarray, leave: np.ndarray, batch: int, slots: int) -> np.ndarray:
@@ -146,8 +148,7 @@ def edge_prior(
     (B K, 6) and covariances (B K, 6, 6)."""
     k = cfg.n_targets
     azimuth = 2.0 * np.pi * np.arange(k) / k
-    bs = np.asarray(cfg.bs_position_m, dtype=float)
-    xy = bs[:2] + family.edge_radius_m * np.stack([np.cos(azimuth), np.sin(azimuth)], -1)
+    xy = _on_edge(cfg, family.edge_radius_m, azimuth)
     state = np.concatenate([xy, np.full((k, 1), np.mean(family.altitude_m)), np.zeros((k, 3))], -1)
     sigma = np.r_[np.full(3, family.edge_radius_m), np.full(3, family.speed_mps[1])]
     cov = np.broadcast_to(np.diag(sigma**2), (batch * k, 6, 6)).copy()
