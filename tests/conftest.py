@@ -29,14 +29,25 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
 
 
+OFFBOARD_LOSS_S = 5.0  # the stub's GCS-loss failsafe default too
+
+
 @pytest.fixture
 def stub_swarm():
-    """Factory: ``stub_swarm(n, **kwargs)`` -> a started StubSwarm, closed after the test."""
+    """Factory: ``stub_swarm(n, **kwargs)`` -> a started StubSwarm, closed after the test.
+
+    PX4 vehicles start with COM_OF_LOSS_T = OFFBOARD_LOSS_S (wall s) unless ``params`` sets
+    it: a host loaded by the other workers can starve the ground station of a second, and
+    PX4's 1 s would then end a mission that tests something else (once seen in CI: "Failsafe
+    activated" mid-mission). The offboard-loss failsafe itself: tests/sim/test_stub_px4.py.
+    """
     from sim.swarm import StubSwarm
 
     swarms: list[StubSwarm] = []
 
     def start(n: int, **kwargs) -> StubSwarm:
+        if kwargs.get("flavour") == "px4":
+            kwargs["params"] = {"COM_OF_LOSS_T": OFFBOARD_LOSS_S, **(kwargs.get("params") or {})}
         swarm = StubSwarm(n, **kwargs)
         swarms.append(swarm)
         return swarm

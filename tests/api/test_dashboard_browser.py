@@ -81,7 +81,7 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.select_option("#start-policy", "random")  # the hover baselines stay put
             page.fill("#start-scenario", "two-targets")
             page.fill("#start-vehicles", "2")
-            page.fill("#start-slots", "80")
+            page.fill("#start-slots", "1000")  # far more than the test waits: it aborts
             page.fill("#start-time-scale", "8")
             page.click("#start-button")
             page.wait_for_function(
