@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model, field_validator
 
 from swarm_isac.mission.links.connection import CONNECTION_PATTERN, check_connection
-from swarm_isac.mission.spec import MissionSpec, VehiclePhase
+from swarm_isac.mission.spec import MAX_TARGET_VEHICLES, MissionSpec, VehiclePhase
 from swarm_isac.policies import FALLBACK_POLICY
 
 MAX_VEHICLES = 16
@@ -86,9 +86,15 @@ def _mission_create_fields() -> dict[str, Any]:
             f"for a family of geometries (any-target), else {FALLBACK_POLICY}",
         ),
     )
-    fields["target_vehicle"] = (
-        ConnectionString | None,
-        Field(None, description=MissionSpec.model_fields["target_vehicle"].description),
+    fields["target_vehicles"] = (
+        Annotated[
+            list[ConnectionString],
+            Field(max_length=MAX_TARGET_VEHICLES, json_schema_extra={"uniqueItems": True}),
+        ],
+        Field(
+            default_factory=list,
+            description=MissionSpec.model_fields["target_vehicles"].description,
+        ),
     )
     fields["vehicles"] = (
         StubVehicles

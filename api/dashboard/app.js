@@ -238,6 +238,27 @@ function targetsOf(record) {
     pcrb_trace: record.pcrb_trace }];
 }
 
+// The K targets over the records, each its truth and estimate (points by `truth(t)` and
+// `estimate(t)`): a target not in the air has no truth (null: not drawn); with tracker
+// gm-phd (records with `tracks`) a target slot's estimate is a prior until a track holds it,
+// so no estimates: the confirmed tracks stand for them (tracksOf).
+function targetPaths(recs, k, truth, estimate) {
+  const gmphd = recs.length > 0 && Array.isArray(recs[recs.length - 1].tracks);
+  return Array.from({ length: k }, (_, j) => ({
+    truth: recs.map((r) => (targetsOf(r)[j].in_air === false ? null : truth(targetsOf(r)[j]))),
+    estimate: gmphd ? [] : recs.map((r) => estimate(targetsOf(r)[j])),
+  }));
+}
+
+// The last slot's confirmed tracks (gm-phd; none otherwise), each its label, existence and
+// its path (points by `point(track)`) over the slots that held it: a deleted track is gone.
+function tracksOf(recs, point) {
+  const now = recs.length ? recs[recs.length - 1].tracks : null;
+  if (!Array.isArray(now)) return [];
+  return now.map((t) => ({ label: t.label, existence: t.existence, slot: t.target_slot,
+    trail: recs.flatMap((r) => (r.tracks || []).filter((u) => u.label === t.label).map(point)) }));
+}
+
 function draw() {
   if (state.redraw && state.system) {
     state.redraw = false;
@@ -256,18 +277,14 @@ function draw() {
         return { id: v.id, phase: v.phase, height_m: v.height_m, trail: path,
           geodetic: path[path.length - 1] };
       }),
-      targets: Array.from({ length: k }, (_, j) => ({
-        truth: recs.map((r) => targetsOf(r)[j].truth_geodetic),
-        estimate: recs.map((r) => targetsOf(r)[j].estimate_geodetic),
-      })),
+      targets: targetPaths(recs, k, (t) => t.truth_geodetic, (t) => t.estimate_geodetic),
+      tracks: tracksOf(recs, (t) => t.geodetic),
     }, state.settings.map_tile_url);
     Plots.drawScene($("view-side"), [0, 2], {
       bs: state.system.bs_position_m,
       uavTrails: Array.from({ length: n }, (_, i) => trail(i, "enu", (now[i] || {}).position_enu_m)),
-      targets: Array.from({ length: k }, (_, j) => ({
-        truth: recs.map((r) => targetsOf(r)[j].truth.slice(0, 3)),
-        estimate: recs.map((r) => targetsOf(r)[j].estimate.slice(0, 3)),
-      })),
+      targets: targetPaths(recs, k, (t) => t.truth.slice(0, 3), (t) => t.estimate.slice(0, 3)),
+      tracks: tracksOf(recs, (t) => t.state.slice(0, 3)),
     });
     const perTarget = k > 1 ? Array.from({ length: k }, (_, j) => ({
       name: `target ${j}`, points: recs.map((r) => [r.slot, targetsOf(r)[j].pcrb_trace]) })) : [];

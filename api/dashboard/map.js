@@ -120,10 +120,13 @@ const GeoMap = (() => {
   }
 
   // scene = {bs: [lat, lon, alt], vehicles: [{id, geodetic, phase, height_m, trail: [[lat,
-  // lon]...]}], targets: [{truth: [[lat, lon, alt]...], estimate: [...]}]}; tileUrl or null.
+  // lon]...]}], targets: [{truth: [[lat, lon, alt] or null...], estimate: [...]}], tracks:
+  // [{label, existence, trail: [[lat, lon, alt]...]}]}; tileUrl or null.
   function draw(svg, scene, tileUrl) {
+    const tracks = scene.tracks || [];
     const points = [scene.bs, ...scene.vehicles.flatMap((v) => [...v.trail, v.geodetic]),
-      ...scene.targets.flatMap((t) => [...t.truth, ...t.estimate])].filter(usable).map(project);
+      ...scene.targets.flatMap((t) => [...t.truth, ...t.estimate]),
+      ...tracks.flatMap((t) => t.trail)].filter(usable).map(project);
     svg.replaceChildren();
     if (!points.length) return;
     const fr = frameFor(svg, points);
@@ -141,6 +144,7 @@ const GeoMap = (() => {
     };
     scene.vehicles.forEach((v) => trail(v.trail, "uav-trail"));
     scene.targets.forEach((t) => { trail(t.truth, "truth-trail"); trail(t.estimate, "estimate-trail"); });
+    tracks.forEach((t) => trail(t.trail, "track-trail"));
     if (usable(scene.bs)) {
       const [x, y] = at(scene.bs);
       el("rect", { class: "bs", ...dataset(scene.bs), x: x - 5, y: y - 5, width: 10, height: 10 },
@@ -159,6 +163,18 @@ const GeoMap = (() => {
         el("path", { class: "estimate", "data-target": j, ...dataset(est),
           d: `M${x - 5},${y - 5}L${x + 5},${y + 5}M${x - 5},${y + 5}L${x + 5},${y - 5}` }, svg);
       }
+    });
+    tracks.forEach((t) => {
+      const now = t.trail[t.trail.length - 1];
+      if (!usable(now)) return;
+      const [x, y] = at(now);
+      const existence = t.existence === null ? "?" : t.existence.toFixed(2);
+      const marker = el("path", { class: "track", "data-label": t.label,
+        "data-existence": t.existence, ...dataset(now),
+        d: `M${x},${y - 6}L${x + 6},${y}L${x},${y + 6}L${x - 6},${y}Z` }, svg);
+      el("title", {}, marker).textContent = `track ${t.label}: confirmed, existence ${existence}`;
+      el("text", { class: "axis-label track-label", x: x + 8, y: y + 4 }, svg).textContent =
+        `track ${t.label} (${existence})`;
     });
     scene.vehicles.forEach((v) => {
       if (!usable(v.geodetic)) return;

@@ -76,9 +76,13 @@ const Plots = (() => {
     const [W, H, pad] = [400, 300, 28];
     const [a, b] = axes;
     const pick = (p) => [p[a], p[b]];
-    const tracks = scene.targets.flatMap((t) => [...t.truth, ...t.estimate]);
-    const all = [scene.bs, ...scene.uavTrails.flat(), ...tracks]
-      .filter((p) => p && p.every((c) => c !== null));
+    const known = (p) => p && p.every((c) => c !== null);
+    const confirmed = scene.tracks || [];  // gm-phd: [{label, trail}]
+    const targets = scene.targets.map((t) => ({ truth: t.truth.filter(known),
+      inAir: known(t.truth[t.truth.length - 1]), estimate: t.estimate }));
+    const all = [scene.bs, ...scene.uavTrails.flat(),
+      ...targets.flatMap((t) => [...t.truth, ...t.estimate]),
+      ...confirmed.flatMap((t) => t.trail)].filter(known);
     clear(svg);
     const f = frame(all.map((p) => p[a]), all.map((p) => p[b]), W, H, pad, true);
     grid(svg, f, W, H, pad, "xyz"[a] + " (m)", "xyz"[b] + " (m)");
@@ -86,10 +90,11 @@ const Plots = (() => {
       if (pts.length > 1) el("polyline", { class: `trail ${cls}`, points: path(pts.map(pick), f) }, svg);
     };
     scene.uavTrails.forEach((t) => trail(t, "uav-trail"));
-    scene.targets.forEach((t) => {
+    targets.forEach((t) => {
       trail(t.truth, "truth-trail");
       trail(t.estimate, "estimate-trail");
     });
+    confirmed.forEach((t) => trail(t.trail, "track-trail"));
     const [bx, by] = pick(scene.bs);
     el("rect", { class: "bs", x: f.x(bx) - 5, y: f.y(by) - 5, width: 10, height: 10 }, svg);
     scene.uavTrails.forEach((t, i) => {
@@ -101,8 +106,8 @@ const Plots = (() => {
       el("text", { class: "axis-label", x: f.x(u) + 7, y: f.y(v) - 6 }, svg).textContent = `UAV ${i}`;
     });
     const last = (pts) => pts[pts.length - 1];
-    scene.targets.forEach((t, j) => {
-      if (t.truth.length) {
+    targets.forEach((t, j) => {
+      if (t.inAir) {
         const [u, v] = pick(last(t.truth));
         el("circle", { class: "truth", "data-target": j, cx: f.x(u), cy: f.y(v), r: 5 }, svg);
         if (scene.targets.length > 1) {
@@ -115,6 +120,13 @@ const Plots = (() => {
         el("path", { class: "estimate", "data-target": j,
           d: `M${x - 5},${y - 5}L${x + 5},${y + 5}M${x - 5},${y + 5}L${x + 5},${y - 5}` }, svg);
       }
+    });
+    confirmed.forEach((t) => {
+      const [u, v] = pick(last(t.trail));
+      const [x, y] = [f.x(u), f.y(v)];
+      el("path", { class: "track", "data-label": t.label,
+        d: `M${x},${y - 6}L${x + 6},${y}L${x},${y + 6}L${x - 6},${y}Z` }, svg);
+      el("text", { class: "axis-label", x: x + 8, y: y + 4 }, svg).textContent = `track ${t.label}`;
     });
   }
 

@@ -96,10 +96,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--target-vehicle",
+        dest="target_vehicles",
+        action="append",
+        default=[],
         metavar="CONN",
-        help="a MAVLink vehicle that is the target (pymavlink connection string): its "
-        "GLOBAL_POSITION_INT is the true target, instead of the configuration's motion "
-        "model; listened to, never commanded",
+        help="a MAVLink vehicle that is a target (pymavlink connection string): its "
+        "GLOBAL_POSITION_INT is a true target, instead of the configuration's motion model; "
+        "listened to, never commanded. Repeatable with --set tracker=gm-phd (or --scenario "
+        "intruders), which is told nothing of them and finds them; ekf and imm take one",
     )
     parser.add_argument(
         "--seed", type=int, default=0, help="measurement, fading and any-target geometry seed (0)"
@@ -126,7 +130,7 @@ def check_connections(args: argparse.Namespace) -> None:
     """Refuse a malformed --vehicle or --target-vehicle before anything is opened, naming
     each one (a kinematic mission's vehicles are labels: anything goes)."""
     given = [] if args.link == "kinematic" else [("--vehicle", v) for v in args.vehicles]
-    given += [("--target-vehicle", args.target_vehicle)] if args.target_vehicle else []
+    given += [("--target-vehicle", v) for v in args.target_vehicles]
     errors = []
     for option, text in given:
         try:
@@ -216,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "signing_key": args.signing_key,
             "forward": args.forward,
-            "target_vehicle": args.target_vehicle,
+            "target_vehicles": args.target_vehicles,
             **(
                 {}
                 if args.geofence is None

@@ -35,6 +35,7 @@ from swarm_isac.tracking import (
     process_noise,
     transition_matrix,
 )
+from swarm_isac.tracking.extract import ExtractedTracks
 from swarm_isac.tracking.measurement import position_from_measurement
 from swarm_isac.tracking.tracker import Tracker
 from swarm_isac.tracking.truth import truth_path
@@ -90,7 +91,10 @@ class SlotResult:
     each target's trace(PCRB); track_reinitialised: (B, K) bool, the tracks found lost this
     slot and started again from its measurement (``track_reinit``, ``tracking.tracker``);
     tracks: GOSPA and its parts, false tracks, targets tracked (``env.rfs.TrackMetrics``; for
-    ekf/imm of the K estimates, for gm-phd of its confirmed tracks).
+    ekf/imm of the K estimates, for gm-phd of its confirmed tracks); confirmed: gm-phd's
+    confirmed tracks, B of them (labels, states, covariances, existence weights), None for
+    ekf/imm; track_labels: (B, K) the label of the track in each target slot, -1 none
+    (gm-phd), None for ekf/imm.
     """
 
     links: LinkReport
@@ -107,6 +111,8 @@ class SlotResult:
     target_pcrb_trace: np.ndarray
     track_reinitialised: np.ndarray
     tracks: TrackMetrics
+    confirmed: list[ExtractedTracks] | None = None
+    track_labels: np.ndarray | None = None
 
 
 def slot_reward(rho: np.ndarray, sinr_comm: np.ndarray, cfg: SystemConfig) -> np.ndarray:
@@ -375,6 +381,7 @@ class IsacCore:
         beams: np.ndarray,
         truth: np.ndarray | None = None,
         flown: Motion | None = None,
+        present: np.ndarray | None = None,
     ) -> SlotResult:
         """Play one slot with the UAVs sent to ``waypoints`` (B, N, 3) and ``beams`` (B, M, N+K).
 
@@ -384,13 +391,19 @@ class IsacCore:
         each (a mission's telemetry), instead of the response model.
         truth: the targets' states this slot, (B, K, 6) m and m/s, where something outside the
         model knows them (a target that is itself a vehicle); None: the configuration's
-        motion models (``truth_path``). Either way it is recorded in ``truth_path``."""
+        motion models (``truth_path``). Either way it is recorded in ``truth_path``.
+        present: (B, K) bool, the targets in the air this slot, where something outside the
+        model knows it (the target slots that target vehicles fill); None: the
+        configuration's (``appear_slot``, ``leave_slot``, the intruders). Recorded in
+        ``present``."""
         cfg, n = self.cfg, self.batch * self.cfg.n_targets
         if self.slot >= cfg.slots:
             raise RuntimeError("episode over: call reset()")
         self.slot += 1
         if truth is not None:
             self.truth_path[:, self.slot] = np.asarray(truth, dtype=float)
+        if present is not None:
+            self.present[:, self.slot] = np.asarray(present, dtype=bool)
         truth = self.truth_path[:, self.slot]
         if flown is None:
             known = Motion.at_rest(self.motion.position_m, self.motion.velocity_mps)
@@ -444,6 +457,8 @@ class IsacCore:
             self.target_rho.copy(),
             self.tracker.reinitialised.reshape(self.batch, cfg.n_targets).copy(),
             track_metrics(cfg, truth, *scored, self.present[:, self.slot]),
+            list(self.tracker.tracks) if cfg.tracker == "gm-phd" else None,
+            self.tracker.slot_label.copy() if cfg.tracker == "gm-phd" else None,
         )
         self._predict()
         return result

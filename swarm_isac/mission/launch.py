@@ -60,40 +60,46 @@ class LaunchPhases:
 
         run_each(read_speeds, len(self.links), self._sleep, "speeds")  # defaults on error
         self.homes_m = self._read_positions(before_tracking=True)
-        if spec.target_vehicle is not None:
-            self._connect_target(spec.target_vehicle)
+        for connection in spec.target_vehicles:
+            self._connect_target(connection)
 
     def _connect_target(self, connection: str) -> None:
-        """Listen to the target vehicle: a heartbeat, then a GLOBAL_POSITION_INT, within
+        """Listen to a target vehicle: a heartbeat, then a GLOBAL_POSITION_INT, within
         connect_timeout_s and ready_timeout_s. All it is sent is the GCS heartbeat and the
         request for its telemetry rate."""
         from swarm_isac.mission.links.mavlink import MavlinkLink
 
         spec = self.spec
         self._transition(MissionState.preflight, f"listening to the target vehicle {connection}")
-        self.target_link = MavlinkLink(connection, spec.signing_secret())
-        self.target_link.connect(spec.connect_timeout_s)
-        self.target_link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
-        if not wait_for(lambda: self.target_link.state().geodetic is not None,
-                        spec.ready_timeout_s):  # fmt: skip
+        link = MavlinkLink(connection, spec.signing_secret())
+        self.target_links.append(link)  # closed with the others, whatever happens next
+        link.connect(spec.connect_timeout_s)
+        link.request_telemetry(spec.telemetry_rate_hz, spec.command_timeout_s)
+        if not wait_for(lambda: link.state().geodetic is not None, spec.ready_timeout_s):
             raise LinkError(
                 f"target vehicle {connection}: no GLOBAL_POSITION_INT within ready_timeout_s "
                 f"= {spec.ready_timeout_s} s"
             )
 
     def _target_truth(self) -> np.ndarray | None:
-        """The target vehicle's state now, (6,) mission ENU m and m/s (None: no target
-        vehicle); its GLOBAL_POSITION_INT through the UAVs' geodesy (``VehicleFrame``)."""
-        if self.target_link is None:
+        """The target vehicles' states now, (V, 6) mission ENU m and m/s (None: no target
+        vehicle); each one's GLOBAL_POSITION_INT through the UAVs' geodesy
+        (``VehicleFrame``)."""
+        if not self.target_links:
             return None
-        st = self.target_link.state()
-        if st.heartbeat_age_s() > self.spec.heartbeat_timeout_s:
-            raise _Failure(
-                f"target vehicle {self.spec.target_vehicle} silent for "
-                f"{self.spec.heartbeat_timeout_s} s: the target's truth is unknown"
+        truth = []
+        for connection, link in zip(self.spec.target_vehicles, self.target_links, strict=True):
+            st = link.state()
+            if st.heartbeat_age_s() > self.spec.heartbeat_timeout_s:
+                raise _Failure(
+                    f"target vehicle {connection} silent for "
+                    f"{self.spec.heartbeat_timeout_s} s: the target's truth is unknown"
+                )
+            here = VehicleFrame(st.geodetic, self.cfg.bs_geodetic, self.cfg.bs_position_m)
+            truth.append(
+                np.concatenate([here.origin_in_mission(), here.rotation @ st.velocity_ned_mps])
             )
-        here = VehicleFrame(st.geodetic, self.cfg.bs_geodetic, self.cfg.bs_position_m)
-        return np.concatenate([here.origin_in_mission(), here.rotation @ st.velocity_ned_mps])
+        return np.array(truth)
 
     def _connect_all(self) -> None:
         """Connect every link at once (each within connect_timeout_s), waking at once on

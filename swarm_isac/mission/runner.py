@@ -90,7 +90,7 @@ class MissionRunner(LaunchPhases):
         self._abort_reason = ""
         self.links: list[VehicleLink] = []
         self.target_reports = TargetReports(self.cfg.bs_geodetic, self.cfg.bs_position_m)
-        self.target_link: VehicleLink | None = None  # spec.target_vehicle, listened to only
+        self.target_links: list[VehicleLink] = []  # spec.target_vehicles, listened to only
         self.frames: list[VehicleFrame] = []
         self.departures: list[dict] = []  # why each left (``_leave``), in the order they did
         # texts_heard when each was first seen flying the mission's mode (None: not yet)
@@ -151,7 +151,7 @@ class MissionRunner(LaunchPhases):
         except Exception as err:  # noqa: BLE001 -- a mission never crashes its host
             self._return(MissionState.failed, f"internal error: {type(err).__name__}: {err}")
         finally:
-            for link in [*self.links, *([self.target_link] if self.target_link else [])]:
+            for link in [*self.links, *self.target_links]:
                 link.close()
         return summarise_mission(self)
 
@@ -194,11 +194,12 @@ class MissionRunner(LaunchPhases):
 
     def _track(self) -> None:
         spec, cfg = self.spec, self.cfg
-        if (truth0 := self._target_truth()) is not None:  # the vehicle's start, no model
+        truth0 = self._target_truth()
+        if truth0 is not None and cfg.tracker != "gm-phd":  # told its one target's start
             cfg = cfg.model_copy(
                 update={
-                    "target_start_position_m": tuple(truth0[:3]),
-                    "target_start_velocity_mps": tuple(truth0[3:]),
+                    "target_start_position_m": tuple(truth0[0, :3]),
+                    "target_start_velocity_mps": tuple(truth0[0, 3:]),
                     "target_acceleration_mps2": (0.0, 0.0, 0.0),
                     "target_family": None,
                     "targets": None,
@@ -233,17 +234,26 @@ class MissionRunner(LaunchPhases):
                 self._send(flown[0], "position")
             read_at = time.monotonic()  # latency: from here to the last setpoint sent
             positions = self._read_positions()
-            truth = self._target_truth()
+            truth, present = self._slot_truth(core)
             reached = Motion.at_rest(positions[None], self.velocities_mps[None])
-            result = core.step(
-                flown, action.beams, None if truth is None else truth[None, None], reached
-            )
+            result = core.step(flown, action.beams, truth, reached, present)
             self.interventions += n_int
             self._slot = t
             missed_m = np.linalg.norm(positions - flown[0], axis=-1)  # wind, lag, a dead link
             pending = (result, n_int, (read_at - start) * spec.time_scale, missed_m)
         if pending is not None:
             self._emit(*pending)
+
+    def _slot_truth(self, core: IsacCore) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The slot's truth (1, K, 6) and targets in the air (1, K) for ``core.step`` from the
+        V target vehicles: slots 0..V-1 are the vehicles, any others stay empty (gm-phd's
+        slots no vehicle fills); (None, None) without target vehicles (the models')."""
+        vehicles = self._target_truth()
+        if vehicles is None:
+            return None, None
+        truth = core.truth.copy()
+        truth[0, : len(vehicles)] = vehicles
+        return truth, (np.arange(truth.shape[1]) < len(vehicles))[None]
 
     def _emit(
         self, result: SlotResult, interventions: int, time_s: float, missed_m: np.ndarray
@@ -255,7 +265,11 @@ class MissionRunner(LaunchPhases):
                 "from this slot's measurement", result.slot, k,
             )  # fmt: skip
         self.records.append(record)
-        self.target_reports.send(self.links, result.estimate[0])  # to the forward endpoints
+        if result.confirmed is None:  # to the forward endpoints: the K estimates ...
+            self.target_reports.send(self.links, result.estimate[0])
+        else:  # ... or the GM-PHD's confirmed tracks, each under its label
+            tracks = result.confirmed[0]
+            self.target_reports.send(self.links, tracks.means, tracks.labels)
         self._notify("on_slot", record)
 
     def _return(self, final: MissionState, reason: str) -> None:

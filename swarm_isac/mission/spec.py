@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import enum
 import hashlib
-from typing import Any, Literal, Protocol
+from typing import Annotated, Any, Literal, Protocol
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -32,6 +32,8 @@ from swarm_isac.config.motion import TargetList
 from swarm_isac.mission.links.forward import MAX_FORWARDS, ForwardTarget
 
 Vec3 = tuple[float, float, float]
+TargetVehicle = Annotated[str, Field(min_length=1, max_length=300)]
+MAX_TARGET_VEHICLES = 16
 # The vehicle response a link's vehicles fly by default (config.vehicle_response): the stub
 # and SITL speak ArduCopter over mavlink, MAVSDK flies PX4; kinematic predicts ArduCopter.
 LINK_RESPONSES = {"kinematic": "arducopter", "mavlink": "arducopter", "mavsdk": "px4"}
@@ -163,13 +165,15 @@ class MissionSpec(BaseModel):
         "the vehicles' speeds, heights and distances from home"
     )  # fmt: skip
     seed: int = 0
-    target_vehicle: str | None = Field(
-        None,
-        min_length=1,
-        max_length=300,
-        description="a MAVLink vehicle (pymavlink connection string) that is the target: its "
-        "GLOBAL_POSITION_INT is the target's true state, instead of the configuration's motion "
-        "model; it is only listened to, never commanded",
+    target_vehicles: list[TargetVehicle] = Field(
+        default_factory=list,
+        max_length=MAX_TARGET_VEHICLES,
+        json_schema_extra={"uniqueItems": True},
+        description="MAVLink vehicles (pymavlink connection strings) that are the targets: "
+        "each one's GLOBAL_POSITION_INT is a target's true state, instead of the "
+        "configuration's motion model; only listened to, never commanded. Trackers ekf and "
+        "imm take one, for a one-target mission, and are told where it starts; gm-phd takes "
+        "up to its K target slots and is told nothing: it finds them",
     )
     signing_key: str | None = Field(None, min_length=1)
     forward: list[ForwardTarget] = Field(
@@ -259,18 +263,33 @@ class MissionSpec(BaseModel):
             )
         if self.signing_key is not None and self.link != "mavlink":
             raise ConfigError("signing_key: MAVLink signing is supported by link 'mavlink' only")
-        if self.target_vehicle is not None and cfg.n_targets > 1:
-            raise ConfigError(
-                f"target_vehicle: a target vehicle is the one target, and this mission has "
-                f"{cfg.n_targets} targets"
-            )
-        if self.target_vehicle is not None and self.target_vehicle in self.vehicles:
-            raise ConfigError(
-                f"target_vehicle: {self.target_vehicle!r} is one of the vehicles; the target "
-                "must be another vehicle"
-            )
+        self._check_target_vehicles(cfg)
         self._check_forward()
         return cfg
+
+    def _check_target_vehicles(self, cfg: SystemConfig) -> None:
+        given = self.target_vehicles
+        if not given:
+            return
+        if len(set(given)) < len(given):
+            dup = next(v for v in given if given.count(v) > 1)
+            raise ConfigError(f"target_vehicles: {dup!r} is given twice; one per target")
+        if mine := [v for v in given if v in self.vehicles]:
+            raise ConfigError(
+                f"target_vehicles: {mine[0]!r} is one of the vehicles; a target must be "
+                "another vehicle"
+            )
+        if cfg.tracker != "gm-phd" and (len(given) > 1 or cfg.n_targets > 1):
+            raise ConfigError(
+                f"target_vehicles: tracker {cfg.tracker!r} is told where its target starts: "
+                f"one target vehicle for a one-target mission (this one has {cfg.n_targets} "
+                f"targets, {len(given)} vehicles); tracker gm-phd finds several"
+            )
+        if len(given) > cfg.n_targets:
+            raise ConfigError(
+                f"target_vehicles: at most K = {cfg.n_targets} (the target slots of tracker "
+                f"gm-phd), got {len(given)}"
+            )
 
     def _check_forward(self) -> None:
         if not self.forward:

@@ -167,11 +167,17 @@ def slot_record(
     ``tracked`` per target: in the air this slot (``appear_slot``, ``leave_slot``, the
     intruders), and an estimate within GOSPA's cut-off of it; ``gospa_m`` (alpha 2, the
     ``gmphd`` cut-off and p), its ``gospa_localisation``, ``gospa_missed`` and
-    ``gospa_false`` parts (m^p) and ``false_tracks`` (``env.rfs.TrackMetrics``)."""
+    ``gospa_false`` parts (m^p) and ``false_tracks`` (``env.rfs.TrackMetrics``). With tracker
+    gm-phd, ``tracks`` lists the confirmed tracks (``track_list``) and each target slot
+    names the ``track_label`` it holds and that track's ``existence`` (None: no track; for
+    ekf/imm ``tracks`` is None)."""
     links, cfg, tracks = res.links, runner.cfg, res.tracks
 
     def geodetic(points_m: np.ndarray) -> list:
         return _nums(mission_to_geodetic(points_m, cfg.bs_geodetic, cfg.bs_position_m))
+
+    confirmed = None if res.confirmed is None else track_list(res, geodetic)
+    held = {t["target_slot"]: t for t in confirmed or [] if t["target_slot"] is not None}
 
     targets = [
         {
@@ -187,6 +193,8 @@ def slot_record(
             "track_reinitialised": bool(res.track_reinitialised[0, k]),
             "in_air": bool(tracks.present[0, k]),
             "tracked": bool(tracks.tracked[0, k]),
+            "track_label": held[k]["label"] if k in held else None,
+            "existence": held[k]["existence"] if k in held else None,
         }
         for k in range(res.truth.shape[1])
     ]
@@ -216,8 +224,29 @@ def slot_record(
         "gospa_missed": _num(tracks.missed[0]),
         "gospa_false": _num(tracks.false[0]),
         "false_tracks": int(tracks.false_tracks[0]),
+        "tracks": confirmed,
         "vehicles": vehicle_reports(runner),
     }
+
+
+def track_list(res: SlotResult, geodetic) -> list[dict]:
+    """Environment 0's confirmed tracks (tracker gm-phd), in label order: each one's
+    ``label``, ``state`` (6,) mission ENU m and m/s, ``geodetic`` [lat deg, lon deg, alt m]
+    (``geodetic``: (3,) m -> that), ``existence`` (its label's PHD weight, at most 1 after a
+    merge: read as the probability that the track is a target; capped at 1) and
+    ``target_slot``, the target slot that holds it (None: more tracks than slots)."""
+    tracks, slots = res.confirmed[0], res.track_labels[0].tolist()
+    order = np.argsort(tracks.labels, kind="stable")
+    return [
+        {
+            "label": int(tracks.labels[i]),
+            "state": _nums(tracks.means[i]),
+            "geodetic": geodetic(tracks.means[i, :3]),
+            "existence": _num(min(float(tracks.weights[i]), 1.0)),
+            "target_slot": slots.index(tracks.labels[i]) if tracks.labels[i] in slots else None,
+        }
+        for i in order
+    ]
 
 
 def summarise_mission(runner: MissionView) -> dict:
@@ -324,9 +353,11 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
     m, then lat deg, lon deg, altitude m) and tracking errors (m), then per target: its sensing
     SINR at the BS (dB), its trace(PCRB), truth, estimate (each in ENU, then geodetic), and
     the variances of the estimate (the tracker covariance's diagonal, m^2 and
-    m^2/s^2); then the beam powers (W), the safety interventions and lost vehicles, and the
-    slot's GOSPA (m), its parts (m^p) and false tracks (``GOSPA_KEYS``). With K > 1
-    targets each per-target column is suffixed _t0.._t{K-1} (``env.core.target_columns``)."""
+    m^2/s^2), the label of the track it holds and that track's existence (gm-phd; empty: no
+    track, or tracker ekf/imm); then the beam powers (W), the safety interventions and lost
+    vehicles, and the slot's GOSPA (m), its parts (m^p) and false tracks (``GOSPA_KEYS``).
+    With K > 1 targets each per-target column is suffixed _t0.._t{K-1}
+    (``env.core.target_columns``)."""
     if not records:
         return
     n, k = len(records[0]["sinr_comm"]), len(records[0]["targets"])
@@ -341,6 +372,7 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
     per_target += [f"{w}_{a}" for w in ("target", "estimate") for a in GEODETIC_COLUMNS]
     per_target += [f"estimate_var_{a}_m2" for a in "xyz"]
     per_target += [f"estimate_var_v{a}_m2ps2" for a in "xyz"]
+    per_target += ["track_label", "track_existence"]
     header += target_columns(per_target, k)
     beams = [*(f"u{i}" for i in range(n)), *target_columns(["target"], k)]
     header += [f"beam_power_w_{b}" for b in beams]
@@ -358,6 +390,7 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
             row += [*t["truth"], *t["estimate"]]
             row += [*t["truth_geodetic"], *t["estimate_geodetic"]]
             row += [t["covariance"][i][i] for i in range(6)]
+            row += [t.get("track_label"), t.get("existence")]  # stored before tracks: ""
         row += r["beam_powers_w"]
         gospa = [_fmt(r.get(key)) for key in GOSPA_KEYS]  # missions stored before GOSPA: ""
         writer.writerow([_fmt(v) for v in row] + [r["safety_interventions"], lost, *gospa])

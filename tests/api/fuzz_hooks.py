@@ -39,8 +39,10 @@ CROSS_FIELD_RULES = [
     ("forward", "link 'kinematic' has no MAVLink traffic"),
     ("forward", "give the mavsdk vehicles in pymavlink form"),
     ("forward", "is also a vehicle"),
-    ("target_vehicle", "is one of the vehicles"),
-    ("target_vehicle", "a target vehicle is the one target"),  # it is K = 1
+    ("target_vehicles", "is one of the vehicles"),
+    ("target_vehicles", "is told where its target starts"),  # ekf, imm: one, for K = 1
+    ("target_vehicles", "at most K ="),  # gm-phd: up to its K target slots
+    ("target_vehicles", "is given twice"),
     ("targets", "must be > start_slot"),  # a turn's stop_slot and start_slot
     ("targets", "each turn must start at or after"),  # the turns of a target do not overlap
     ("targets", "a target_family draws one target"),  # no list of targets on any-target
@@ -53,8 +55,6 @@ CROSS_FIELD_RULES = [
 
 
 def _to_loopback(values, ports: dict[str, str]):
-    if isinstance(values, str):  # the target vehicle: one address
-        return _to_loopback([values], ports)[0]
     if not isinstance(values, list):
         return values
     mapped = []
@@ -69,13 +69,13 @@ def _to_loopback(values, ports: dict[str, str]):
 @schemathesis.hook
 def before_call(context, case, kwargs):
     body = case.body
-    if isinstance(body, dict) and body.keys() & {"vehicles", "forward", "target_vehicle"}:
+    if isinstance(body, dict) and body.keys() & {"vehicles", "forward", "target_vehicles"}:
         ports: dict[str, str] = {}  # shared, so that a vehicle given as a forward still clashes
         case.body = {
             **body,
             **{
                 key: _to_loopback(body[key], ports)
-                for key in ("vehicles", "forward", "target_vehicle")
+                for key in ("vehicles", "forward", "target_vehicles")
                 if key in body
             },
         }

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import sync_playwright
 
-from tests.api.live_service import TOKEN
+from tests.api.live_service import TOKEN, wait_for_mission
 
 pytestmark = pytest.mark.slow  # headless Chromium
 
@@ -121,5 +121,46 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
             page.wait_for_function(
                 "document.querySelector('#mission-state').textContent == 'aborted'", timeout=WAIT_MS
             )
+        finally:
+            browser.close()
+
+
+def test_the_map_draws_the_confirmed_tracks_with_their_labels(service):
+    """Tracker gm-phd (scenario intruders): the map and the side view draw the last slot's
+    confirmed tracks, each its label and existence, and no slot estimates (a slot no track
+    holds has a prior, not a target); truth only for the targets in the air. A kinematic
+    mission (seeded, the same every run) whose track is confirmed by slot 16 and held."""
+    body = {"policy": "search-zf", "scenario": "intruders", "vehicles": {"stub": 4},
+            "link": "kinematic", "slots": 60, "time_scale": 1000, "seed": 0}  # fmt: skip
+    with service.client() as api:
+        mission_id = api.post("/missions", json=body).json()["id"]
+        wait_for_mission(api, mission_id, lambda m: m["state"] == "completed")
+        records = api.get(f"/missions/{mission_id}/telemetry", params={"limit": 1000}).json()
+    last = records["items"][-1]
+    assert len(records["items"]) == 60 and last["tracks"], last["tracks"]
+    in_air = sum(t["in_air"] for t in last["targets"])
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            page.goto(f"{service.base_url}/")
+            page.fill("#token-input", TOKEN)
+            page.click("#token-submit")
+            page.wait_for_function(
+                f"document.querySelectorAll('#map path.track').length == {len(last['tracks'])}",
+                timeout=WAIT_MS,
+            )
+            drawn = page.eval_on_selector_all(
+                "#map path.track",
+                "ts => ts.map(t => [Number(t.dataset.label), Number(t.dataset.existence)])",
+            )
+            assert drawn == [[t["label"], t["existence"]] for t in last["tracks"]]
+            labels = page.eval_on_selector_all(
+                "#map text.track-label", "ts => ts.map(t => t.textContent)"
+            )
+            assert labels == [f"track {t['label']} ({t['existence']:.2f})" for t in last["tracks"]]
+            assert page.locator("#map .estimate").count() == 0  # the slots' priors are not drawn
+            assert page.locator("#map circle.truth").count() == in_air
+            assert page.locator("#view-side path.track").count() == len(last["tracks"])
         finally:
             browser.close()

@@ -49,8 +49,8 @@ def test_the_spec_takes_targets_once_and_no_target_vehicle_with_two():
     assert MissionSpec(**base, targets=TARGETS).check().n_targets == 2
     with pytest.raises(ConfigError, match="config.targets: give the targets once"):
         MissionSpec(**base, targets=TARGETS, config={"targets": TARGETS}).check()
-    with pytest.raises(ConfigError, match="target_vehicle: a target vehicle is the one target"):
-        MissionSpec(**base, targets=TARGETS, target_vehicle="udpin:127.0.0.1:14999").check()
+    with pytest.raises(ConfigError, match="target_vehicles: tracker 'ekf' is told where"):
+        MissionSpec(**base, targets=TARGETS, target_vehicles=["udpin:127.0.0.1:14999"]).check()
     with pytest.raises(ConfigError, match=r"targets\.1\.start_position_m: Field required"):
         MissionSpec.parse({**base, "targets": [TARGETS[0], {}]})
 

@@ -41,7 +41,7 @@ def test_the_target_vehicle_is_the_truth_and_is_never_commanded(stub_swarm):
     climb(script)
     rec = Recorder(lambda record: record["slot"] == 1 and head_west(script))
     spec = stub_spec(
-        uavs.connection_strings, slots=40, target_vehicle=target.connection_strings[0],
+        uavs.connection_strings, slots=40, target_vehicles=target.connection_strings,
         time_scale=TARGET_SCALE,
     )  # fmt: skip
     summary = fly(spec, rec)
@@ -80,7 +80,7 @@ def test_a_silent_target_vehicle_fails_the_mission(stub_swarm):
             killed.append(5)
 
     spec = stub_spec(
-        uavs.connection_strings, slots=400, target_vehicle=target.connection_strings[0]
+        uavs.connection_strings, slots=400, target_vehicles=target.connection_strings
     )
     summary = fly(spec, Recorder(kill_at_5))
     assert summary["state"] == "failed" and 5 < summary["slots_flown"] < 400
@@ -88,6 +88,6 @@ def test_a_silent_target_vehicle_fails_the_mission(stub_swarm):
 
 
 def test_the_target_cannot_be_one_of_the_uavs():
-    spec = stub_spec(["udpout:127.0.0.1:14550"], target_vehicle="udpout:127.0.0.1:14550")
-    with pytest.raises(ConfigError, match="target_vehicle: .* is one of the vehicles"):
+    spec = stub_spec(["udpout:127.0.0.1:14550"], target_vehicles=["udpout:127.0.0.1:14550"])
+    with pytest.raises(ConfigError, match="target_vehicles: .* is one of the vehicles"):
         spec.check()

@@ -17,15 +17,17 @@ only commander.
 The tracker is the forwarder's one other source (``TargetReports``): after each tracking
 slot, every target's estimate goes out as ADSB_VEHICLE, so that QGroundControl and
 MAVProxy draw the intruder on their maps beside the swarm (``mavproxy.py --master
-udpin:0.0.0.0:14550 --load-module map,adsb``). Every target the tracker holds counts as
-confirmed (the EKF keeps one track per configured target; there is no track extraction
-yet). What each field says:
+udpin:0.0.0.0:14550 --load-module map,adsb``). With the EKF (and the IMM) every target it
+holds counts as confirmed (one track per configured target, identity k for target k); with
+the GM-PHD only its confirmed tracks go out, each under its label as identity (an empty
+target slot holds a prior, not an intruder). What each field says:
 
-- ICAO_address ``ADSB_ICAO_BASE + k`` for target k (TGT1 = 0x003E00): stable for the whole
-  mission and the same in every copy, so a map shows one intruder per target. The block
+- ICAO_address ``ADSB_ICAO_BASE + id`` (TGT1 = 0x003E00; id modulo 512, so that track
+  labels stay in the block below): stable for the whole mission (for a track: while it
+  lives) and the same in every copy, so a map shows one intruder each. The block
   0x000000-0x003FFF is allocated to no state (ICAO Annex 10, Vol. III), so no real
   transponder has the address; MAVProxy draws that block as a drone with its callsign.
-- callsign ``TGT1``, ``TGT2``, ...; emitter_type ADSB_EMITTER_TYPE_UAV.
+- callsign ``TGT{id + 1}``: TGT1, TGT2, ...; emitter_type ADSB_EMITTER_TYPE_UAV.
 - lat, lon, altitude (mm) from the estimate through ``frames.mission_to_geodetic``:
   altitude_type ADSB_ALTITUDE_TYPE_GEOMETRIC, in the datum of ``bs_geodetic`` (AMSL when it
   is given in AMSL, as the vehicles' GLOBAL_POSITION_INT is); never barometric.
@@ -81,6 +83,7 @@ MAX_FORWARDS = 8
 GCS_SYSTEM_ID = 255  # the ground station's system id (links/mavlink.py, raw_bridge.py)
 HEARD_WITHIN_S = 1.0  # wall s: a vehicle system heard this recently gets the target reports
 ADSB_ICAO_BASE = 0x003E00  # target k's ICAO address is this + k (see the module docstring)
+ADSB_ICAO_IDS = 0x000200  # ... for k modulo this: the addresses stay in the unallocated block
 MIN_HEADING_SPEED_MPS = 0.1  # below this horizontal speed the heading is noise: not valid
 ADSB_FLAGS = (
     mavlink.ADSB_FLAGS_VALID_COORDS
@@ -200,17 +203,21 @@ def frame_source(frame: bytes) -> tuple[int, int] | None:
     return None
 
 
-def adsb_fields(geodetic: np.ndarray, velocity_enu_mps: np.ndarray) -> list[dict]:
-    """The ADSB_VEHICLE fields of K targets (module docstring), target k as ``TGT{k+1}``.
+def adsb_fields(
+    geodetic: np.ndarray, velocity_enu_mps: np.ndarray, ids: np.ndarray | None = None
+) -> list[dict]:
+    """The ADSB_VEHICLE fields of K targets (module docstring), each as ``TGT{id+1}``.
 
     geodetic: (K, 3) [lat deg, lon deg, altitude m]; velocity_enu_mps: (K, 3) [east, north,
-    up] m/s. Returns one dict of the message's fields, in its units (degE7, mm, cdeg, cm/s)
-    and clipped to their ranges, per target with a finite state (a diverged track is left
-    out), in target order.
+    up] m/s; ids: (K,) int >= 0 their identities (None: 0..K-1, target k). Returns one dict
+    of the message's fields, in its units (degE7, mm, cdeg, cm/s) and clipped to their
+    ranges, per target with a finite state (a diverged track is left out), in target order.
     """
+    geodetic = np.asarray(geodetic, float)
+    ids = np.arange(len(geodetic)) if ids is None else np.asarray(ids)
     fields = []
-    for k, ((lat, lon, alt), (ve, vn, vu)) in enumerate(
-        zip(np.asarray(geodetic, float), np.asarray(velocity_enu_mps, float), strict=True)
+    for k, (lat, lon, alt), (ve, vn, vu) in zip(
+        ids.tolist(), geodetic, np.asarray(velocity_enu_mps, float), strict=True
     ):
         if not all(map(math.isfinite, (lat, lon, alt, ve, vn, vu))):
             continue
@@ -219,7 +226,7 @@ def adsb_fields(geodetic: np.ndarray, velocity_enu_mps: np.ndarray) -> list[dict
         heading_cdeg = round(math.degrees(math.atan2(ve, vn)) * 100.0) % 36000 if moving else 0
         fields.append(
             {
-                "ICAO_address": ADSB_ICAO_BASE + k,
+                "ICAO_address": ADSB_ICAO_BASE + k % ADSB_ICAO_IDS,
                 "lat": round(lat * 1e7),
                 "lon": round(lon * 1e7),
                 "altitude_type": mavlink.ADSB_ALTITUDE_TYPE_GEOMETRIC,
@@ -250,15 +257,16 @@ class TargetReports:
         self.bs_position_m = bs_position_m
         self._senders: dict[int, mavlink.MAVLink] = {}  # per system: its sequence numbers
 
-    def send(self, links: list, estimate: np.ndarray) -> int:
-        """Report ``estimate`` (K, 6) [x, y, z m, vx, vy, vz m/s] mission ENU through the
-        forwarder of ``links`` (that of their taps; none: nothing is sent). Returns the
-        number of messages sent: K for each vehicle system heard. Never raises."""
+    def send(self, links: list, estimate: np.ndarray, ids: np.ndarray | None = None) -> int:
+        """Report ``estimate`` (K, 6) [x, y, z m, vx, vy, vz m/s] mission ENU, identities
+        ``ids`` (K,) (None: 0..K-1; ``adsb_fields``), through the forwarder of ``links``
+        (that of their taps; none: nothing is sent). Returns the number of messages sent: K
+        for each vehicle system heard. Never raises."""
         forwarder = links_forwarder(links)
         if forwarder is None:
             return 0
         try:
-            frames = self._frames(forwarder.heard_systems(), np.asarray(estimate, dtype=float))
+            frames = self._frames(forwarder.heard_systems(), np.asarray(estimate, float), ids)
         except Exception:  # noqa: BLE001 -- a map overlay never stops the mission
             LOG.exception("forward: the target reports were not encoded")
             return 0
@@ -266,10 +274,12 @@ class TargetReports:
             forwarder.send(frame)
         return len(frames)
 
-    def _frames(self, systems: list[int], estimate: np.ndarray) -> list[bytes]:
+    def _frames(
+        self, systems: list[int], estimate: np.ndarray, ids: np.ndarray | None
+    ) -> list[bytes]:
         """One packed ADSB_VEHICLE per system and target with a finite estimate."""
         geodetic = mission_to_geodetic(estimate[:, :3], self.bs_geodetic, self.bs_position_m)
-        reports = adsb_fields(geodetic, estimate[:, 3:6])
+        reports = adsb_fields(geodetic, estimate[:, 3:6], ids)
         return [self._pack(system, report) for system in systems for report in reports]
 
     def _pack(self, system: int, report: dict) -> bytes:
