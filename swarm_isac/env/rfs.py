@@ -23,9 +23,11 @@ A slot without a track holds its last estimate propagated by the motion model (F
 covariance grows), starting from the EKF's initial estimate (zeta_0, or drawn within M_0).
 GOSPA counts every confirmed track, slotted or not.
 
-The bank runs one ``GmPhdTracker`` per environment, a Python loop over the B environments
-(the mixtures differ in size): this first version is not batched. Everything around it
-(links, detections, clutter, the PCRB) is.
+The bank runs one ``GmPhdTracker`` per environment and each of its phases over the batch:
+p_D's SINRs for every environment's components in one call, the reduction's merge over
+every mixture at once (``mixture.merge_all``); the update and the track book are a Python
+loop over the B environments (the mixtures differ in size). Everything around it (links,
+detections, clutter, the PCRB) is batched.
 """
 
 from __future__ import annotations
@@ -50,7 +52,9 @@ from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules
 from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker
 from swarm_isac.tracking.measurement import measurement_jacobian
 from swarm_isac.tracking.metrics import gospa
-from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction
+from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction, reduce_mixtures
+
+PAD_POINT_M = np.array([50.0, 0.0, 50.0])  # off the BS: where padded components stand (_p_d)
 
 
 @dataclass(frozen=True)
@@ -176,29 +180,54 @@ class GmPhdBank:
         sensors = cfg.n_uavs + 1
         clutter = (draw_clutter(rng, b, sensors, cfg.clutter_rate, self.region)
                    if cfg.clutter_rate > 0 else None)  # fmt: skip
-        for env, tracker in enumerate(self.trackers):
-            seen = found.detected[env]
-            z, var = [found.measurement[env][seen]], [found.variance[env][seen]]
-            if clutter is not None:
-                false = clutter.measurement[env][clutter.mask[env]]
-                z.append(false)
-                var.append(np.broadcast_to(self.clutter_variance, false.shape))
-            z_all, var_all = np.concatenate(z), np.concatenate(var)
-            psi = np.zeros((*var_all.shape, 4))
-            psi[:, np.arange(4), np.arange(4)] = var_all
-
-            def p_d(mixture: GaussianMixture, env: int = env) -> np.ndarray:
-                at = slice(env, env + 1)
-                sinr = point_sensing_sinrs(cfg, uav_positions[at], mixture.means[None, :, :3],
-                                           beams[at])  # (1, S, J)  # fmt: skip
-                return p_detect_any(cfg, sinr)[0]
-
-            self.tracks[env] = tracker.step(z_all, psi, p_d)
+        sets = [self._measurement_set(found, clutter, env) for env in range(b)]
+        # the trackers' phases (``GmPhdTracker.step``), each over the batch
+        trackers = self.trackers
+        predicted = [tracker.predict() for tracker in trackers]
+        p_d = self._p_d(predicted, uav_positions, beams)
+        per_env = zip(trackers, predicted, sets, p_d, strict=True)
+        updates = [t.update(pr, z, psi, pd) for t, pr, (z, psi), pd in per_env]
+        updated, explained, pruned = zip(*updates, strict=True)
+        labels = [t.labels for t in trackers]
+        posteriors = reduce_mixtures(list(updated), self.filter_config.reduction, labels,
+                                     list(pruned))  # fmt: skip
+        births = [t.births(z, psi, e) for t, (z, psi), e in zip(trackers, sets, explained,
+                                                                  strict=True)]  # fmt: skip
+        births_p_d = self._p_d(births, uav_positions, beams)
+        for env, tracker in enumerate(trackers):
+            weigh = births_p_d[env] if len(births[env]) else None
+            self.tracks[env] = tracker.finish(posteriors[env], births[env], weigh)
             self._fill_slots(env)
         n = truth.shape[0] * truth.shape[1]
         step = detected_pcrb_step(pcrb.reshape(n, 6, 6), self.f, self.q, truth.reshape(n, 6),
                                   self.bs, found.variance.reshape(n, 4))  # fmt: skip
         return step.reshape(pcrb.shape)
+
+    def _measurement_set(self, found, clutter, env: int) -> tuple[np.ndarray, np.ndarray]:
+        """Environment ``env``'s measurement set: its detections, then its clutter; returns
+        (Z, 4) measurements and their (Z, 4, 4) Psi."""
+        seen = found.detected[env]
+        z, var = [found.measurement[env][seen]], [found.variance[env][seen]]
+        if clutter is not None:
+            false = clutter.measurement[env][clutter.mask[env]]
+            z.append(false)
+            var.append(np.broadcast_to(self.clutter_variance, false.shape))
+        z_all, var_all = np.concatenate(z), np.concatenate(var)
+        psi = np.zeros((*var_all.shape, 4))
+        psi[:, np.arange(4), np.arange(4)] = var_all
+        return z_all, psi
+
+    def _p_d(self, mixtures: list[GaussianMixture], uav_positions: np.ndarray,
+             beams: np.ndarray) -> list[np.ndarray]:  # fmt: skip
+        """Each environment's components' p_D (``p_detect_any`` at their means under the
+        slot's beams), all environments in one call (the means padded to the largest J):
+        B arrays (J_b,)."""
+        j = max(len(mx) for mx in mixtures)
+        points = np.broadcast_to(self.bs + PAD_POINT_M, (self.batch, j, 3)).copy()
+        for env, mx in enumerate(mixtures):  # the padding: any point in the air, p_D unused
+            points[env, : len(mx)] = mx.means[:, :3]
+        p_d = p_detect_any(self.cfg, point_sensing_sinrs(self.cfg, uav_positions, points, beams))
+        return [p_d[env, : len(mx)] for env, mx in enumerate(mixtures)]
 
     def _fill_slots(self, env: int) -> None:
         """The target slots of environment ``env`` from its confirmed tracks (module rule)."""

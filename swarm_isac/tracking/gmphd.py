@@ -44,11 +44,21 @@ def phd_predict(
     )
 
 
-def gaussian_log_likelihood(residual: np.ndarray, innov_cov: np.ndarray) -> np.ndarray:
+def gaussian_log_likelihood(
+    residual: np.ndarray, innov_cov: np.ndarray, of: np.ndarray | None = None
+) -> np.ndarray:
     """log q = log N(r; 0, S) = -(r^T S^-1 r + log det(2 pi S)) / 2 of residuals r (..., m)
-    with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...)."""
-    solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
-    _, logdet = np.linalg.slogdet(innov_cov)
+    with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...).
+
+    With ``of`` (Z,) int the residuals are (..., Z, m) and share U covariances
+    (..., U, m, m): residual z has covariance ``of[z]``; each S is inverted once."""
+    if of is None:
+        solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
+        _, logdet = np.linalg.slogdet(innov_cov)
+    else:
+        inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
+        solved = np.einsum("...zab,...zb->...za", inverse[..., of, :, :], residual)
+        logdet = logdet[..., of]
     m = residual.shape[-1]
     return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
 
@@ -76,14 +86,18 @@ def phd_update(
     bs_position: np.ndarray,
     detection_probability: float | np.ndarray,
     clutter_density: float,
+    prune_threshold: float = 0.0,
 ) -> tuple[GaussianMixture, np.ndarray]:
     """Proposition 2 with h linearised at each predicted mean (module docstring).
 
     predicted: J components of dimension n >= 6; measurements: (Z, 4) [d (m), theta (rad),
     varphi (rad), v (m/s)]; meas_cov: (Z, 4, 4) each measurement's Psi; bs_position: (3,) m;
     detection_probability: p_D, a scalar or (J,) per predicted component (p_D at the
-    component, e.g. from its SINR); clutter_density: kappa (``detection_weights``).
-    Returns (the posterior, J (Z + 1) components: for z_0 components 0..J-1, z_1 ..., then
+    component, e.g. from its SINR); clutter_density: kappa (``detection_weights``);
+    prune_threshold: a detected component lighter than this is not formed (the reduction's
+    pruning, done before the states are: most of the J Z pairs weigh nothing; their weight
+    is explained.sum() less the formed detected components'). Returns (the posterior, with
+    ``prune_threshold`` 0 J (Z + 1) components: for z_0 components 0..J-1, z_1 ..., then
     the missed; and ``explained`` (Z,), sum_j w_j(z): the share of each measurement that the
     predicted targets explain, in [0, 1)).
     """
@@ -101,19 +115,16 @@ def phd_update(
     covs = np.broadcast_to(predicted.covs[:, None], (j, u, *predicted.covs.shape[1:]))
     psi = np.broadcast_to(psi_u[None], (j, *psi_u.shape))
     innov_cov = innovation_covariance(jac, covs @ np.swapaxes(jac, -1, -2), psi)  # (J, U, 4, 4)
+    of_z = of_z.ravel()
     residual = wrap_angles(measurements[None] - measure(predicted.means, bs_position)[:, None])
-    log_q = gaussian_log_likelihood(residual, innov_cov[:, of_z.ravel()])  # (J, Z)
+    log_q = gaussian_log_likelihood(residual, innov_cov, of_z)  # (J, Z)
     with np.errstate(divide="ignore"):  # p_D w = 0
         log_detected = np.log(p_d * predicted.weights)
     weights = detection_weights(log_detected, log_q, clutter_density)  # (J, Z)
     post_covs, gain = covariance_update(covs, jac, psi)  # (J, U, n, n), (J, U, n, 4)
-    post_covs, gain = post_covs[:, of_z.ravel()], gain[:, of_z.ravel()]  # (J, Z, ...)
-    post_means = predicted.means[:, None] + np.einsum("jzia,jza->jzi", gain, residual)
-    n = predicted.means.shape[1]
-    detected = GaussianMixture(
-        weights.T.reshape(-1),
-        np.swapaxes(post_means, 0, 1).reshape(-1, n),
-        np.swapaxes(post_covs, 0, 1).reshape(-1, n, n),
-        np.tile(predicted.labels, z),
-    )
+    zs, js = np.nonzero(np.greater_equal(weights.T, prune_threshold))  # measurement-major
+    us = of_z[zs]
+    post_means = predicted.means[js] + np.einsum("kia,ka->ki", gain[js, us], residual[js, zs])
+    detected = GaussianMixture(weights[js, zs], post_means, post_covs[js, us],
+                               predicted.labels[js])  # fmt: skip
     return GaussianMixture.concatenate(detected, missed), weights.sum(axis=0)

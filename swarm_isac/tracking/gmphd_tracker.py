@@ -7,8 +7,10 @@ labelling what joins; update with the slot's measurements (``gmphd.phd_update``)
 (``mixture.reduce_mixture``); extract the confirmed tracks (``extract.TrackExtractor``);
 and draw the next slot's measurement-driven births from this slot's measurements.
 
-Not yet batched over environments: a batch runs one tracker per environment (the mixtures
-differ in size; each slot's update is vectorised over components and measurements).
+The phases (``predict``, ``update``, the reduction, ``births``, ``finish``) are public so
+that a batch of trackers can run each one over every environment at once where it pays:
+p_D's SINRs and the merge (``env.rfs.GmPhdBank``); the update is per environment, vectorised
+over components and measurements.
 """
 
 from __future__ import annotations
@@ -59,13 +61,48 @@ class GmPhdTracker:
         self.posterior = GaussianMixture.empty(6)
         self._births = GaussianMixture.empty(6)  # measurement-driven, for the next slot
 
-    def _predict(self) -> GaussianMixture:
+    def predict(self) -> GaussianMixture:
         """This slot's predicted intensity: survivors, then births (labelled)."""
         cfg = self.config
         parts = [phd_predict(self.posterior, self.f, self.q, cfg.survival_probability)]
         parts += [] if cfg.edge is None else [cfg.edge]
         parts.append(phd_predict(self._births, self.f, self.q, 1.0))
         return self.labels.label(GaussianMixture.concatenate(*parts))
+
+    def update(
+        self, predicted: GaussianMixture, measurements: np.ndarray, meas_cov: np.ndarray,
+        p_d: float | np.ndarray,
+    ) -> tuple[GaussianMixture, np.ndarray, float]:  # fmt: skip
+        """Proposition 2 (``phd_update``) with p_D, a scalar or (J,) per predicted component;
+        the pairs that the reduction would prune are never formed. Returns (the updated
+        mixture, ``explained`` (Z,), the weight of the pairs not formed)."""
+        cfg = self.config
+        threshold = cfg.reduction.prune_threshold
+        updated, explained = phd_update(
+            predicted, measurements, meas_cov, self.bs, p_d, cfg.clutter_density, threshold
+        )
+        detected = updated.weights[: len(updated) - len(predicted)]  # then the missed copies
+        return updated, explained, max(float(explained.sum() - detected.sum()), 0.0)
+
+    def births(
+        self, measurements: np.ndarray, meas_cov: np.ndarray, explained: np.ndarray
+    ) -> GaussianMixture:
+        """The next slot's measurement-driven births, before any weighing by p_D."""
+        cfg = self.config
+        return measurement_birth(measurements, meas_cov, self.bs, cfg.birth_weight,
+                                 cfg.birth_transverse_velocity_var, explained)  # fmt: skip
+
+    def finish(
+        self, posterior: GaussianMixture, births: GaussianMixture, births_p_d: np.ndarray | None
+    ) -> ExtractedTracks:
+        """Keep the reduced ``posterior`` and the ``births`` (each weighed by its p_D
+        ``births_p_d`` where given: a detection where no sensor could detect a target is
+        clutter's), pruned; returns the confirmed tracks."""
+        self.posterior = posterior
+        if births_p_d is not None:
+            births = births.with_weights(births.weights * births_p_d)
+        self._births = births.take(births.weights >= self.config.reduction.prune_threshold)
+        return self.extractor.step(self.posterior)
 
     def step(
         self,
@@ -77,20 +114,13 @@ class GmPhdTracker:
         detection_probability: p_D, a scalar or a function of the predicted mixture (J
         components) giving each component's p_D (J,) (from the SINR at its mean, say); a
         function also weighs each measurement-driven birth by its p_D. Returns the
-        confirmed tracks."""
-        cfg = self.config
-        predicted = self._predict()
+        confirmed tracks. (``env.rfs.GmPhdBank`` runs these phases over a batch.)"""
         p_d = detection_probability
-        p_d = p_d(predicted) if callable(p_d) else p_d
-        updated, explained = phd_update(
-            predicted, measurements, meas_cov, self.bs, p_d, cfg.clutter_density
+        predicted = self.predict()
+        updated, explained, pruned = self.update(
+            predicted, measurements, meas_cov, p_d(predicted) if callable(p_d) else p_d
         )
-        self.posterior = reduce_mixture(updated, cfg.reduction, self.labels)
-        births = measurement_birth(measurements, meas_cov, self.bs, cfg.birth_weight,
-                                   cfg.birth_transverse_velocity_var, explained)  # fmt: skip
-        if callable(detection_probability) and len(births):
-            # a detection where no sensor could detect a target is clutter's: each birth
-            # weighed by p_D at its measurement under this slot's beams
-            births = births.with_weights(births.weights * detection_probability(births))
-        self._births = births.take(births.weights >= cfg.reduction.prune_threshold)
-        return self.extractor.step(self.posterior)
+        posterior = reduce_mixture(updated, self.config.reduction, self.labels, pruned)
+        births = self.births(measurements, meas_cov, explained)
+        weigh = callable(p_d) and len(births) > 0
+        return self.finish(posterior, births, p_d(births) if weigh else None)

@@ -3,8 +3,9 @@ merging and capping (Vo & Ma, "The Gaussian mixture probability hypothesis densi
 IEEE Trans. SP 54(11), 2006, Table II).
 
 Per environment: the number of components J varies from slot to slot and from environment
-to environment, and merging is greedy, so a mixture is one environment's; the operations
-are vectorised over its components.
+to environment, so a mixture is one environment's; the operations are vectorised over its
+components. Merging, greedy and sequential, is vectorised over the environments too
+(``merge_all``, ``reduce_mixtures``: each step of the merge, one pass over every mixture).
 
 The reduction follows Stone Soup's ``GaussianMixtureReducer`` (the project's test reference)
 where it departs from Table II, each departure a named option of ``MixtureReduction``:
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 UNLABELLED = -1  # a birth component's label until the filter gives it one
+EXACT_PASS_SIZE = 512  # merge_all: a pass over at most this many components skips the bound
 
 
 @dataclass(frozen=True)
@@ -105,11 +107,15 @@ def _share(weights: np.ndarray, removed: float, redistribute: bool) -> np.ndarra
     return weights + removed / weights.shape[0] if redistribute and weights.size else weights
 
 
-def prune(mixture: GaussianMixture, threshold: float, redistribute: bool) -> GaussianMixture:
-    """Table II, step 2 (pruning): the components of weight >= ``threshold``."""
+def prune(
+    mixture: GaussianMixture, threshold: float, redistribute: bool, pruned: float = 0.0
+) -> GaussianMixture:
+    """Table II, step 2 (pruning): the components of weight >= ``threshold``; ``pruned``:
+    the weight of components already pruned (``gmphd.phd_update``'s prune_threshold),
+    shared out with the rest."""
     keep = mixture.weights >= threshold
     kept = mixture.take(keep)
-    removed = float(mixture.weights[~keep].sum())
+    removed = float(mixture.weights[~keep].sum()) + pruned
     return kept.with_weights(_share(kept.weights, removed, redistribute))
 
 
@@ -119,12 +125,15 @@ def merge_pair(
 ) -> tuple[float, np.ndarray, np.ndarray]:  # fmt: skip
     """Table II, step 4 for two components (moment matching): w = w1 + w2 (capped at
     ``weight_cap``), m = (w1 m1 + w2 m2) / w, P = (w1 P1 + w2 P2) / w + w1 w2 / w^2
-    (m1 - m2)(m1 - m2)^T. m: (n,); P: (n, n)."""
+    (m1 - m2)(m1 - m2)^T. m: (n,); P: (n, n); or G pairs at once: w (G,), m (G, n),
+    P (G, n, n)."""
     total = w1 + w2
     a1, a2 = w1 / total, w2 / total
     delta = m1 - m2
-    cov = a1 * p1 + a2 * p2 + a1 * a2 * np.outer(delta, delta)
-    return min(total, weight_cap), a1 * m1 + a2 * m2, cov
+    c1, c2, c12 = (np.asarray(a)[..., None, None] for a in (a1, a2, a1 * a2))
+    cov = c1 * p1 + c2 * p2 + c12 * np.einsum("...i,...j->...ij", delta, delta)
+    v1, v2 = np.asarray(a1)[..., None], np.asarray(a2)[..., None]
+    return np.minimum(total, weight_cap), v1 * m1 + v2 * m2, cov
 
 
 def merge(mixture: GaussianMixture, threshold: float, weight_cap: float) -> GaussianMixture:
@@ -133,35 +142,90 @@ def merge(mixture: GaussianMixture, threshold: float, weight_cap: float) -> Gaus
 
     A component i joins the merge (m, P, w) when (m_i - m)^T P_i^+ (m_i - m) < ``threshold``
     (P_i^+ the pseudo-inverse, as Stone Soup's ``SquaredMahalanobis``). Each remaining
-    component is tested once, against the merge as it stands when its turn comes; between
-    two merges the tests are one vectorised pass."""
-    inv_covs = np.linalg.pinv(mixture.covs)
-    order = list(np.argsort(mixture.weights, kind="stable"))  # increasing weight
-    out: list[tuple[float, np.ndarray, np.ndarray, int]] = []
-    while order:
-        best = order.pop()
-        w, m, p = mixture.weights[best], mixture.means[best], mixture.covs[best]
-        rest = np.asarray(order, dtype=int)
-        merged = np.zeros(rest.size, dtype=bool)
-        start = 0
-        while start < rest.size:
-            delta = mixture.means[rest[start:]] - m
-            dist = np.einsum("ki,kij,kj->k", delta, inv_covs[rest[start:]], delta)
-            hits = np.flatnonzero(dist < threshold)
-            if hits.size == 0:
+    component is tested once, in order of increasing weight, against the merge as it
+    stands when its turn comes (``merge_all`` does it, one mixture among many)."""
+    return merge_all([mixture], threshold, weight_cap)[0]
+
+
+def merge_all(
+    mixtures: list[GaussianMixture], threshold: float, weight_cap: float
+) -> list[GaussianMixture]:
+    """``merge`` of each of B mixtures, all at once: the mixtures padded to the largest J
+    (B, J, ...), each one's components in order of increasing weight; each round takes
+    every mixture's heaviest remaining component, and each step of a round tests all the
+    others of every mixture still merging against its merge so far (one vectorised pass),
+    merging the first that passes (the lightest from where the last one was found)."""
+    b = len(mixtures)
+    sizes = np.array([len(mx) for mx in mixtures], dtype=int)
+    if b == 0 or sizes.max() <= 1:
+        return list(mixtures)
+    j, n = int(sizes.max()), mixtures[int(np.argmax(sizes))].means.shape[1]
+    weights, labels = np.zeros((b, j)), np.zeros((b, j), dtype=np.int64)
+    means, covs = np.zeros((b, j, n)), np.broadcast_to(np.eye(n), (b, j, n, n)).copy()
+    valid = np.arange(j)[None] < sizes[:, None]  # (B, J): not yet merged into a cluster
+    for env, mx in enumerate(mixtures):
+        order = np.argsort(mx.weights, kind="stable")  # increasing weight
+        size = sizes[env]
+        weights[env, :size], means[env, :size] = mx.weights[order], mx.means[order]
+        covs[env, :size], labels[env, :size] = mx.covs[order], mx.labels[order]
+    inv_covs, traces = np.linalg.pinv(covs), np.trace(covs, axis1=-2, axis2=-1)
+    at = np.arange(j)
+    head = np.zeros((b, j), dtype=bool)  # a cluster's heaviest: the cluster is stored there
+    out_w, out_m, out_p = weights.copy(), means.copy(), covs.copy()
+    while valid.any():
+        rows = np.flatnonzero(valid.any(axis=1))
+        best = j - 1 - np.argmax(valid[rows, ::-1], axis=1)  # the heaviest left in each
+        w, m, p = weights[rows, best], means[rows, best], covs[rows, best]
+        valid[rows, best] = False
+        start, going = np.zeros(rows.size, dtype=int), np.ones(rows.size, dtype=bool)
+        while going.any():
+            live = np.flatnonzero(going)
+            env, s0 = rows[live], int(start[live].min())  # positions before s0: all tested
+            hit = _passing(means, inv_covs, traces, valid, env, s0, m[live], threshold)
+            hit &= at[None, s0:] >= start[live, None]
+            found = hit.any(axis=1)
+            going[live[~found]] = False
+            if not found.any():
                 break
-            k = start + hits[0]
-            w, m, p = merge_pair(w, m, p, mixture.weights[rest[k]], mixture.means[rest[k]],
-                                 mixture.covs[rest[k]], weight_cap)  # fmt: skip
-            merged[k] = True
-            start = k + 1
-        order = list(rest[~merged])
-        out.append((w, m, p, int(mixture.labels[best])))
-    if not out:
-        return mixture
-    weights, means, covs, labels = zip(*out, strict=True)
-    return GaussianMixture(np.array(weights), np.stack(means), np.stack(covs),
-                           np.array(labels, dtype=np.int64))  # fmt: skip
+            k, into, env = s0 + np.argmax(hit, axis=1)[found], live[found], env[found]
+            w[into], m[into], p[into] = merge_pair(
+                w[into], m[into], p[into], weights[env, k], means[env, k], covs[env, k], weight_cap
+            )
+            valid[env, k] = False
+            start[into] = k + 1
+        head[rows, best] = True
+        out_w[rows, best], out_m[rows, best], out_p[rows, best] = w, m, p
+    merged = []
+    for env, mx in enumerate(mixtures):
+        keep = np.flatnonzero(head[env])[::-1]  # the clusters, heaviest first
+        merged.append(GaussianMixture(out_w[env, keep], out_m[env, keep], out_p[env, keep],
+                                      labels[env, keep]) if keep.size else mx)  # fmt: skip
+    return merged
+
+
+def _passing(
+    means: np.ndarray, inv_covs: np.ndarray, traces: np.ndarray, valid: np.ndarray,
+    env: np.ndarray, s0: int, m: np.ndarray, threshold: float,
+) -> np.ndarray:  # fmt: skip
+    """Which remaining components at positions s0.. of mixtures ``env`` (G,) pass the merge
+    test against their merge's mean ``m`` (G, n): (G, J - s0) bool (``merge``'s rule)."""
+    if env.size == 1:  # one mixture: views, not copies
+        e = int(env[0])
+        delta = means[e, s0:] - m[0]
+        dist = np.einsum("ki,kij,kj->k", delta, inv_covs[e, s0:], delta)
+        return (valid[e, s0:] & (dist < threshold))[None]
+    delta = means[env, s0:] - m[:, None]  # (G, J - s0, n)
+    hit = valid[env, s0:]
+    if hit.size <= EXACT_PASS_SIZE:  # small: the test itself is cheaper than any bound
+        dist = np.einsum("gki,gkij,gkj->gk", delta, inv_covs[env, s0:], delta)
+        return hit & (dist < threshold)
+    # d^T P^+ d >= |d|^2 / lambda_max(P) >= |d|^2 / trace(P) for a positive-definite P: only
+    # the components nearer than that bound can pass
+    hit = hit & (np.einsum("gki,gki->gk", delta, delta) < threshold * traces[env, s0:])
+    g, c = np.nonzero(hit)
+    near = delta[g, c]
+    hit[g, c] = np.einsum("ki,kij,kj->k", near, inv_covs[env[g], s0 + c], near) < threshold
+    return hit
 
 
 def relabel_duplicates(mixture: GaussianMixture, labels: LabelSource) -> GaussianMixture:
@@ -189,14 +253,22 @@ def cap(mixture: GaussianMixture, max_components: int, redistribute: bool) -> Ga
 
 
 def reduce_mixture(
-    mixture: GaussianMixture, reduction: MixtureReduction, labels: LabelSource
-) -> GaussianMixture:
-    """Table II: prune, merge (and make the labels unique), cap."""
+    mixture: GaussianMixture, reduction: MixtureReduction, labels: LabelSource,
+    pruned: float = 0.0,
+) -> GaussianMixture:  # fmt: skip
+    """Table II: prune, merge (and make the labels unique), cap. ``pruned``: see ``prune``."""
+    return reduce_mixtures([mixture], reduction, [labels], [pruned])[0]
+
+
+def reduce_mixtures(
+    mixtures: list[GaussianMixture], reduction: MixtureReduction, labels: list[LabelSource],
+    pruned: list[float],
+) -> list[GaussianMixture]:  # fmt: skip
+    """``reduce_mixture`` of each of B mixtures (each with its own label source and pruned
+    weight), merged all at once (``merge_all``)."""
     redistribute = reduction.redistribute_removed_weight
-    if len(mixture) == 0:
-        return mixture
-    mixture = prune(mixture, reduction.prune_threshold, redistribute)
-    if len(mixture) > 1:
-        mixture = merge(mixture, reduction.merge_threshold, reduction.merged_weight_cap)
-        mixture = relabel_duplicates(mixture, labels)
-    return cap(mixture, reduction.max_components, redistribute)
+    kept = [prune(mx, reduction.prune_threshold, redistribute, gone) if len(mx) else mx
+            for mx, gone in zip(mixtures, pruned, strict=True)]  # fmt: skip
+    merged = merge_all(kept, reduction.merge_threshold, reduction.merged_weight_cap)
+    return [cap(relabel_duplicates(mx, source) if len(mx) > 1 else mx, reduction.max_components,
+                redistribute) for mx, source in zip(merged, labels, strict=True)]  # fmt: skip

@@ -79,9 +79,7 @@ def test_a_silent_target_vehicle_fails_the_mission(stub_swarm):
             target.kill(0)
             killed.append(5)
 
-    spec = stub_spec(
-        uavs.connection_strings, slots=400, target_vehicles=target.connection_strings
-    )
+    spec = stub_spec(uavs.connection_strings, slots=400, target_vehicles=target.connection_strings)
     summary = fly(spec, Recorder(kill_at_5))
     assert summary["state"] == "failed" and 5 < summary["slots_flown"] < 400
     assert "target vehicle" in summary["reason"] and "silent" in summary["reason"]

@@ -18,9 +18,11 @@ from swarm_isac.tracking.mixture import (
     MixtureReduction,
     cap,
     merge,
+    merge_all,
     merge_pair,
     prune,
     reduce_mixture,
+    reduce_mixtures,
     relabel_duplicates,
 )
 from swarm_isac.tracking.motion import process_noise, transition_matrix
@@ -206,3 +208,47 @@ def test_extractor_confirms_m_of_n_and_deletes_after_low_slots():
     out = ex.step(labelled({2: 0.7}))  # 1 gone: low twice in a row -> deleted
     np.testing.assert_array_equal(out.labels, [2])
     assert ex.confirmed == {2}
+
+
+def random_mixture(rng: np.random.Generator, j: int) -> GaussianMixture:
+    """j components in a few tight clusters (so that merges happen), random weights."""
+    centres = rng.normal(0.0, 30.0, (3, 6))
+    means = centres[rng.integers(0, 3, j)] + rng.normal(0.0, 1.0, (j, 6))
+    a = rng.normal(0.0, 1.0, (j, 6, 6))
+    covs = a @ np.swapaxes(a, -1, -2) + np.eye(6)
+    return GaussianMixture(rng.uniform(1e-4, 0.9, j), means, covs, np.arange(j) + 100 * j)
+
+
+def test_merging_a_batch_equals_merging_each_mixture_alone():
+    """merge_all pads B mixtures of different sizes (0, 1, many) and merges them at once:
+    each comes out as it does alone, cluster for cluster."""
+    rng = np.random.default_rng(7)
+    batch = [random_mixture(rng, j) for j in (0, 1, 12, 40, 5, 40)]
+    together = merge_all(batch, 4.0, 1.0)
+    for mx, out in zip(batch, together, strict=True):
+        alone = merge(mx, 4.0, 1.0)
+        assert len(out) == len(alone) <= len(mx)
+        for name in ("weights", "means", "covs", "labels"):
+            np.testing.assert_allclose(getattr(out, name), getattr(alone, name), rtol=1e-12)
+    assert sum(len(mx) - len(out) for mx, out in zip(batch, together, strict=True)) > 10
+
+
+def test_an_update_that_forms_only_what_the_pruning_keeps_reduces_the_same():
+    """phd_update with prune_threshold T leaves out the pairs under T; with their weight
+    (explained less the detected kept) the reduction gives what the full update gives."""
+    rng = np.random.default_rng(3)
+    prior = random_mixture(rng, 30)
+    prior = GaussianMixture(prior.weights, prior.means + [200.0, 100.0, 80.0, 0, 0, 0],
+                            prior.covs, prior.labels)  # fmt: skip
+    z = measure(prior.means[:6], BS) + rng.normal(0.0, 0.01, (6, 4))
+    psi = np.broadcast_to(PSI, (6, 4, 4))
+    reduction = MixtureReduction(1e-5, 4.0, 100)
+    full, explained = phd_update(prior, z, psi, BS, 0.9, 1e-6)
+    lean, explained_lean = phd_update(prior, z, psi, BS, 0.9, 1e-6, reduction.prune_threshold)
+    np.testing.assert_array_equal(explained, explained_lean)
+    assert len(lean) < len(full)
+    pruned = explained.sum() - lean.weights[: len(lean) - len(prior)].sum()
+    [a], [b] = (reduce_mixtures([mx], reduction, [LabelSource()], [gone])
+                for mx, gone in ((full, 0.0), (lean, pruned)))  # fmt: skip
+    for name in ("weights", "means", "covs", "labels"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-12)
