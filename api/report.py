@@ -39,6 +39,10 @@ METRICS: dict[str, tuple[str, str]] = {
         "also counts missed and false targets; lower is better",
     ),
     "false_tracks_per_slot": ("count", "mean number of tracks matching no target, per slot"),
+    "label_switches": (
+        "count",
+        "times a target's track (the one GOSPA assigns it) changed label; lower is better",
+    ),
     "min_target_standoff_m": ("m", "the distance the safety filter keeps from the targets"),
     "closest_no_fly_zone_m": ("m", "least clearance of any UAV from any no-fly zone"),
     "safety_interventions": ("count", "waypoints the safety filter changed"),

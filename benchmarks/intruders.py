@@ -5,9 +5,9 @@ Each policy plays the same episodes (``--episodes``, ``--seed``: the geometry of
 depends on the seed and b alone) through ``experiments.rollout`` in one batch, as
 ``swarm-isac simulate`` does. Per policy the table has the mean GOSPA (m) with its 95 % BCa
 bootstrap interval over the episodes' means (``experiments.reports.seed_mean_interval``),
-the localisation, missed and false parts (m^p), false tracks per slot, the median and mean
-slots from a target's entry to its first track, how many of the targets that entered were
-never tracked, and the violation rate. The table goes to stdout (markdown) and, with
+the localisation, missed and false parts (m^p), false tracks per slot, label switches per
+episode, the median and mean slots from a target's entry to its first track, how many of
+the targets that entered were never tracked, and the violation rate. The table goes to stdout (markdown) and, with
 ``--out``, to OUT/intruders.csv.
 
     python benchmarks/intruders.py                    # the docs/results.md table (20 episodes)
@@ -29,7 +29,8 @@ from swarm_isac.policies import make_policy
 
 COLUMNS = [
     "policy", "mean_gospa", "gospa_ci95_low", "gospa_ci95_high", "mean_gospa_localisation",
-    "mean_gospa_missed", "mean_gospa_false", "false_tracks_per_slot", "median_first_track_slot",
+    "mean_gospa_missed", "mean_gospa_false", "false_tracks_per_slot", "label_switches",
+    "median_first_track_slot",
     "mean_first_track_slot", "targets_entered", "targets_never_tracked", "violation_rate",
 ]  # fmt: skip
 
@@ -51,15 +52,17 @@ def markdown(rows: list[dict]) -> str:
 
     lines = [
         "| policy | mean GOSPA, m (95 % CI) | localisation | missed | false | false tracks / slot "
-        "| first track, median (mean) slots | never tracked (of entered) | violations |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| label switches / episode | first track, median (mean) slots | never tracked (of "
+        "entered) | violations |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         lines.append(
             f"| {r['policy']} | {r['mean_gospa']:.2f} ({r['gospa_ci95_low']:.2f}-"
             f"{r['gospa_ci95_high']:.2f}) | {r['mean_gospa_localisation']:.2f} | "
             f"{r['mean_gospa_missed']:.1f} | {r['mean_gospa_false']:.1f} | "
-            f"{r['false_tracks_per_slot']:.3f} | {num(r['median_first_track_slot'])} "
+            f"{r['false_tracks_per_slot']:.3f} | {r['label_switches']:.2f} | "
+            f"{num(r['median_first_track_slot'])} "
             f"({num(r['mean_first_track_slot'], 3)}) | {r['targets_never_tracked']} (of "
             f"{r['targets_entered']}) | {100 * r['violation_rate']:.1f} % |"
         )

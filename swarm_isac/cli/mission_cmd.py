@@ -282,7 +282,8 @@ def run(args: argparse.Namespace) -> int:
     if runner.cfg.tracker == "gm-phd" and result["mean_gospa"] is not None:
         print(
             f"GOSPA (c = {result['gospa_cutoff_m']:g} m): mean {result['mean_gospa']:.4g} m, "
-            f"false tracks per slot {result['false_tracks_per_slot']:.3g}"
+            f"false tracks per slot {result['false_tracks_per_slot']:.3g}, label switches "
+            f"{result['label_switches']}"
         )
     for departure in result["out_of_mission"]:
         print(f"out of the mission at slot {departure['slot']}: {departure['reason']}")

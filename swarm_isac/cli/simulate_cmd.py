@@ -108,7 +108,8 @@ def run_and_report(
     print(
         f"GOSPA (c = {summary['gospa_cutoff_m']:g} m, p = {summary['gospa_p']:g}): mean "
         f"{summary['mean_gospa']:.4g} m, false tracks per slot "
-        f"{summary['false_tracks_per_slot']:.3g}, median time to the first track "
+        f"{summary['false_tracks_per_slot']:.3g}, label switches per episode "
+        f"{summary['label_switches']:.3g}, median time to the first track "
         f"{'never' if first is None else f'{first:g} slots'} (of "
         f"{summary['targets_entered']} targets, {summary['targets_never_tracked']} never tracked)"
     )

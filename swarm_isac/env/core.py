@@ -319,6 +319,7 @@ class IsacCore:
             self.tracker = Tracker(cfg, self.bs, state, covariance)
         self.estimate, self.covariance = self._per_target(state, covariance)
         self.slot = 0
+        self.last_label = np.full((b, k), -1)  # the track label GOSPA last gave each target
         self.comm_sinr = np.zeros((b, cfg.n_uavs))
         self._set_rho()
         self._predict()
@@ -441,7 +442,12 @@ class IsacCore:
         self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
-        scored = self.tracker.confirmed() if cfg.tracker == "gm-phd" else (self.estimate, None)
+        estimates, mask, labels = (self.tracker.confirmed() if cfg.tracker == "gm-phd"
+                                   else (self.estimate, None, None))  # fmt: skip
+        here = self.present[:, self.slot]
+        tracks = track_metrics(cfg, truth, estimates, mask, here, labels, self.last_label)
+        self.last_label = np.where(tracks.matched_label >= 0, tracks.matched_label,
+                                   self.last_label)  # fmt: skip
         result = SlotResult(
             at_truth,
             self.rho.copy(),
@@ -456,7 +462,7 @@ class IsacCore:
             self.slot >= cfg.slots,
             self.target_rho.copy(),
             self.tracker.reinitialised.reshape(self.batch, cfg.n_targets).copy(),
-            track_metrics(cfg, truth, *scored, self.present[:, self.slot]),
+            tracks,
             list(self.tracker.tracks) if cfg.tracker == "gm-phd" else None,
             self.tracker.slot_label.copy() if cfg.tracker == "gm-phd" else None,
         )

@@ -63,7 +63,10 @@ class TrackMetrics:
     ``gmphd`` cut-off c and p) of the estimates' positions against the K true positions;
     localisation, missed, false (B,) m^p, its parts (summing to gospa^p); false_tracks (B,)
     int, estimates GOSPA leaves unassigned; tracked (B, K) bool, an estimate within c of
-    target k; present (B, K) bool, the targets in the air (the others are not scored)."""
+    target k; present (B, K) bool, the targets in the air (the others are not scored);
+    matched_label (B, K) int, the label of the estimate GOSPA assigns to target k (-1: none;
+    for ekf/imm estimate k's label is k); label_switches (B,) int, the targets whose
+    assigned label differs from the one last assigned to them (``label_switches``)."""
 
     gospa: np.ndarray
     localisation: np.ndarray
@@ -72,6 +75,8 @@ class TrackMetrics:
     false_tracks: np.ndarray
     tracked: np.ndarray
     present: np.ndarray
+    matched_label: np.ndarray
+    label_switches: np.ndarray
 
 
 def track_metrics(
@@ -80,18 +85,27 @@ def track_metrics(
     estimates: np.ndarray,
     mask: np.ndarray | None,
     present: np.ndarray,
+    labels: np.ndarray | None,
+    last_label: np.ndarray,
 ) -> TrackMetrics:
     """``TrackMetrics`` of truth (B, K, >=3) against estimates (B, M, >=3) (positions m are
     the first three), mask (B, M) bool the real estimates (None: all), present (B, K) bool
-    the targets in the air."""
+    the targets in the air, labels (B, M) int the estimates' labels (None: their indices)
+    and last_label (B, K) int the label last assigned to each target (-1: none yet)."""
     c, p = cfg.gmphd.gospa_cutoff_m, cfg.gmphd.gospa_p
     t, e = truth[..., :3], estimates[..., :3]
     score = gospa(t, e, c, p, truth_mask=present, estimate_mask=mask)
     real = np.ones(e.shape[:2], bool) if mask is None else mask
     gap = np.linalg.norm(t[:, :, None] - e[:, None], axis=-1)  # (B, K, M)
     tracked = (np.where(real[:, None], gap, np.inf) < c).any(axis=-1) & present
+    labels = np.broadcast_to(np.arange(e.shape[1]), e.shape[:2]) if labels is None else labels
+    found = score.matched >= 0  # (B, K); the -1 column: the label of "no estimate"
+    none = np.full((labels.shape[0], 1), -1)
+    matched = np.take_along_axis(np.concatenate([labels, none], axis=1), score.matched, 1)
+    switches = (found & (last_label >= 0) & (matched != last_label)).sum(axis=1)
     return TrackMetrics(score.distance, score.localisation, score.missed, score.false,
-                        real.sum(axis=1) - score.assigned, tracked, present.copy())  # fmt: skip
+                        real.sum(axis=1) - score.assigned, tracked, present.copy(), matched,
+                        switches)  # fmt: skip
 
 
 def detected_pcrb_step(
@@ -251,10 +265,13 @@ class GmPhdBank:
                 est[slot], cov[slot] = tracks.means[i], tracks.covs[i]
         self.estimate[rows], self.covariance[rows] = est, cov
 
-    def confirmed(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every environment's confirmed track means padded, (B, M, 6), and mask (B, M)."""
+    def confirmed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every environment's confirmed track means padded, (B, M, 6), their mask (B, M)
+        and labels (B, M) int (-1 where padded)."""
         m = max(len(t) for t in self.tracks)
         means, mask = np.zeros((self.batch, m, 6)), np.zeros((self.batch, m), bool)
+        labels = np.full((self.batch, m), -1)
         for env, tracks in enumerate(self.tracks):
             means[env, : len(tracks)], mask[env, : len(tracks)] = tracks.means, True
-        return means, mask
+            labels[env, : len(tracks)] = tracks.labels
+        return means, mask, labels

@@ -26,8 +26,9 @@ class EpisodeRecords:
     crb_fused: (E, T, K, 4); uav_positions: (E, T+1, N, 3) m (index 0 = start); truth,
     estimate: (E, T+1, K, 6) (index 0 = zeta_0 and the initial estimate); covariance:
     (E, T+1, K, 6, 6) each tracker's own covariance of ``estimate``; gospa: (E, T, 4) per
-    slot GOSPA (m) and its localisation, missed and false parts (m^p); false_tracks: (E, T)
-    int; target_tracked, target_present: (E, T, K) bool (``env.rfs.TrackMetrics``).
+    slot GOSPA (m) and its localisation, missed and false parts (m^p); false_tracks,
+    label_switches: (E, T) int; target_tracked, target_present: (E, T, K) bool
+    (``env.rfs.TrackMetrics``).
     """
 
     pcrb_trace: np.ndarray
@@ -46,6 +47,7 @@ class EpisodeRecords:
     false_tracks: np.ndarray
     target_tracked: np.ndarray
     target_present: np.ndarray
+    label_switches: np.ndarray
 
     def violation_rate(self, gamma_min: float) -> float:
         """Share of UAV-slots whose communication SINR is under ``gamma_min`` (linear)."""
@@ -86,10 +88,11 @@ class EpisodeRecords:
 
     def multi_target_scores(self) -> dict:
         """Mean GOSPA (m) over slots and episodes and its parts' means (m^p), false tracks
-        per slot, and each target's time to its first estimate within GOSPA's cut-off (the
-        first confirmed track, for gm-phd), in slots from its entry (1: in its first slot in
-        the air): mean and median over the targets that got one, and how many of those that
-        were ever in the air never did (None where none did)."""
+        per slot, label switches per episode (a target's GOSPA-assigned track label changing
+        from one to another), and each target's time to its first estimate within GOSPA's
+        cut-off (the first confirmed track, for gm-phd), in slots from its entry (1: in its
+        first slot in the air): mean and median over the targets that got one, and how many
+        of those that were ever in the air never did (None where none did)."""
         tracked = self.target_tracked.any(axis=1)  # (E, K)
         entered = self.target_present.any(axis=1)
         entry = np.argmax(self.target_present, axis=1)
@@ -99,6 +102,7 @@ class EpisodeRecords:
         return {
             **scores,
             "false_tracks_per_slot": float(self.false_tracks.mean()),
+            "label_switches": float(self.label_switches.sum(axis=1).mean()),
             "mean_first_track_slot": float(first.mean()) if first.size else None,
             "median_first_track_slot": float(np.median(first)) if first.size else None,
             "targets_entered": int(entered.sum()),
@@ -134,7 +138,8 @@ def rollout(
     positions = [obs.uav_positions]
     truth, estimate = [core.truth_path[:, 0]], [core.estimate.copy()]
     covariance = [core.covariance.copy()]
-    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k", "gospa", "false", "tracked", "here")
+    keys = ("rho", "r", "bs", "uav", "comm", "crb", "rho_k", "gospa", "false", "tracked", "here",
+            "switch")  # fmt: skip
     rows: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     interventions = 0
     done = False
@@ -166,6 +171,7 @@ def rollout(
                 res.tracks.false_tracks,
                 res.tracks.tracked,
                 res.tracks.present,
+                res.tracks.label_switches,
             ),
             strict=True,
         ):
@@ -195,6 +201,7 @@ def rollout(
         stack["false"],
         stack["tracked"],
         stack["here"],
+        stack["switch"],
     )
 
 
@@ -297,7 +304,8 @@ def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
     """One row per episode and slot; SINRs in dB (edge), positions in m, CRBs in SI. With
     K > 1 targets every per-target column is there once per target, suffixed _t0.._t{K-1},
     and each target's trace(PCRB) is added as pcrb_trace_t{k}. The last five columns are the
-    slot's GOSPA (m), its localisation, missed and false parts (m^p) and false tracks."""
+    slot's GOSPA (m), its localisation, missed and false parts (m^p), false tracks and label
+    switches."""
     e, t, n = records.sinr_comm.shape
     k = records.truth.shape[2]
 
@@ -311,7 +319,8 @@ def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
     header += [f"uav{i}_{a}_m" for i in range(n) for a in "xyz"]
     header += target_columns([f"target_{a}" for a in state], k)
     header += target_columns([f"estimate_{a}" for a in state], k)
-    header += ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks"]
+    header += ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks",
+               "label_switches"]  # fmt: skip
     body = np.concatenate(
         [
             np.stack(np.meshgrid(np.arange(e), np.arange(1, t + 1), indexing="ij"), -1),
@@ -327,6 +336,7 @@ def write_slots_csv(records: EpisodeRecords, path: Path) -> None:
             records.estimate[:, 1:].reshape(e, t, 6 * k),
             records.gospa,
             records.false_tracks[..., None],
+            records.label_switches[..., None],
         ],
         axis=-1,
     ).reshape(e * t, -1)

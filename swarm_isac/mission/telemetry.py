@@ -167,7 +167,8 @@ def slot_record(
     ``tracked`` per target: in the air this slot (``appear_slot``, ``leave_slot``, the
     intruders), and an estimate within GOSPA's cut-off of it; ``gospa_m`` (alpha 2, the
     ``gmphd`` cut-off and p), its ``gospa_localisation``, ``gospa_missed`` and
-    ``gospa_false`` parts (m^p) and ``false_tracks`` (``env.rfs.TrackMetrics``). With tracker
+    ``gospa_false`` parts (m^p), ``false_tracks`` and ``label_switches`` (the targets whose
+    GOSPA-assigned track label changed this slot; ``env.rfs.TrackMetrics``). With tracker
     gm-phd, ``tracks`` lists the confirmed tracks (``track_list``) and each target slot
     names the ``track_label`` it holds and that track's ``existence`` (None: no track; for
     ekf/imm ``tracks`` is None)."""
@@ -224,6 +225,7 @@ def slot_record(
         "gospa_missed": _num(tracks.missed[0]),
         "gospa_false": _num(tracks.false[0]),
         "false_tracks": int(tracks.false_tracks[0]),
+        "label_switches": int(tracks.label_switches[0]),
         "tracks": confirmed,
         "vehicles": vehicle_reports(runner),
     }
@@ -266,8 +268,8 @@ def summarise_mission(runner: MissionView) -> dict:
     UAV from any no-fly zone, at the slots' ends; None without zones);
     track_reinitialisations (how many times a lost track was started again from a
     measurement, over the slots and targets; 0 unless ``track_reinit``); mean_gospa and its
-    parts' means (``slot_record``), false_tracks_per_slot and the gospa_cutoff_m (None
-    before any slot)."""
+    parts' means (``slot_record``), false_tracks_per_slot, label_switches (their sum) and the
+    gospa_cutoff_m (None before any slot)."""
     records, cfg = runner.records, runner.cfg
     missed = np.array([r["tracking_error_m"] for r in records], dtype=float).ravel()
     missed = missed[np.isfinite(missed)]
@@ -316,17 +318,21 @@ def summarise_mission(runner: MissionView) -> dict:
     }
 
 
-GOSPA_KEYS = ("gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks")
+GOSPA_KEYS = ("gospa_m", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks",
+              "label_switches")  # fmt: skip
 
 
 def gospa_means(records: list[dict]) -> dict:
     """mean_gospa (m), its parts' means (m^p) and false_tracks_per_slot over the slot
-    records, each None before any slot."""
+    records, and the label_switches of them all, each None before any slot (and
+    label_switches for records stored before it was)."""
     names = ("mean_gospa", "mean_gospa_localisation", "mean_gospa_missed", "mean_gospa_false",
              "false_tracks_per_slot")  # fmt: skip
-    values = np.array([[r[key] for key in GOSPA_KEYS] for r in records], float)
+    values = np.array([[r[key] for key in GOSPA_KEYS[: len(names)]] for r in records], float)
     means = values.mean(axis=0) if records else [None] * len(names)
-    return {name: None if m is None else float(m) for name, m in zip(names, means, strict=True)}
+    out = {name: None if m is None else float(m) for name, m in zip(names, means, strict=True)}
+    counted = records and all("label_switches" in r for r in records)
+    return {**out, "label_switches": sum(r["label_switches"] for r in records) if counted else None}
 
 
 def closest_approach_m(records: list[dict]) -> float | None:
@@ -355,7 +361,8 @@ def mission_csv(records: list[dict], out: TextIO) -> None:
     the variances of the estimate (the tracker covariance's diagonal, m^2 and
     m^2/s^2), the label of the track it holds and that track's existence (gm-phd; empty: no
     track, or tracker ekf/imm); then the beam powers (W), the safety interventions and lost
-    vehicles, and the slot's GOSPA (m), its parts (m^p) and false tracks (``GOSPA_KEYS``).
+    vehicles, and the slot's GOSPA (m), its parts (m^p), false tracks and label switches
+    (``GOSPA_KEYS``).
     With K > 1 targets each per-target column is suffixed _t0.._t{K-1}
     (``env.core.target_columns``)."""
     if not records:

@@ -20,13 +20,15 @@ class Gospa(NamedTuple):
     three parts in that unit to the power p, summing to distance^p (Stone Soup's split):
     ``localisation`` = sum of d^p over the assigned pairs closer than c, ``missed`` =
     c^p / 2 per truth left unassigned, ``false`` = c^p / 2 per estimate left unassigned.
-    ``assigned`` (B,) int: how many pairs closer than c the optimal assignment holds."""
+    ``assigned`` (B,) int: how many pairs closer than c the optimal assignment holds;
+    ``matched`` (B, N) int: the estimate each truth is assigned to closer than c (-1: none)."""
 
     distance: np.ndarray
     localisation: np.ndarray
     missed: np.ndarray
     false: np.ndarray
     assigned: np.ndarray
+    matched: np.ndarray
 
 
 def cutoff_costs(truths: np.ndarray, estimates: np.ndarray, cutoff: float, p: float) -> np.ndarray:
@@ -53,7 +55,7 @@ def gospa(
     + c^p / 2 (|X| + |Y| - 2 |gamma|))^(1/p), the assigned pairs closer than c.
     truths: (B, N, d); estimates: (B, M, d), the same unit (m for positions); cutoff c > 0;
     p >= 1; masks (B, N) and (B, M) bool, True for a real point (default: all real).
-    Returns ``Gospa``, each field (B,).
+    Returns ``Gospa``, each field (B,) but ``matched`` (B, N).
     """
     b, n, m = truths.shape[0], truths.shape[1], estimates.shape[1]
     t_mask = np.ones((b, n), bool) if truth_mask is None else np.asarray(truth_mask, bool)
@@ -62,14 +64,17 @@ def gospa(
     dummy = cutoff**p / 2.0
     localisation = np.zeros(b)
     assigned = np.zeros(b, dtype=int)
+    matched = np.full((b, n), -1)
     for row in np.flatnonzero(t_mask.any(axis=1) & e_mask.any(axis=1)):
-        cost = costs[row][np.ix_(t_mask[row], e_mask[row])]
+        truth_at, estimate_at = np.flatnonzero(t_mask[row]), np.flatnonzero(e_mask[row])
+        cost = costs[row][np.ix_(truth_at, estimate_at)]
         rows, cols = linear_sum_assignment(cost)
         pair_costs = cost[rows, cols]
         real = pair_costs < cutoff**p
         localisation[row] = pair_costs[real].sum()
         assigned[row] = real.sum()
+        matched[row, truth_at[rows[real]]] = estimate_at[cols[real]]
     missed = dummy * (t_mask.sum(axis=1) - assigned)
     false = dummy * (e_mask.sum(axis=1) - assigned)
     distance = (localisation + missed + false) ** (1.0 / p)
-    return Gospa(distance, localisation, missed, false, assigned)
+    return Gospa(distance, localisation, missed, false, assigned, matched)

@@ -114,9 +114,11 @@ def test_rollout_summary_and_slots_csv_carry_gospa(tmp_path):
     assert summary["median_first_track_slot"] >= 3  # born at slot 2, confirmed 2 of 3
     write_slots_csv(records, tmp_path / "slots.csv")
     header, *rows = (tmp_path / "slots.csv").read_text().splitlines()
-    assert header.split(",")[-5:] == ["gospa_m", "gospa_localisation", "gospa_missed",
-                                      "gospa_false", "false_tracks"]  # fmt: skip
-    assert float(rows[0].split(",")[-5]) == pytest.approx(records.gospa[0, 0, 0])
+    assert header.split(",")[-6:] == ["gospa_m", "gospa_localisation", "gospa_missed",
+                                      "gospa_false", "false_tracks", "label_switches"]  # fmt: skip
+    assert float(rows[0].split(",")[-6]) == pytest.approx(records.gospa[0, 0, 0])
+    switches = [float(row.split(",")[-1]) for row in rows]
+    assert sum(switches) / 2 == summary["label_switches"] == records.label_switches.sum() / 2
 
 
 @pytest.mark.parametrize(

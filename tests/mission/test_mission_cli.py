@@ -212,8 +212,8 @@ def test_an_intruders_mission_reports_its_gospa(tmp_path, capsys):
     gospa = [line for line in lines if line.startswith("GOSPA (c = 20 m): mean ")]
     assert gospa == [
         f"GOSPA (c = 20 m): mean {summary['mean_gospa']:.4g} m, false tracks per slot "
-        f"{summary['false_tracks_per_slot']:.3g}"
+        f"{summary['false_tracks_per_slot']:.3g}, label switches {summary['label_switches']}"
     ]
     header = (tmp_path / "telemetry.csv").read_text().splitlines()[0].split(",")
-    assert header[-5:] == ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false",
-                           "false_tracks"]  # fmt: skip
+    assert header[-6:] == ["gospa_m", "gospa_localisation", "gospa_missed", "gospa_false",
+                           "false_tracks", "label_switches"]  # fmt: skip
