@@ -7,8 +7,8 @@ depends on the seed and b alone) through ``experiments.rollout`` in one batch, a
 bootstrap interval over the episodes' means (``experiments.reports.seed_mean_interval``),
 the localisation, missed and false parts (m^p), false tracks per slot, label switches per
 episode, the median and mean slots from a target's entry to its first track, how many of
-the targets that entered were never tracked, and the violation rate. The table goes to stdout (markdown) and, with
-``--out``, to OUT/intruders.csv.
+the targets that entered were never tracked, and the violation rate. The table goes to
+stdout (markdown) and, with ``--out``, to OUT/intruders.csv.
 
     python benchmarks/intruders.py                    # the docs/results.md table (20 episodes)
     python benchmarks/intruders.py --policies search-zf hover-zf --episodes 4 --set slots=40

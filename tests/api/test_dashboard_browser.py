@@ -146,6 +146,11 @@ def test_the_map_draws_the_confirmed_tracks_with_their_labels(service):
             page.goto(f"{service.base_url}/")
             page.fill("#token-input", TOKEN)
             page.click("#token-submit")
+            # every slot loaded, then the map is the last slot's
+            page.wait_for_function(
+                "document.querySelector('#mission-slot').textContent == 'slot 60 / 60'",
+                timeout=WAIT_MS,
+            )
             page.wait_for_function(
                 f"document.querySelectorAll('#map path.track').length == {len(last['tracks'])}",
                 timeout=WAIT_MS,
