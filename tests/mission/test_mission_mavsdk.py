@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
@@ -33,3 +35,57 @@ def test_connection_strings_translate_to_mavsdk_urls(given, url):
     from swarm_isac.mission.links.mavsdk_link import mavsdk_url
 
     assert mavsdk_url(given) == url
+
+
+class _Telemetry:
+    """MAVSDK's telemetry plugin as a starved host meets it: ``answers`` are the results
+    of successive rate requests (None, or once they run out: success)."""
+
+    def __init__(self, answers):
+        self.answers, self.asked = iter(answers), 0
+
+    def set_rate_position_velocity_ned(self, rate_hz):
+        from mavsdk.plugins.telemetry import TelemetryError
+
+        self.asked += 1
+        answer = next(self.answers, None)
+        if answer is not None:
+            raise TelemetryError(answer, "set_rate_position_velocity_ned()", rate_hz)
+
+
+def _link_with(telemetry):
+    from swarm_isac.mission.links.mavsdk_link import MavsdkLink
+
+    link = object.__new__(MavsdkLink)  # the rate request alone, without a vehicle
+    link.connection, link._telemetry, link._rate_hz = "udpout:127.0.0.1:9", telemetry, None
+    return link
+
+
+def test_a_rate_request_without_an_answer_is_asked_again():
+    from mavsdk.plugins.telemetry import TelemetryResult
+
+    telemetry = _Telemetry([TelemetryResult.UNKNOWN, TelemetryResult.TIMEOUT])
+    link = _link_with(telemetry)
+    link.request_telemetry(50.0, timeout_s=5.0)
+    assert telemetry.asked == 3 and link._rate_hz == 50.0
+
+
+def test_a_refused_rate_request_is_final():
+    from mavsdk.plugins.telemetry import TelemetryResult
+
+    from swarm_isac.mission.links.base import LinkError
+
+    telemetry = _Telemetry([TelemetryResult.COMMAND_DENIED])
+    with pytest.raises(LinkError, match="telemetry rate refused: COMMAND_DENIED"):
+        _link_with(telemetry).request_telemetry(50.0, timeout_s=5.0)
+    assert telemetry.asked == 1
+
+
+def test_a_rate_request_gives_up_at_its_timeout():
+    from mavsdk.plugins.telemetry import TelemetryResult
+
+    from swarm_isac.mission.links.base import LinkError
+
+    telemetry = _Telemetry(itertools.repeat(TelemetryResult.UNKNOWN))
+    with pytest.raises(LinkError, match="telemetry rate refused: UNKNOWN"):
+        _link_with(telemetry).request_telemetry(50.0, timeout_s=0.05)

@@ -22,7 +22,7 @@ import numpy as np
 from mavsdk import ComponentType, Configuration, ConnectionResult, LogLevel, Mavsdk, log_subscribe
 from mavsdk.plugins.action import Action, ActionError
 from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw, VelocityNedYaw
-from mavsdk.plugins.telemetry import Telemetry, TelemetryError
+from mavsdk.plugins.telemetry import Telemetry, TelemetryError, TelemetryResult
 
 from swarm_isac.mission.frames import Geodetic
 from swarm_isac.mission.links.base import (
@@ -52,6 +52,9 @@ def _to_logging(level: LogLevel, message: str, _file: str | None, _line: int) ->
 
 
 log_subscribe(_to_logging)
+
+RATE_RETRY_S = 0.1  # wall s between rate requests that got no answer
+RATE_RETRIED = (TelemetryResult.UNKNOWN, TelemetryResult.TIMEOUT, TelemetryResult.BUSY)
 SCHEMES = {"udpout": "udpout://", "udpin": "udpin://", "tcp": "tcpout://", "tcpin": "tcpin://"}
 
 
@@ -161,10 +164,18 @@ class MavsdkLink:
         return float(o.latitude_deg), float(o.longitude_deg), float(o.altitude_m)
 
     def request_telemetry(self, rate_hz: float, timeout_s: float) -> None:
-        try:
-            self._telemetry.set_rate_position_velocity_ned(rate_hz)
-        except TelemetryError as err:
-            raise LinkError(f"{self.connection}: telemetry rate refused: {err}") from None
+        """Ask for position reports at ``rate_hz``; a result that is no answer (MAVSDK's
+        UNKNOWN, TIMEOUT or BUSY, seen from a starved host) is asked again until
+        ``timeout_s`` (wall) has passed, a refusal is final."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self._telemetry.set_rate_position_velocity_ned(rate_hz)
+                break
+            except TelemetryError as err:
+                if err.result not in RATE_RETRIED or time.monotonic() >= deadline:
+                    raise LinkError(f"{self.connection}: telemetry rate refused: {err}") from None
+            time.sleep(RATE_RETRY_S)
         self._rate_hz = rate_hz
 
     def preflight(self, rate_hz: float, timeout_s: float) -> None:
