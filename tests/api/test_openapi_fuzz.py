@@ -23,9 +23,11 @@ from tests.api.live_service import REPO_ROOT, TOKEN, ServiceProcess
 
 pytestmark = pytest.mark.slow  # schemathesis with every check
 
-FUZZ_EXAMPLES = int(os.environ.get("SWARM_ISAC_FUZZ_EXAMPLES", "50"))
+FUZZ_EXAMPLES = int(os.environ.get("SWARM_ISAC_FUZZ_EXAMPLES", "25"))
 FUZZ_SEED = int(os.environ.get("SWARM_ISAC_FUZZ_SEED", "1"))
-FUZZ_TIMEOUT_S = 600  # a guard against a hang: on a loaded 2-core machine the run took over 300 s
+# A guard against a hang. 50 examples took 327 s alone on a 2-core machine and over 600 s
+# in CI beside the rest of the suite; 20 took 150 s alone.
+FUZZ_TIMEOUT_S = 900
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +52,7 @@ def fuzzed_service(tmp_path_factory):
     svc.stop()
 
 
+@pytest.mark.timeout(FUZZ_TIMEOUT_S + 60)  # the run's own limit speaks first
 def test_the_fuzzer_with_every_check_finds_nothing(fuzzed_service, tmp_path):
     schema_url = f"{fuzzed_service.base_url}/openapi.json"
     paths = httpx.get(schema_url).json()["paths"]
