@@ -128,8 +128,9 @@ def test_dashboard_shows_a_live_mission(service, tmp_path):
 def test_the_map_draws_the_confirmed_tracks_with_their_labels(service):
     """Tracker gm-phd (scenario intruders): the map and the side view draw the last slot's
     confirmed tracks, each its label and existence, and no slot estimates (a slot no track
-    holds has a prior, not a target); truth only for the targets in the air. A kinematic
-    mission (seeded, the same every run) whose track is confirmed by slot 16 and held."""
+    holds has a prior, not a target); truth only for the targets in the air. A seeded
+    kinematic mission: which tracks its last slot holds is read from its records, since
+    the last bits of a slot differ between CPUs."""
     body = {"policy": "search-zf", "scenario": "intruders", "vehicles": {"stub": 4},
             "link": "kinematic", "slots": 60, "time_scale": 1000, "seed": 0}  # fmt: skip
     with service.client() as api:
@@ -146,20 +147,18 @@ def test_the_map_draws_the_confirmed_tracks_with_their_labels(service):
             page.goto(f"{service.base_url}/")
             page.fill("#token-input", TOKEN)
             page.click("#token-submit")
-            # every slot loaded, then the map is the last slot's
+            # the map is the last slot's once the stream has brought every slot (the slot
+            # counter can say 60 / 60 before, from GET /missions/{id})
             page.wait_for_function(
-                "document.querySelector('#mission-slot').textContent == 'slot 60 / 60'",
+                """want => {
+                  const ts = [...document.querySelectorAll('#map path.track')];
+                  return ts.length == want.length && ts.every((t, i) =>
+                    Number(t.dataset.label) == want[i][0]
+                    && Number(t.dataset.existence) == want[i][1]);
+                }""",
+                arg=[[t["label"], t["existence"]] for t in last["tracks"]],
                 timeout=WAIT_MS,
             )
-            page.wait_for_function(
-                f"document.querySelectorAll('#map path.track').length == {len(last['tracks'])}",
-                timeout=WAIT_MS,
-            )
-            drawn = page.eval_on_selector_all(
-                "#map path.track",
-                "ts => ts.map(t => [Number(t.dataset.label), Number(t.dataset.existence)])",
-            )
-            assert drawn == [[t["label"], t["existence"]] for t in last["tracks"]]
             labels = page.eval_on_selector_all(
                 "#map text.track-label", "ts => ts.map(t => t.textContent)"
             )
