@@ -187,9 +187,11 @@ class SystemConfig(BaseModel):
         description="K targets, each its start and true motion (config.motion.TargetSpec); "
         "null = one target, the target_* keys above (the K = 1 form)",
     )
-    objective: Literal["sum", "max"] = Field(
+    objective: Literal["sum", "max", "gospa"] = Field(
         "sum",
-        description="rho over K targets: the sum of their trace(PCRB), or the largest",
+        description="rho over K targets: the sum of their trace(PCRB), or the largest; gospa "
+        "(tracker gm-phd): the trace(PCRB) of the targets a confirmed track holds plus GOSPA's "
+        "missed and false parts, c^p / 2 per missed target and per false track (env.core)",
     )
     process_noise_intensity: float = Field(0.1, ge=0, description="sigma_zeta^2 in m^2/s^3")
 
@@ -405,6 +407,11 @@ class SystemConfig(BaseModel):
         """Missed detections, clutter and targets that come and go need the GM-PHD; the
         GM-PHD is an EKF-linearised filter that is never restarted."""
         if self.tracker != "gm-phd":
+            if self.objective == "gospa":
+                raise ValueError(
+                    f"objective: 'gospa' scores confirmed tracks and needs tracker = 'gm-phd' "
+                    f"(tracker {self.tracker!r} has no tracks to miss); allowed: 'sum', 'max'"
+                )
             if self.detection != "perfect" or self.clutter_rate > 0:
                 raise ValueError(
                     f"tracker: {self.tracker!r} is told which echo is which target and cannot "

@@ -31,7 +31,8 @@ from swarm_isac.config.system import ConfigError, format_validation_error, parse
 # reference's beams, waypoint offsets on its trajectory (``env.decoders.ResidualDecoder``),
 # observing the array geometry as well (``observation``: geometry). No curriculum: its zero
 # action already meets gamma_min. Its ablations are ``--hp`` overrides: observation=paper,
-# reference=hover-zf, reference=mpc-zf (the receding-horizon planner: slower per step).
+# reference=hover-zf, reference=mpc-zf (the receding-horizon planner: slower per step);
+# reference=search-zf corrects the raster search of targets a GM-PHD must find.
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
 
@@ -95,7 +96,7 @@ class TrainingConfig(BaseModel):
         description="actor/critic inputs: paper (eq. Observation) or geometry (plus direction "
         "cosines and UAV-target offsets); null = geometry for res-happo, paper otherwise",
     )
-    reference: Literal["approach-zf", "hover-zf", "mpc-zf"] = Field(
+    reference: Literal["approach-zf", "hover-zf", "mpc-zf", "search-zf"] = Field(
         "approach-zf", description="res-happo: the model-based policy the actions correct"
     )
     beam_offset_scale: float = Field(

@@ -12,6 +12,8 @@ truth, tracker and PCRB, the association of measurements to targets being known;
 sum of their trace(PCRB) (``objective: max``: the largest). ``tracker: gm-phd`` (``env.rfs``)
 knows neither: it gets each slot's detections and clutter as a set, and its confirmed tracks
 fill the K target slots; the PCRB is then taken at the truth over the slot's detections.
+With it, ``objective: gospa`` scores rho as the traces of the targets a confirmed track holds
+plus GOSPA's missed and false parts (``gospa_objective``).
 Target axes come after the batch axis, (B, K, ...); the trackers run on (B K, ...) stacks.
 """
 
@@ -140,6 +142,15 @@ def objective(traces: np.ndarray, cfg: SystemConfig) -> np.ndarray:
     """rho from the targets' trace(PCRB) (..., K): their sum, or with ``objective: max`` the
     largest. Returns (...,)."""
     return traces.max(axis=-1) if cfg.objective == "max" else traces.sum(axis=-1)
+
+
+def gospa_objective(traces: np.ndarray, tracks: TrackMetrics) -> np.ndarray:
+    """rho with ``objective: gospa``: the trace(PCRB) (B, K) of the targets GOSPA assigns a
+    confirmed track, plus GOSPA's missed and false parts (B,) (c^p / 2 per missed target and
+    per false track, ``tracks`` of the same slot): what the paper's sum is for targets whose
+    tracks the tracker must find and keep. Returns (B,)."""
+    held = tracks.matched_label >= 0
+    return np.where(held, traces, 0.0).sum(axis=-1) + tracks.missed + tracks.false
 
 
 def safety_limits(
@@ -441,13 +452,15 @@ class IsacCore:
         )
         self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
-        reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
         estimates, mask, labels = (self.tracker.confirmed() if cfg.tracker == "gm-phd"
                                    else (self.estimate, None, None))  # fmt: skip
         here = self.present[:, self.slot]
         tracks = track_metrics(cfg, truth, estimates, mask, here, labels, self.last_label)
         self.last_label = np.where(tracks.matched_label >= 0, tracks.matched_label,
                                    self.last_label)  # fmt: skip
+        if cfg.objective == "gospa":
+            self.rho = gospa_objective(self.target_rho, tracks)
+        reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
         result = SlotResult(
             at_truth,
             self.rho.copy(),

@@ -91,6 +91,29 @@ def test_gmphd_with_every_echo_and_no_clutter_converges_to_the_ekf():
     np.testing.assert_allclose(results[-1].pcrb_trace, reference[-1].pcrb_trace, rtol=0.05)
 
 
+def test_the_gospa_objective_is_the_held_targets_traces_plus_the_missed_and_false_parts():
+    """objective: gospa on the clutter run above: rho and the reward score the slot's tracks
+    (nothing confirmed in slot 1: only the missed target's c^2 / 2), and the tracker, the
+    PCRB and the tracks are those of objective: sum, slot for slot."""
+    sets = {"tracker": "gm-phd", "detection": "swerling1", "p_fa": 1e-2, "clutter_rate": 2,
+            "slots": 12}  # fmt: skip
+    summed, _ = play(build_config(sets), batch=3, seed=5)
+    cfg = build_config({**sets, "objective": "gospa"})
+    scored, _ = play(cfg, batch=3, seed=5)
+    assert scored[0].pcrb_trace == pytest.approx(np.full(3, CUTOFF**2 / 2))
+    held = 0
+    for a, b in zip(summed, scored, strict=True):
+        np.testing.assert_array_equal(a.target_pcrb_trace, b.target_pcrb_trace)
+        np.testing.assert_array_equal(a.tracks.gospa, b.tracks.gospa)
+        found = b.tracks.matched_label >= 0
+        held += found.sum()
+        want = np.where(found, b.target_pcrb_trace, 0).sum(-1) + b.tracks.missed + b.tracks.false
+        np.testing.assert_allclose(b.pcrb_trace, want, rtol=1e-12)
+        comm = a.reward + cfg.lambda_s * a.pcrb_trace  # the communication term, unchanged
+        np.testing.assert_allclose(b.reward, comm - cfg.lambda_s * b.pcrb_trace, rtol=1e-9)
+    assert held > 0  # some slots score a track's trace
+
+
 def test_ekf_gospa_is_the_position_error_of_its_k_estimates():
     cfg = build_config({"scenario": "two-targets", "slots": 4})
     results, _ = play(cfg, batch=2, seed=0)
@@ -133,6 +156,7 @@ def test_rollout_summary_and_slots_csv_carry_gospa(tmp_path):
         ({"gmphd": {"delete_threshold": 0.6}}, "delete_threshold: needs < confirm_threshold"),
         ({"gmphd": {"gospa_cutoff_m": 0}}, "gmphd.gospa_cutoff_m: Input should be greater"),
         ({"gmphd": {"survival_probability": 1.5}}, "gmphd.survival_probability"),
+        ({"objective": "gospa"}, "objective: 'gospa' scores confirmed tracks and needs tracker"),
     ],
 )
 def test_configurations_that_cannot_work_are_refused(overrides, needle):
