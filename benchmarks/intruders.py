@@ -12,6 +12,9 @@ stdout (markdown) and, with ``--out``, to OUT/intruders.csv.
 
     python benchmarks/intruders.py                    # the docs/results.md table (20 episodes)
     python benchmarks/intruders.py --policies search-zf hover-zf --episodes 4 --set slots=40
+    python benchmarks/intruders.py --policies search-zf RUN/best.pt --set objective=gospa
+
+A policy is a baseline's name, a shipped policy's or a checkpoint file (``policies.load``).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from pathlib import Path
 from swarm_isac.config import build_config, parse_sets
 from swarm_isac.experiments.reports import seed_mean_interval
 from swarm_isac.experiments.rollout import rollout, summarise
-from swarm_isac.policies import make_policy
+from swarm_isac.policies import load
 
 COLUMNS = [
     "policy", "mean_gospa", "gospa_ci95_low", "gospa_ci95_high", "mean_gospa_localisation",
@@ -38,7 +41,7 @@ COLUMNS = [
 def score(policy: str, scenario: str, sets: dict, episodes: int, seed: int) -> dict:
     """One policy's row (``COLUMNS``)."""
     cfg = build_config({"scenario": scenario, **sets})
-    records = rollout(make_policy(policy, cfg, seed), cfg, episodes, seed)
+    records = rollout(load(policy, cfg, seed), cfg, episodes, seed)
     summary = summarise(records, cfg, policy, seed)
     low, high = seed_mean_interval(records.gospa[..., 0].mean(axis=1))  # over episodes
     return {**{k: summary.get(k) for k in COLUMNS}, "gospa_ci95_low": low, "gospa_ci95_high": high}

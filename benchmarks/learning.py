@@ -6,6 +6,8 @@ and shipping a checkpoint with that evaluation in its manifest.
         --learned runs/learn/res-happo-far-target-n2-s0/checkpoint.pt \\
         [--ship res-happo-far-target-n2 --command "swarm-isac train ..."] [--json out.json]
     python benchmarks/learning.py --scenario paper --n-uavs 2 --learned nqr-n2 --reevaluate
+    python benchmarks/learning.py --scenario intruders --n-uavs 4 --set objective=gospa \
+        --baselines search-zf mpc-zf approach-zf hover-zf --learned RUN/best.pt
     python benchmarks/learning.py --geometries --n-uavs 2 \
         --learned runs/any/res-approach-n2/best.pt [--ship res-happo-any-target-n2 ...] \
         [--baselines-json docs/results/learning/geometries-n2.json]
@@ -67,6 +69,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default="paper", help="named scenario (paper)")
     parser.add_argument("--n-uavs", type=int, default=2, help="N (2)")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="a config key on the scenario, repeatable (a learned policy is evaluated in the "
+        "system it was trained in: e.g. --set objective=gospa)",
+    )  # fmt: skip
     parser.add_argument("--learned", nargs="*", default=[], help="checkpoints or shipped names")
     parser.add_argument(
         "--baselines",
@@ -122,7 +129,7 @@ def main() -> int:
         return geometry_benchmark(args, parser)
     args.baselines = BASELINE_NAMES if args.baselines is None else args.baselines
     flight = flight_defaults("mavlink") | {"vehicle_response": args.flight} if args.flight else {}
-    sets = [f"n_uavs={args.n_uavs}", *(f"{k}={v}" for k, v in flight.items())]
+    sets = [f"n_uavs={args.n_uavs}", *(f"{k}={v}" for k, v in flight.items()), *args.set]
     cfg = load_config(None, sets, scenario=args.scenario)
 
     baselines = {}
@@ -149,6 +156,7 @@ def main() -> int:
         f"{HELDOUT_SEEDS[0]}..{HELDOUT_SEEDS[-1]} (disjoint from the training seeds), "
         f"scenario {args.scenario}, N = {args.n_uavs}"
         + "".join(f", {k} {v}" for k, v in flight.items())
+        + "".join(f", {kv.replace('=', ' ', 1)}" for kv in args.set)
         + "; python benchmarks/learning.py",
         "policy": {**learned[args.learned[0]], "policy": args.ship or args.learned[0]}
         if args.learned
