@@ -4,8 +4,9 @@ CSS), to keep or mail after a flight.
 
 The report holds the mission's request and final state, the summary with each metric's unit
 and meaning, three plots (trace(PCRB) per slot; each UAV's communication SINR against
-gamma_min; the plan view of the UAVs' and the targets' tracks about the BS), the vehicles as
-they ended, their departures, the state transitions, and the flight-log links.
+gamma_min; the plan view of the UAVs' and the targets' paths about the BS, ``plan_series``),
+the vehicles as they ended, their departures, the state transitions, and the flight-log
+links.
 """
 
 from __future__ import annotations
@@ -162,6 +163,34 @@ def _runs(xs: Sequence[Any], ys: Sequence[Any]) -> Iterator[list[tuple[float, fl
         yield run
 
 
+def plan_series(records: list[dict[str, Any]]) -> list[tuple[str, list, list]]:
+    """The plan view's lines (name, east m, north m), one point per slot, None where there is
+    none: each UAV; each target's truth while it is in the air; and each target's estimate,
+    or with tracker gm-phd (records with ``tracks``), whose target slots hold priors until a
+    track takes them, each confirmed track by its label over the slots that held it."""
+    n = len(records[0]["uav_positions"])
+    lines = [
+        (f"UAV {i}", [r["uav_positions"][i][0] for r in records],
+         [r["uav_positions"][i][1] for r in records])
+        for i in range(n)
+    ]  # fmt: skip
+
+    def line(name: str, points: list) -> None:
+        lines.append((name, [p and p[0] for p in points], [p and p[1] for p in points]))
+
+    gmphd = isinstance(records[-1].get("tracks"), list)
+    for k in range(len(records[0]["targets"])):
+        slot_k = [r["targets"][k] for r in records]
+        line(f"target {k} truth", [t["truth"] if t.get("in_air", True) else None for t in slot_k])
+        if not gmphd:
+            line(f"target {k} estimate", [t["estimate"] for t in slot_k])
+    if gmphd:
+        held = [{t["label"]: t["state"] for t in r.get("tracks") or []} for r in records]
+        for label in sorted({label for slot in held for label in slot}):
+            line(f"track {label}", [slot.get(label) for slot in held])
+    return lines
+
+
 def _plots(records: list[dict[str, Any]], system: dict[str, Any]) -> str:
     if not records:
         return "<p>No slot was flown.</p>"
@@ -175,18 +204,9 @@ def _plots(records: list[dict[str, Any]], system: dict[str, Any]) -> str:
         "communication SINR, dB",
         hline=system.get("gamma_min_db"),
     )
-    tracks = [
-        (f"UAV {i}", [r["uav_positions"][i][0] for r in records],
-         [r["uav_positions"][i][1] for r in records])
-        for i in range(n)
-    ]  # fmt: skip
-    for k in range(len(records[0]["targets"])):
-        for what in ("truth", "estimate"):
-            east = [r["targets"][k][what][0] for r in records]
-            north = [r["targets"][k][what][1] for r in records]
-            tracks.append((f"target {k} {what}", east, north))
     bs = system.get("bs_position_m") or [0.0, 0.0, 0.0]
-    plan = svg_plot(tracks, "east, m", "north, m", equal_axes=True, points=[("BS", bs[0], bs[1])])
+    plan = svg_plot(plan_series(records), "east, m", "north, m", equal_axes=True,
+                    points=[("BS", bs[0], bs[1])])  # fmt: skip
     return (
         f"<h2>Tracking quality</h2>{trace}<h2>Communication</h2>"
         "<p>Dashed: gamma_min, the SINR every UAV must keep.</p>"
