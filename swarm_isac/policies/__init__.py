@@ -10,7 +10,7 @@ from swarm_isac.policies.base import Policy
 from swarm_isac.policies.ga import GeneticPolicy
 from swarm_isac.policies.model_based import ApproachPolicy, HoverPolicy, RandomPolicy
 from swarm_isac.policies.planner import PlannerPolicy
-from swarm_isac.policies.search import SearchPolicy
+from swarm_isac.policies.search import SearchPlannerPolicy, SearchPolicy
 from swarm_isac.policies.shipped import (
     FALLBACK_POLICY,
     SHIPPED_DIR,
@@ -25,6 +25,7 @@ BASELINES: dict[str, Callable[[SystemConfig, int | None], Policy]] = {
     "approach-zf": lambda cfg, seed: ApproachPolicy(cfg),
     "mpc-zf": lambda cfg, seed: PlannerPolicy(cfg),  # deterministic: one table of draws
     "search-zf": lambda cfg, seed: SearchPolicy(cfg),
+    "mpc-search-zf": lambda cfg, seed: SearchPlannerPolicy(cfg),
     "random": lambda cfg, seed: RandomPolicy(cfg, seed),
     "ga": lambda cfg, seed: GeneticPolicy(cfg, seed),
 }
@@ -93,6 +94,7 @@ __all__ = [
     "PlannerPolicy",
     "Policy",
     "RandomPolicy",
+    "SearchPlannerPolicy",
     "SearchPolicy",
     "UnknownPolicyError",
     "best_shipped",

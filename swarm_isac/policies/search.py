@@ -25,6 +25,9 @@ Power (stated rule, hover-zf's): each UAV gets the least power that meets gamma_
 margin on line of sight, and the K target beams, tracks and search alike, share the rest
 equally. With every slot tracked, or with ekf and imm (told every target), search-zf is
 approach-zf bit for bit.
+
+``mpc-search-zf`` flies mpc-zf's planned waypoints with the same raster beams
+(``SearchPlannerPolicy``).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import numpy as np
 from swarm_isac.config import SystemConfig
 from swarm_isac.env.core import Observation
 from swarm_isac.policies.model_based import ApproachPolicy, model_beams
+from swarm_isac.policies.planner import PlannerPolicy
 
 
 def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
@@ -60,12 +64,16 @@ def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
     return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
 
 
-class SearchPolicy(ApproachPolicy):
-    """``search-zf`` (module doc): approach-zf with the empty slots' beams on the raster."""
+class RasterSearch:
+    """The raster's beams (module doc) for a model-based policy with ``cfg``, ``kind`` and
+    ``sinr_target`` (``model_based.ModelBasedPolicy``): its waypoints stay its own."""
 
-    def __init__(self, cfg: SystemConfig, search_range_m: float = 150.0) -> None:
-        super().__init__(cfg)
-        self.name = "search-zf"
+    cfg: SystemConfig
+    kind: str
+    sinr_target: float
+
+    def start_search(self, cfg: SystemConfig, search_range_m: float = 150.0) -> None:
+        """The raster of ``cfg``, each cell's beam designed for ``search_range_m`` (m)."""
         self.dwell_slots = cfg.search_dwell_slots
         self.cells = search_cells(cfg, search_range_m)
 
@@ -83,3 +91,23 @@ class SearchPolicy(ApproachPolicy):
     def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
         beams, _ = model_beams(self.cfg, waypoints, self.looks(obs), self.kind, self.sinr_target)
         return beams
+
+
+class SearchPolicy(RasterSearch, ApproachPolicy):
+    """``search-zf`` (module doc): approach-zf with the empty slots' beams on the raster."""
+
+    def __init__(self, cfg: SystemConfig) -> None:
+        ApproachPolicy.__init__(self, cfg)
+        self.name = "search-zf"
+        self.start_search(cfg)
+
+
+class SearchPlannerPolicy(RasterSearch, PlannerPolicy):
+    """``mpc-search-zf``: mpc-zf's waypoints and the raster's beams (module doc). Its plans
+    count every target slot's modelled trace(PCRB), an empty slot's at its prior on the
+    region's edge, where targets enter: that term sends the UAVs to search there."""
+
+    def __init__(self, cfg: SystemConfig) -> None:
+        PlannerPolicy.__init__(self, cfg)
+        self.name = "mpc-search-zf"
+        self.start_search(cfg)

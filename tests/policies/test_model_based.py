@@ -114,10 +114,13 @@ def test_random_waypoints_stay_in_the_speed_ball(cfg):
 
 
 def test_registry(cfg):
-    for name in ("hover-mrt", "hover-zf", "approach-zf", "mpc-zf", "random"):
+    for name in ("hover-mrt", "hover-zf", "approach-zf", "mpc-zf", "search-zf", "mpc-search-zf",
+                 "random"):  # fmt: skip
         assert isinstance(make_policy(name, cfg, 0), Policy)
     with pytest.raises(
-        UnknownPolicyError, match="known: approach-zf, ga, hover-mrt, hover-zf, mpc-zf, random"
+        UnknownPolicyError,
+        match="known: approach-zf, ga, hover-mrt, hover-zf, mpc-search-zf, mpc-zf, random, "
+        "search-zf$",
     ):
         make_policy("nope", cfg)
 

@@ -72,3 +72,22 @@ def test_a_raster_outside_every_direction_is_refused():
         make_policy("search-zf", cfg, 0)
     with pytest.raises(ConfigError, match="search_dwell_slots"):
         build_config({"search_dwell_slots": 0})
+
+
+def test_mpc_search_zf_flies_mpc_zf_s_waypoints_with_the_raster_s_beams():
+    """On an intruders observation (slots empty and tracked), its waypoints are mpc-zf's and
+    its beams search-zf's design at them; told every target, it is mpc-zf bit for bit."""
+    cfg = build_config({"scenario": "intruders"})
+    tracked = np.array([[True, False, False, False], [False] * 4])
+    obs = observation(cfg, 3, tracked)
+    both = make_policy("mpc-search-zf", cfg, 0).act(obs)
+    plan = make_policy("mpc-zf", cfg, 0).act(obs)
+    assert both.waypoints.tobytes() == plan.waypoints.tobytes()
+    raster = make_policy("search-zf", cfg, 0)
+    assert both.beams.tobytes() == raster.beams(obs, both.waypoints).tobytes()
+    assert both.beams.tobytes() != plan.beams.tobytes()  # the empty slots' beams search
+    told = build_config({"slots": 3})
+    obs = IsacCore(told, batch=2, seed=1).observation()
+    both, plan = (make_policy(p, told, 0).act(obs) for p in ("mpc-search-zf", "mpc-zf"))
+    assert both.beams.tobytes() == plan.beams.tobytes()
+    assert both.waypoints.tobytes() == plan.waypoints.tobytes()
