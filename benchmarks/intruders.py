@@ -75,7 +75,9 @@ def markdown(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "--policies", nargs="+", default=["approach-zf", "mpc-zf", "search-zf", "hover-zf"]
+        "--policies",
+        nargs="+",
+        default=["approach-zf", "mpc-zf", "search-zf", "mpc-search-zf", "hover-zf"],
     )
     parser.add_argument("--scenario", default="intruders")
     parser.add_argument("--episodes", type=int, default=20)
