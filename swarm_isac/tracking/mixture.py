@@ -168,7 +168,9 @@ def merge_all(
         size = sizes[env]
         weights[env, :size], means[env, :size] = mx.weights[order], mx.means[order]
         covs[env, :size], labels[env, :size] = mx.covs[order], mx.labels[order]
-    inv_covs, traces = np.linalg.pinv(covs), np.trace(covs, axis1=-2, axis2=-1)
+    inv_covs = covs.copy()  # the padding's identity stays: it is never tested
+    inv_covs[valid] = np.linalg.pinv(covs[valid])
+    traces = np.trace(covs, axis1=-2, axis2=-1)
     at = np.arange(j)
     head = np.zeros((b, j), dtype=bool)  # a cluster's heaviest: the cluster is stored there
     out_w, out_m, out_p = weights.copy(), means.copy(), covs.copy()
