@@ -254,9 +254,10 @@ class PolicyOut(BaseModel):
     scenario: str | None = Field(None, description="the scenario it was made for; null = any")
     trained_geometry: dict[str, Any] | None = Field(
         None,
-        description="where its training episodes started: scenario, target_family (the "
-        "ranges of a family, or null), the fixed target start (null under a family), BS and "
-        "UAV starts, and a one-line description; null for a baseline (made for any geometry)",
+        description="where its training episodes started: scenario, target_family and "
+        "intruder_family (the ranges of a family, or null), the fixed target start (null "
+        "under a family), BS and UAV starts, and a one-line description; null for a baseline "
+        "(made for any geometry)",
     )
     manifest: dict[str, Any] | None = None
 

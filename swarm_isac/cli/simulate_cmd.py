@@ -89,14 +89,19 @@ def run_and_report(
 
         plots = plot_run(records, cfg, out, label)
     lo, hi = summary["mean_pcrb_trace_ci95"]
+    rho = "rho (objective gospa)" if cfg.objective == "gospa" else "trace(PCRB)"
     print(
-        f"{label}: mean trace(PCRB) {summary['mean_pcrb_trace']:.4g} "
+        f"{label}: mean {rho} {summary['mean_pcrb_trace']:.4g} "
         f"(95% CI {lo:.4g}..{hi:.4g}) over {args.episodes} episodes, "
         f"violation rate {summary['violation_rate']:.1%}, mean return {summary['mean_return']:.4g}"
     )
     if "per_target_mean_pcrb_trace" in summary:
         traces = ", ".join(f"{v:.4g}" for v in summary["per_target_mean_pcrb_trace"])
-        print(f"{cfg.n_targets} targets, rho = {cfg.objective} of their trace(PCRB): {traces}")
+        if cfg.objective == "gospa":
+            print(f"{cfg.n_targets} target slots, rho = the tracked targets' trace(PCRB) plus "
+                  f"GOSPA's missed and false parts; each slot's trace(PCRB): {traces}")  # fmt: skip
+        else:
+            print(f"{cfg.n_targets} targets, rho = {cfg.objective} of their trace(PCRB): {traces}")
     nees = summary["position_nees_mean"]
     if nees is not None:  # gm-phd: its target slots are not its targets; GOSPA scores it
         print(

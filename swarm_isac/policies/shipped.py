@@ -117,14 +117,23 @@ GEOMETRY_KEYS = (
 
 
 def geometry(cfg: SystemConfig) -> dict[str, Any]:
-    """Where a configuration's episodes start: ``scenario``, ``target_family`` (its ranges,
-    or None), the ``GEOMETRY_KEYS`` (the target start keys None under a family) and a
-    one-line ``description``."""
+    """Where a configuration's episodes start: ``scenario``, ``target_family`` and
+    ``intruder_family`` (their ranges, or None), the ``GEOMETRY_KEYS`` (the target start keys
+    None under a target family) and a one-line ``description``."""
     family, dump = cfg.target_family, cfg.model_dump(mode="json")
-    out: dict[str, Any] = {"scenario": cfg.scenario, "target_family": dump["target_family"]}
+    out: dict[str, Any] = {"scenario": cfg.scenario, "target_family": dump["target_family"],
+                           "intruder_family": dump["intruder_family"]}  # fmt: skip
     for key in GEOMETRY_KEYS:
         out[key] = None if family is not None and key in TARGET_START_KEYS else dump[key]
-    if cfg.targets is not None:
+    if cfg.intruder_family is not None:
+        births = cfg.intruder_family
+        (z0, z1), (v0, v1) = births.altitude_m, births.speed_mps
+        out["description"] = (
+            f"intruders: up to {cfg.n_targets} targets born on a {births.edge_radius_m:g} m "
+            f"circle round the BS, {z0:g}-{z1:g} m up, at {v0:g}-{v1:g} m/s inward "
+            f"(scenario {cfg.scenario})"
+        )
+    elif cfg.targets is not None:
         starts = "; ".join(f"{list(t.start_position_m)} m" for t in cfg.targets)
         out["description"] = (
             f"one geometry: {cfg.n_targets} targets, from {starts} (scenario {cfg.scenario})"
@@ -168,7 +177,7 @@ def flies_geometry(manifest: dict[str, Any], cfg: SystemConfig) -> str | None:
     if trained is None:
         return None
     own = geometry(cfg)
-    if all(trained[k] == own[k] for k in ("target_family", *GEOMETRY_KEYS)):
+    if all(trained[k] == own[k] for k in ("target_family", "intruder_family", *GEOMETRY_KEYS)):
         return "own"
     one_target = own["targets"] is None
     return "family" if trained["target_family"] is not None and one_target else None

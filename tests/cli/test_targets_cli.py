@@ -10,6 +10,23 @@ import pytest
 from tests.cli.test_cli import cli
 
 
+def test_simulate_with_the_gospa_objective_says_what_rho_is(tmp_path):
+    out = cli(
+        "simulate", "--policy", "search-zf", "--scenario", "intruders", "--set",
+        "objective=gospa", "--set", "slots=8", "--episodes", "1", "--no-plots", "--out",
+        str(tmp_path), "--json",
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["objective"] == "gospa"
+    assert "search-zf: mean rho (objective gospa) " in out.stdout
+    assert "4 target slots, rho = the tracked targets' trace(PCRB) plus GOSPA's" in out.stdout
+    # nothing is confirmed in slot 1: rho is GOSPA's missed part, c^2 / 2 per target in the air
+    with (tmp_path / "slots.csv").open() as fh:
+        first = next(csv.DictReader(fh))
+    assert float(first["pcrb_trace"]) == pytest.approx(float(first["gospa_missed"]))
+
+
 def test_simulate_two_targets_from_the_command_line(tmp_path):
     out = cli(
         "simulate", "--policy", "hover-zf", "--target", "60,0,60,-1,1,-1",
