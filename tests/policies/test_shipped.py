@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from swarm_isac import policies
-from swarm_isac.config import load_config
+from swarm_isac.config import build_config, load_config
 from swarm_isac.policies import FALLBACK_POLICY, best_shipped, default_policy
 from swarm_isac.policies.shipped import (
     SHIPPED_DIR,
@@ -204,3 +204,28 @@ def test_a_mission_s_vehicles_get_a_default_only_where_it_was_evaluated_flying_t
     assert qualifying_trace(manifest, "arducopter") == 0.08
     # under PX4 the planner beats it: no default there
     assert default_policy(system(2, "paper", "vehicle_response=px4"), tmp_path) == FALLBACK_POLICY
+
+
+def test_the_shipped_intruders_policy_says_so_and_is_no_default_where_a_planner_beats_it():
+    """res-happo-intruders-n4: its trained geometry is the intruders' births (not the target
+    slots' listed starts), it flies only that geometry, and it is the default only where
+    no baseline of its own evaluation (mpc-search-zf among them) beats it."""
+    manifest = policies.shipped_manifests()["res-happo-intruders-n4"]
+    geometry = trained_geometry(manifest)
+    assert geometry["intruder_family"]["edge_radius_m"] == 200.0
+    assert geometry["description"].startswith("intruders: up to 4 targets born on a 200 m")
+    intruders = system(4, "intruders", "objective=gospa")
+    assert flies_geometry(manifest, intruders) == "own"
+    lower = {**geometry["intruder_family"], "altitude_m": [40.0, 100.0]}
+    other = build_config({"scenario": "intruders", "objective": "gospa", "intruder_family": lower})
+    assert flies_geometry(manifest, other) is None
+    assert flies_geometry(manifest, system(4, "two-targets")) is None
+    baselines = manifest["evaluation"]["baselines"]
+    assert "mpc-search-zf" in baselines and "search-zf" in baselines
+    beaten = any(
+        b["mean_pcrb_trace"] < manifest["evaluation"]["policy"]["mean_pcrb_trace"]
+        and b["violation_rate"] <= 0.01
+        for b in baselines.values()
+    )
+    assert (qualifying_trace(manifest) is None) == beaten
+    assert (best_shipped(intruders) == "res-happo-intruders-n4") == (not beaten)
