@@ -162,6 +162,7 @@ def main() -> int:
         if args.learned
         else None,
         "baselines": baselines,
+        **({"sets": args.set} if args.set else {}),  # the config keys set on the scenario
     }
     if args.reevaluate:
         path = REPO / "policies" / args.learned[0] / "manifest.json"
@@ -179,11 +180,13 @@ def main() -> int:
 
 
 def add_baselines(args: argparse.Namespace) -> int:
-    """Add the --baselines to a shipped policy's manifest, in its own scenario and N."""
+    """Add the --baselines to a shipped policy's manifest, in its own scenario, N and
+    evaluation ``sets``."""
     path = REPO / "policies" / args.learned[0] / "manifest.json"
     manifest = json.loads(path.read_text())
-    cfg = load_config(None, [f"n_uavs={manifest['n_uavs']}"], scenario=manifest["scenario"])
     evaluation = manifest["evaluation"]
+    sets = [f"n_uavs={manifest['n_uavs']}", *evaluation.get("sets", [])]
+    cfg = load_config(None, sets, scenario=manifest["scenario"])
     seeds = evaluation["policy"]["seed"]
     for name in args.baselines or ():
         evaluation["baselines"][name] = evaluate_heldout(name, cfg, seeds)

@@ -38,7 +38,8 @@ for name in p.shipped_names():
     acted[name] = float(records.pcrb_trace.mean())
     manifest = json.loads((p.SHIPPED_DIR / name / "manifest.json").read_text())
     ev = manifest["evaluation"]["policy"]
-    cfg = load_config(None, [f"n_uavs={manifest['n_uavs']}"], scenario=manifest["scenario"])
+    sets = [f"n_uavs={manifest['n_uavs']}", *manifest["evaluation"].get("sets", [])]
+    cfg = load_config(None, sets, scenario=manifest["scenario"])
     got = evaluate_heldout(name, cfg, ev["seed"][:2])["per_episode_pcrb_trace"]
     reproduced[name] = [got, ev["per_episode_pcrb_trace"][:2]]
 print(json.dumps({"module": swarm_isac.__file__, "shipped": str(p.SHIPPED_DIR), "acted": acted,
