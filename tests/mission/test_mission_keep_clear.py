@@ -36,7 +36,7 @@ def test_uavs_fly_round_a_no_fly_zone_on_their_way_to_the_target(stub_swarm):
     zones = [{"name": "mast", "centre_m": [75.0, 0.0], "radius_m": 10.0}]
     swarm = stub_swarm(2, speedup=KEEP_SCALE, origin_delay_s=0.0)
     spec = stub_spec(
-        swarm.connection_strings, policy="approach-zf", slots=30, time_scale=KEEP_SCALE,
+        swarm.connection_strings, policy="approach-zf", slots=45, time_scale=KEEP_SCALE,
         position_tolerance_m=1.0, config={"no_fly_zones": zones},
         targets=[{"start_position_m": [150.0, 0.0, 70.0], "start_velocity_mps": [0, 0, 0]}],
     )  # fmt: skip
@@ -54,7 +54,8 @@ def test_uavs_fly_round_a_no_fly_zone_on_their_way_to_the_target(stub_swarm):
     late_s = summary["slot_latency_ms_p99"] * 1e-3 * KEEP_SCALE
     assert closest > 0.0
     assert closest >= cfg.zone_clearance_m - REACH_MARGIN_M - cfg.max_speed_mps * late_s
-    # past the mast's far side (x = 85 m), on to the target; how far past depends on how fast
-    # the ground station ran, so no more is asked
+    # past the mast's far side (x = 85 m), on to the target's standoff (x = 130 m); how far
+    # past depends on how fast the ground station ran, so no more is asked. 45 slots: after
+    # 30, a loaded host's late slots once left a UAV at 84.5 m
     mast = zones[0]
     assert positions[-1, :, 0].min() > mast["centre_m"][0] + mast["radius_m"]
