@@ -32,7 +32,8 @@ from swarm_isac.config.system import ConfigError, format_validation_error, parse
 # observing the array geometry as well (``observation``: geometry). No curriculum: its zero
 # action already meets gamma_min. Its ablations are ``--hp`` overrides: observation=paper,
 # reference=hover-zf, reference=mpc-zf (the receding-horizon planner: slower per step);
-# reference=search-zf corrects the raster search of targets a GM-PHD must find.
+# reference=search-zf (or mpc-search-zf) corrects the raster search of targets a GM-PHD
+# must find.
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
 
@@ -96,7 +97,7 @@ class TrainingConfig(BaseModel):
         description="actor/critic inputs: paper (eq. Observation) or geometry (plus direction "
         "cosines and UAV-target offsets); null = geometry for res-happo, paper otherwise",
     )
-    reference: Literal["approach-zf", "hover-zf", "mpc-zf", "search-zf"] = Field(
+    reference: Literal["approach-zf", "hover-zf", "mpc-zf", "search-zf", "mpc-search-zf"] = Field(
         "approach-zf", description="res-happo: the model-based policy the actions correct"
     )
     beam_offset_scale: float = Field(

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from swarm_isac.config import SystemConfig, build_training_config
+from swarm_isac.config import SystemConfig, build_config, build_training_config
 from swarm_isac.env import IsacCore
 from swarm_isac.env.core import safety_limits
 from swarm_isac.env.decoders import reweight_powers, steer_beams
@@ -40,6 +40,24 @@ def test_zero_action_is_the_reference_policy_exactly(reference, n_uavs):
         core.step(ref.waypoints, ref.beams)
         obs = core.observation()
     assert (moved > 0) == (reference == "approach-zf")
+
+
+@pytest.mark.parametrize("reference", ["search-zf", "mpc-search-zf"])
+def test_zero_action_is_the_search_reference_exactly(reference):
+    """On intruders (gm-phd: slots empty and tracked, the raster's beams), decoding zero
+    actions gives the search reference's waypoints and beams, to rounding."""
+    cfg = build_config({"scenario": "intruders", "objective": "gospa", "slots": 12})
+    decoder = action_decoder(cfg, build_training_config("res-happo", [f"reference={reference}"]))
+    core = IsacCore(cfg, batch=2, seed=3)
+    obs, policy, limits = core.observation(), make_policy(reference, cfg), safety_limits(cfg)
+    zeros = [np.zeros((2, 3))] * cfg.n_uavs + [np.zeros((2, decoder.action_dim))]
+    for _ in range(cfg.slots):
+        ref = policy.act(obs)
+        waypoints, beams = decode_actions(obs, zeros, limits, decoder)
+        np.testing.assert_allclose(waypoints, ref.waypoints, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(beams, ref.beams, rtol=1e-12, atol=1e-15)
+        core.step(ref.waypoints, ref.beams)
+        obs = core.observation()
 
 
 def test_steering_moves_a_beam_to_the_offset_direction():
