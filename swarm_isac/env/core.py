@@ -341,12 +341,16 @@ class IsacCore:
         b, k = self.batch, self.cfg.n_targets
         return state.reshape(b, k, 6), cov.reshape(b, k, 6, 6)
 
-    def _set_rho(self) -> None:
-        """Each target's trace(PCRB) (0 while it is not in the air) and their objective."""
+    def _set_rho(self, tracks: TrackMetrics | None = None) -> None:
+        """Each target's trace(PCRB) (0 while it is not in the air) and their objective: with
+        ``objective: gospa`` and the slot's ``tracks``, ``gospa_objective``."""
         self.target_rho = np.trace(self.pcrb, axis1=-2, axis2=-1)
         if not self.present.all():
             self.target_rho = np.where(self.present[:, self.slot], self.target_rho, 0.0)
-        self.rho = objective(self.target_rho, self.cfg)
+        if tracks is not None and self.cfg.objective == "gospa":
+            self.rho = gospa_objective(self.target_rho, tracks)
+        else:
+            self.rho = objective(self.target_rho, self.cfg)
 
     def _predict(self) -> None:
         self.tracker.predict()
@@ -450,7 +454,6 @@ class IsacCore:
         self.estimate, self.covariance = self._per_target(
             self.tracker.estimate, self.tracker.covariance
         )
-        self._set_rho()
         self.comm_sinr = at_truth.sinr_comm
         estimates, mask, labels = (self.tracker.confirmed() if cfg.tracker == "gm-phd"
                                    else (self.estimate, None, None))  # fmt: skip
@@ -458,8 +461,7 @@ class IsacCore:
         tracks = track_metrics(cfg, truth, estimates, mask, here, labels, self.last_label)
         self.last_label = np.where(tracks.matched_label >= 0, tracks.matched_label,
                                    self.last_label)  # fmt: skip
-        if cfg.objective == "gospa":
-            self.rho = gospa_objective(self.target_rho, tracks)
+        self._set_rho(tracks)
         reward = slot_reward(self.rho, at_truth.sinr_comm, cfg)
         result = SlotResult(
             at_truth,

@@ -72,10 +72,10 @@ class RasterSearch:
     kind: str
     sinr_target: float
 
-    def start_search(self, cfg: SystemConfig, search_range_m: float = 150.0) -> None:
-        """The raster of ``cfg``, each cell's beam designed for ``search_range_m`` (m)."""
-        self.dwell_slots = cfg.search_dwell_slots
-        self.cells = search_cells(cfg, search_range_m)
+    def start_search(self, search_range_m: float = 150.0) -> None:
+        """The raster of ``self.cfg``, each cell's beam designed for ``search_range_m`` (m)."""
+        self.dwell_slots = self.cfg.search_dwell_slots
+        self.cells = search_cells(self.cfg, search_range_m)
 
     def looks(self, obs: Observation) -> np.ndarray:
         """Where each target beam points, (B, K, 3) m: the slot's estimate where it holds a
@@ -99,7 +99,7 @@ class SearchPolicy(RasterSearch, ApproachPolicy):
     def __init__(self, cfg: SystemConfig) -> None:
         ApproachPolicy.__init__(self, cfg)
         self.name = "search-zf"
-        self.start_search(cfg)
+        self.start_search()
 
 
 class SearchPlannerPolicy(RasterSearch, PlannerPolicy):
@@ -110,4 +110,4 @@ class SearchPlannerPolicy(RasterSearch, PlannerPolicy):
     def __init__(self, cfg: SystemConfig) -> None:
         PlannerPolicy.__init__(self, cfg)
         self.name = "mpc-search-zf"
-        self.start_search(cfg)
+        self.start_search()
