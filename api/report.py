@@ -48,8 +48,11 @@ METRICS: dict[str, tuple[str, str]] = {
     "closest_no_fly_zone_m": ("m", "least clearance of any UAV from any no-fly zone"),
     "safety_interventions": ("count", "waypoints the safety filter changed"),
     "missed_slots": ("count", "slots whose commands went out after the slot's deadline"),
-    "slot_latency_ms_p50": ("ms", "median time from reading the vehicles to the last command"),
+    "slot_latency_ms_p50": ("ms", "median time from a slot's end to the next slot's commands"),
     "slot_latency_ms_p99": ("ms", "99th percentile of that time"),
+    "plan_ahead": ("", "whether each slot was planned before the one before it ended"),
+    "plan_ms_p50": ("ms", "median planning time ahead of a slot's end (plan_ahead)"),
+    "plan_ms_p99": ("ms", "99th percentile of that time"),
     "slots_flown": ("count", "tracking slots flown"),
     "all_vehicles_landed": ("", "after the return, whether every vehicle landed and disarmed"),
 }

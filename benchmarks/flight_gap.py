@@ -59,7 +59,8 @@ def mission_spec(args, policy: str, geometry: str, n: int, **kw) -> MissionSpec:
     scenario, targets = GEOMETRIES[geometry]
     return MissionSpec(
         policy=policy, scenario=scenario, targets=targets, slots=args.slots,
-        seed=args.seed + FAMILY_SEED_SHIFT.get(geometry, 0), config=parse_sets(args.set), **kw,
+        seed=args.seed + FAMILY_SEED_SHIFT.get(geometry, 0), config=parse_sets(args.set),
+        plan_ahead=args.plan_ahead, **kw,
     )  # fmt: skip
 
 
@@ -140,6 +141,9 @@ def main() -> None:
     parser.add_argument("--set", action="append", metavar="KEY=VALUE",
                         help="a mission config override (repeatable), e.g. "
                         "waypoint_command=lead")  # fmt: skip
+    parser.add_argument("--no-plan-ahead", dest="plan_ahead", action="store_false",
+                        help="flights plan each slot after the one before ends (MissionSpec "
+                        "plan_ahead false)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=Path("runs/flight-gap.csv"))
     args = parser.parse_args()
     sitl = os.environ.get("ARDUPILOT_SITL_BIN")

@@ -66,6 +66,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--slot-period", type=positive_float, default=1.0, help="wall s per slot at scale 1 (1)"
     )
+    parser.add_argument(
+        "--no-plan-ahead",
+        dest="plan_ahead",
+        action="store_false",
+        help="plan each slot's commands after the slot before it ends (the vehicles hold "
+        "meanwhile), not before from their predicted states (mavlink and mavsdk links)",
+    )
     parser.add_argument("--heartbeat-timeout", type=positive_float, default=3.0, metavar="S")
     parser.add_argument(
         "--ready-timeout",
@@ -218,6 +225,7 @@ def run(args: argparse.Namespace) -> int:
             "ready_timeout_s": args.ready_timeout,
             "on_vehicle_lost": args.on_vehicle_lost,
             "seed": args.seed,
+            "plan_ahead": args.plan_ahead,
             "signing_key": args.signing_key,
             "forward": args.forward,
             "target_vehicles": args.target_vehicles,

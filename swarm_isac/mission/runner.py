@@ -21,6 +21,17 @@ environment core (B = 1) with those reported positions, never the commanded ones
 slot's beams: SINRs, simulated echo
 measurement, EKF and PCRB -- the same implementation as training and evaluation.
 
+Planning ahead (``plan_ahead``, the default on the mavlink and mavsdk links): the vehicles
+would hold for as long as the policy takes after a slot's end (mission time: the wall
+latency times the time scale). So slot t+1 is planned during slot t instead, starting 1.5
+times the recent planning time before its end: slot t is played on a copy of the core with
+the vehicles where the response model has them at its end (from the latest telemetry and
+the targets they were sent) and the target vehicles moved on at their velocities; the
+policy plans from that copy's observation, and slot t+1's setpoints go out as soon as slot
+t's positions are read. Slot t itself is then played on the real core with the reported
+positions, as above. A plan that runs past the slot's end leaves the vehicles holding their
+waypoints (a timer sends them), and its setpoints go out when it is done.
+
 A vehicle leaves the mission for good when its heartbeat has been silent for
 ``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
 ``track_mode``), it is seen disarmed or in another mode: an autopilot failsafe (GPS, battery,
@@ -34,15 +45,20 @@ tracking a departure fails the mission; while tracking the others continue or al
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import logging
 import threading
 import time
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from swarm_isac.config import SystemConfig
 from swarm_isac.env import IsacCore, SlotResult
-from swarm_isac.env.core import fly_filter, region_bounds, safety_limits
+from swarm_isac.env.core import Action, Observation, fly_filter, region_bounds, safety_limits
 from swarm_isac.env.safety import count_interventions
 from swarm_isac.mission.frames import VehicleFrame
 from swarm_isac.mission.launch import WALL_SLACK_S, LaunchPhases, _Failure, _Stop
@@ -60,10 +76,23 @@ from swarm_isac.mission.telemetry import (
     vehicle_reports,
 )
 from swarm_isac.policies import load as load_policy
-from swarm_isac.vehicles import Motion, WaypointCommand, command, response_params
+from swarm_isac.vehicles import Motion, WaypointCommand, advance, command, response_params
 
 LOG = logging.getLogger(__name__)
 REPORT_S = 0.5  # wall s between vehicle reports (``on_vehicles``) while no slot is flown
+PLAN_WINDOW = 5  # plans whose longest sets how early the next starts (plan_ahead)
+PLAN_SLACK_S = 0.005  # wall s added to that, for the send and the scheduler
+PLAN_LEAD_MAX = 0.9  # of a slot: the most a plan is made ahead (a slower one comes late)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """One slot's action, the waypoints (1, N, 3) m the safety filter let through, and how
+    many of them it changed."""
+
+    action: Action
+    flown: np.ndarray
+    interventions: int
 
 
 class MissionRunner(LaunchPhases):
@@ -96,7 +125,9 @@ class MissionRunner(LaunchPhases):
         # texts_heard when each was first seen flying the mission's mode (None: not yet)
         self._control_began: list[int | None] = [None] * len(spec.vehicles)
         self.records: list[dict] = []
-        self.latencies_s: list[float] = []
+        self.latencies_s: list[float] = []  # wall s from a slot's end to the next setpoints out
+        self.plan_wall_s: list[float] = []  # wall s of each plan made ahead (plan_ahead)
+        self._targets_sent_m = np.zeros((len(spec.vehicles), 3))  # the last position targets
         self.missed_slots = 0
         self.interventions = 0
         self.positions_m = np.zeros((len(spec.vehicles), 3))
@@ -207,50 +238,129 @@ class MissionRunner(LaunchPhases):
             )
         core = IsacCore(cfg, batch=1, seed=spec.seed, uav_positions=self._read_positions()[None])
         self.policy.reset(spec.seed)
+        ahead = spec.plan_ahead and spec.link != "kinematic"
         start = read_at = time.monotonic()
         pending: tuple | None = None  # slot t's result, recorded once t+1's setpoints are out
+        ahead_plan: _Plan | None = None  # slot t's, planned before and sent at t-1's end
         for t in range(1, spec.slots + 1):
             self._check_abort()
-            obs = core.observation()
-            try:
-                action = self.policy.act(obs)
-            except Exception as err:  # noqa: BLE001 -- reported as the mission's reason
-                raise _Failure(
-                    f"policy {spec.policy} failed at slot {t}: {type(err).__name__}: {err}"
-                ) from None
-            flown = fly_filter(cfg, obs, action.waypoints, self.limits)
-            n_int = count_interventions(action.waypoints, flown)
-            self._send(flown[0], cfg.waypoint_command)
-            self.latencies_s.append(time.monotonic() - read_at)
+            plan = ahead_plan
+            if plan is None:  # planned now, from the slot's observation
+                plan = self._plan(cfg, core.observation(), t)
+                self._send(plan.flown[0], cfg.waypoint_command)
+                self.latencies_s.append(time.monotonic() - read_at)
             if pending is not None:
                 self._emit(*pending)
             deadline = start + t * spec.slot_wall_s
+            ahead_plan = None
+            if ahead and t < spec.slots:
+                with self._hold_if_late(plan, deadline):
+                    ahead_plan = self._plan_ahead(cfg, core, plan, t + 1, deadline)
             if time.monotonic() > deadline:
                 self.missed_slots += 1
             self._sleep(deadline - time.monotonic())
-            if cfg.waypoint_command != "position" and spec.link != "kinematic":
+            read_at = time.monotonic()  # latency: from here to the next setpoints sent
+            positions = self._read_positions()
+            if ahead_plan is not None:  # slot t+1's commands, out at slot t's end
+                self._send(ahead_plan.flown[0], cfg.waypoint_command)
+                self.latencies_s.append(time.monotonic() - read_at)
+            elif cfg.waypoint_command != "position" and spec.link != "kinematic":
                 # a lead target is for this slot only: until the next goes out, hold the
                 # waypoints (the kinematic link flies each command as one whole slot)
-                self._send(flown[0], "position")
-            read_at = time.monotonic()  # latency: from here to the last setpoint sent
-            positions = self._read_positions()
+                self._send(plan.flown[0], "position")
             truth, present = self._slot_truth(core)
             reached = Motion.at_rest(positions[None], self.velocities_mps[None])
-            result = core.step(flown, action.beams, truth, reached, present)
-            self.interventions += n_int
+            result = core.step(plan.flown, plan.action.beams, truth, reached, present)
+            self.interventions += plan.interventions
             self._slot = t
-            missed_m = np.linalg.norm(positions - flown[0], axis=-1)  # wind, lag, a dead link
-            pending = (result, n_int, (read_at - start) * spec.time_scale, missed_m)
+            missed_m = np.linalg.norm(positions - plan.flown[0], axis=-1)  # wind, lag, dead link
+            pending = (result, plan.interventions, (read_at - start) * spec.time_scale, missed_m)
         if pending is not None:
             self._emit(*pending)
 
-    def _slot_truth(self, core: IsacCore) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def _plan(self, cfg: SystemConfig, obs: Observation, t: int) -> _Plan:
+        """Slot t's action from ``obs`` through the safety filter."""
+        try:
+            action = self.policy.act(obs)
+        except Exception as err:  # noqa: BLE001 -- reported as the mission's reason
+            raise _Failure(
+                f"policy {self.spec.policy} failed at slot {t}: {type(err).__name__}: {err}"
+            ) from None
+        flown = fly_filter(cfg, obs, action.waypoints, self.limits)
+        return _Plan(action, flown, count_interventions(action.waypoints, flown))
+
+    def _plan_ahead(
+        self, cfg: SystemConfig, core: IsacCore, now: _Plan, t: int, deadline: float
+    ) -> _Plan:
+        """Slot t's plan, made before slot t-1 ends at ``deadline`` (monotonic s): slot t-1
+        played on a copy of ``core`` with the vehicles where the response model has them at
+        its end, from the latest telemetry and the targets they were sent (the real slot is
+        played later, on the reported positions). Starts ``_lead_wall_s`` before the
+        deadline."""
+        self._sleep(deadline - self._lead_wall_s() - time.monotonic())
+        self._check_abort()
+        began = time.monotonic()
+        self._read_positions()
+        left_s = max(deadline - began, 0.0) * self.spec.time_scale  # mission s to the end
+        known = Motion.at_rest(self.positions_m, self.velocities_mps)
+        there = advance(self.response, known, self._targets_sent_m, left_s)
+        truth, present = self._slot_truth(core, left_s)
+        scratch = copy.deepcopy(core)
+        scratch.step(now.flown, now.action.beams, truth,
+                     Motion.at_rest(there.position_m[None], there.velocity_mps[None]),
+                     present)  # fmt: skip
+        plan = self._plan(cfg, scratch.observation(), t)
+        self.plan_wall_s.append(time.monotonic() - began)
+        return plan
+
+    @contextlib.contextmanager
+    def _hold_if_late(self, plan: _Plan, deadline: float) -> Iterator[None]:
+        """While the next slot is planned ahead: should the plan run past ``deadline``
+        (monotonic s), send ``plan``'s waypoints as position targets then, from a timer
+        thread (lead targets are for their slot only: the vehicles hold at the waypoints, as
+        when planning after the slot's end). No hold for plain position targets."""
+        if self.cfg.waypoint_command == "position":
+            yield
+            return
+        failed: list[LinkError] = []
+
+        def hold() -> None:
+            try:
+                self._send(plan.flown[0], "position")
+            except LinkError as err:
+                failed.append(err)
+
+        timer = threading.Timer(max(deadline - time.monotonic(), 0.0), hold)
+        timer.daemon = True
+        timer.start()
+        try:
+            yield
+        finally:
+            timer.cancel()
+            timer.join()  # a hold under way goes out before the next slot's commands
+        if failed:
+            raise failed[0]
+
+    def _lead_wall_s(self) -> float:
+        """How long before a slot's end its successor's planning starts (wall s): 1.5 times
+        the longest of the last few plans, and 5 ms; ``PLAN_LEAD_MAX`` of a slot before the
+        first and at most."""
+        most = PLAN_LEAD_MAX * self.spec.slot_wall_s
+        if not self.plan_wall_s:
+            return most
+        return min(most, 1.5 * max(self.plan_wall_s[-PLAN_WINDOW:]) + PLAN_SLACK_S)
+
+    def _slot_truth(
+        self, core: IsacCore, ahead_s: float = 0.0
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The slot's truth (1, K, 6) and targets in the air (1, K) for ``core.step`` from the
-        V target vehicles: slots 0..V-1 are the vehicles, any others stay empty (gm-phd's
-        slots no vehicle fills); (None, None) without target vehicles (the models')."""
+        V target vehicles, ``ahead_s`` s on at their velocities: slots 0..V-1 are the
+        vehicles, any others stay empty (gm-phd's slots no vehicle fills); (None, None)
+        without target vehicles (the models')."""
         vehicles = self._target_truth()
         if vehicles is None:
             return None, None
+        vehicles[:, :3] += ahead_s * vehicles[:, 3:]
         truth = core.truth.copy()
         truth[0, : len(vehicles)] = vehicles
         return truth, (np.arange(truth.shape[1]) < len(vehicles))[None]
@@ -338,6 +448,7 @@ class MissionRunner(LaunchPhases):
             self.response, state, waypoints, self.cfg.slot_duration_s, how,
             region_bounds(self.limits),
         )  # fmt: skip
+        self._targets_sent_m = targets
         for i, link in enumerate(self.links):
             if i in out:
                 continue

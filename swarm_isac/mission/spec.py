@@ -165,6 +165,15 @@ class MissionSpec(BaseModel):
         "the vehicles' speeds, heights and distances from home"
     )  # fmt: skip
     seed: int = 0
+    plan_ahead: bool = Field(
+        True,
+        description="plan each slot's commands before the slot's end, from the vehicles' "
+        "states predicted to it by the response model (and the target vehicles' at constant "
+        "velocity), so that they go out at the slot boundary instead of after the planning "
+        "time, during which the vehicles would hold; the slot itself is then played on the "
+        "positions reported at its end, as always. false: plan after the slot's end. The "
+        "kinematic link always plans after (its vehicles do not move while it plans)",
+    )
     target_vehicles: list[TargetVehicle] = Field(
         default_factory=list,
         max_length=MAX_TARGET_VEHICLES,

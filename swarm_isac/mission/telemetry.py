@@ -259,7 +259,9 @@ def summarise_mission(runner: MissionView) -> dict:
     status_texts, slot, phase, reason), missed_slots, takeoff_retries (per vehicle: refused
     take-offs tried again, routine for ArduCopter just after arming), tracking_error_m mean
     and p95 (distance of each vehicle from the waypoint it was sent, at the slot's end, m),
-    slot latency p50/p99 in ms; n_targets, and with K > 1 targets per_target_mean_pcrb_trace
+    slot latency p50/p99 in ms (from a slot's end to the next slot's setpoints out), with
+    plan_ahead the plan_ms p50/p99 (the planning made before each slot's end); n_targets,
+    and with K > 1 targets per_target_mean_pcrb_trace
     (K,); all_vehicles_landed (after the return, whether every vehicle landed and disarmed;
     None when none had been told to arm); the vehicle_response the mission predicted its
     vehicles with, its min_target_standoff_m, the geofence it kept (geofence_min_m,
@@ -276,6 +278,7 @@ def summarise_mission(runner: MissionView) -> dict:
     rho = [r["pcrb_trace"] for r in records if r["pcrb_trace"] is not None]
     sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
     lat_ms = 1e3 * np.asarray(runner.latencies_s)
+    plan_ms = 1e3 * np.asarray(runner.plan_wall_s)
     per_target = {}
     if cfg.n_targets > 1 and records:
         traces = np.array([[t["pcrb_trace"] for t in r["targets"]] for r in records], float)
@@ -313,6 +316,9 @@ def summarise_mission(runner: MissionView) -> dict:
         "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
+        "plan_ahead": runner.spec.plan_ahead and runner.spec.link != "kinematic",
+        "plan_ms_p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
+        "plan_ms_p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
         **gospa_means(records),
         "gospa_cutoff_m": cfg.gmphd.gospa_cutoff_m,
     }

@@ -14,7 +14,7 @@ def test_mavsdk_mission_against_px4_stubs(stub_swarm):
     rec = Recorder()
     summary = fly(stub_spec(swarm.connection_strings, link="mavsdk", slots=30), rec)
     assert summary["state"] == "completed", summary["reason"]
-    assert summary["slots_flown"] == 30
+    assert summary["slots_flown"] == 30 and summary["all_vehicles_landed"] is True
     assert {v["mode"] for v in rec.records[-1]["vehicles"]} == {"OFFBOARD"}
     ref = fly(stub_spec(["kinematic"] * 2, link="kinematic", slots=30, time_scale=1e5))
     assert summary["mean_pcrb_trace"] == pytest.approx(ref["mean_pcrb_trace"], rel=0.02)
@@ -89,3 +89,79 @@ def test_a_rate_request_gives_up_at_its_timeout():
     telemetry = _Telemetry(itertools.repeat(TelemetryResult.UNKNOWN))
     with pytest.raises(LinkError, match="telemetry rate refused: UNKNOWN"):
         _link_with(telemetry).request_telemetry(50.0, timeout_s=0.05)
+
+
+class _Action:
+    """MAVSDK's action plugin in front of a vehicle whose first ``lost`` commands never
+    arrive; one that arrives sets the mode the vehicle reports."""
+
+    MODES = {"hold": "HOLD", "return_to_launch": "RETURN_TO_LAUNCH"}
+
+    def __init__(self, link, lost: int = 0):
+        self.link, self.lost, self.asked = link, lost, []
+
+    def __getattr__(self, name):
+        def ask():
+            self.asked.append(name)
+            if len(self.asked) > self.lost:
+                with self.link._lock:
+                    self.link._state.mode = self.MODES[name]
+
+        return ask
+
+
+def _flying_link(lost: int = 0):
+    import threading
+
+    from swarm_isac.mission.links.base import VehicleState
+    from swarm_isac.mission.links.mavsdk_link import MavsdkLink
+
+    link = object.__new__(MavsdkLink)  # the mode requests alone, without a vehicle
+    link._lock, link._closing = threading.Lock(), threading.Event()
+    link._state = VehicleState(armed=True, mode="OFFBOARD")
+    link._wanted, link._mode_keeper = None, None
+    link._bridge = link.tap = link._sdk = None
+    link._action = _Action(link, lost)
+    return link
+
+
+def _mode_of(link, modes, timeout_s=5.0):
+    from swarm_isac.mission.links.base import wait_for
+
+    assert wait_for(lambda: link.state().mode in modes and link._wanted is None, timeout_s), (
+        link.state().mode,
+        link._action.asked,
+    )
+
+
+def test_a_lost_return_command_is_asked_again_until_the_vehicle_returns():
+    link = _flying_link(lost=2)
+    link.return_home()
+    _mode_of(link, {"RETURN_TO_LAUNCH"})
+    link.close()
+    assert link._action.asked == ["return_to_launch"] * 3
+
+
+def test_the_return_asked_after_a_hold_is_the_mode_flown():
+    link = _flying_link()
+    link.hold()
+    link.return_home()
+    _mode_of(link, {"RETURN_TO_LAUNCH"})
+    link.close()
+    assert link._action.asked[-1] == "return_to_launch"
+
+
+def test_a_mode_reached_is_not_fought_over():
+    """Once returning, an operator (or a failsafe) may change the mode: no more asks."""
+    import time
+
+    from swarm_isac.mission.links import mavsdk_link
+
+    link = _flying_link()
+    link.return_home()
+    _mode_of(link, {"RETURN_TO_LAUNCH"})
+    with link._lock:
+        link._state.mode = "POSCTL"
+    time.sleep(3 * mavsdk_link.MODE_RETRY_S)
+    link.close()
+    assert link._action.asked == ["return_to_launch"] and link.state().mode == "POSCTL"

@@ -55,6 +55,9 @@ log_subscribe(_to_logging)
 
 RATE_RETRY_S = 0.1  # wall s between rate requests that got no answer
 RATE_RETRIED = (TelemetryResult.UNKNOWN, TelemetryResult.TIMEOUT, TelemetryResult.BUSY)
+MODE_RETRY_S = 0.5  # wall s between asks for a mode the vehicle does not report yet
+MODE_KEEPER_JOIN_S = 10.0  # wall s close() waits for a command under way (MAVSDK's retries)
+WANTED_MODES = {"hold": ("HOLD",), "return": ("RETURN_TO_LAUNCH", "LAND")}  # FlightMode names
 SCHEMES = {"udpout": "udpout://", "udpin": "udpin://", "tcp": "tcpout://", "tcpin": "tcpin://"}
 
 
@@ -89,6 +92,9 @@ class MavsdkLink:
         self._lock = threading.Lock()
         self._health = None  # Telemetry.Health, once reported
         self._rate_hz: float | None = None
+        self._wanted: str | None = None  # a role of WANTED_MODES, until the vehicle flies it
+        self._mode_keeper: threading.Thread | None = None  # asks for it (_keep_mode)
+        self._closing = threading.Event()
 
     def connect(self, timeout_s: float) -> None:
         url = mavsdk_url(self.connection)
@@ -218,14 +224,40 @@ class MavsdkLink:
             return self._state.snapshot()
 
     def hold(self) -> None:
-        if self._action is not None:
-            self._action.hold_async(lambda *_: None)
+        self._want("hold")
 
     def return_home(self) -> None:
-        if self._action is not None:
-            self._action.return_to_launch_async(lambda *_: None)
+        self._want("return")
+
+    def _want(self, role: str) -> None:
+        """Have the vehicle fly ``role``'s mode (``WANTED_MODES``): asked at once and again
+        every ``MODE_RETRY_S`` until it reports one of them or disarms, from one thread, so
+        that the last mode wanted is the one flown. Fired at once, a HOLD could overtake the
+        RTL asked just after it, and a lost command was never asked again: the vehicle
+        hovered where it was until the return timed out."""
+        with self._lock:
+            self._wanted = role
+        if self._mode_keeper is None and self._action is not None:
+            self._mode_keeper = threading.Thread(target=self._keep_mode, daemon=True)
+            self._mode_keeper.start()
+
+    def _keep_mode(self) -> None:
+        while not self._closing.is_set():
+            with self._lock:
+                role, st = self._wanted, self._state
+                due = role is not None and st.armed and st.mode not in WANTED_MODES[role]
+                if role is not None and not due:
+                    self._wanted = None  # there (or landed): an operator may change it now
+            if due:
+                ask = self._action.hold if role == "hold" else self._action.return_to_launch
+                with contextlib.suppress(ActionError):
+                    ask()
+            self._closing.wait(MODE_RETRY_S)
 
     def close(self) -> None:
+        self._closing.set()
+        if self._mode_keeper is not None:  # no call into MAVSDK may outlive it
+            self._mode_keeper.join(MODE_KEEPER_JOIN_S)
         if self._bridge is not None:  # no bytes may reach the Mavsdk instance once it is gone
             self._bridge.close()
             self._bridge = None
