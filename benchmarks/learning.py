@@ -129,8 +129,8 @@ def main() -> int:
         return geometry_benchmark(args, parser)
     args.baselines = BASELINE_NAMES if args.baselines is None else args.baselines
     flight = flight_defaults("mavlink") | {"vehicle_response": args.flight} if args.flight else {}
-    sets = [f"n_uavs={args.n_uavs}", *(f"{k}={v}" for k, v in flight.items()), *args.set]
-    cfg = load_config(None, sets, scenario=args.scenario)
+    scenario_sets = [*(f"{k}={v}" for k, v in flight.items()), *args.set]
+    cfg = load_config(None, [f"n_uavs={args.n_uavs}", *scenario_sets], scenario=args.scenario)
 
     baselines = {}
     for name in args.baselines:
@@ -162,7 +162,7 @@ def main() -> int:
         if args.learned
         else None,
         "baselines": baselines,
-        **({"sets": args.set} if args.set else {}),  # the config keys set on the scenario
+        **({"sets": scenario_sets} if scenario_sets else {}),  # the keys set on the scenario
     }
     if args.reevaluate:
         path = REPO / "policies" / args.learned[0] / "manifest.json"

@@ -41,7 +41,7 @@ for name in p.shipped_names():
     sets = [f"n_uavs={manifest['n_uavs']}", *manifest["evaluation"].get("sets", [])]
     cfg = load_config(None, sets, scenario=manifest["scenario"])
     got = evaluate_heldout(name, cfg, ev["seed"][:2])["per_episode_pcrb_trace"]
-    reproduced[name] = [got, ev["per_episode_pcrb_trace"][:2]]
+    reproduced[name] = [got, ev["per_episode_pcrb_trace"][:2], cfg.vehicle_response]
 print(json.dumps({"module": swarm_isac.__file__, "shipped": str(p.SHIPPED_DIR), "acted": acted,
                   "reproduced": reproduced,
                   "scenarios": scenario_names(),
@@ -113,9 +113,12 @@ def test_the_wheel_installs_the_shipped_policies_and_they_act(tmp_path):
     assert sorted(result["acted"]) == on_disk and on_disk
     assert all(0 < trace < float("inf") for trace in result["acted"].values())
     assert sorted(result["reproduced"]) == on_disk
-    for got, want in result["reproduced"].values():
-        # the same two episodes as in the manifest's 20 (float32 actors, another batch size)
-        np.testing.assert_allclose(got, want, rtol=1e-4)
+    for got, want, vehicles in result["reproduced"].values():
+        # the same two episodes as in the manifest's 20, with float32 actors at another batch
+        # size: the last bits of an action differ. With the paper's ideal vehicles that
+        # stays under 1e-8; flying a response model with lead targets and the standoff
+        # (res-happo-far-target-n2-arducopter) it grows to 2.4e-3 over 60 slots here.
+        np.testing.assert_allclose(got, want, rtol=1e-4 if vehicles == "ideal" else 1e-2)
     assert result["scenarios"] == [
         "any-target", "far-target", "intruders", "paper", "turning-target", "two-targets"
     ]  # fmt: skip
