@@ -10,7 +10,7 @@ import pytest
 from swarm_isac.mission.runner import MissionRunner
 from tests.mission.helpers import fly, stub_spec
 
-SPEEDUP = 5.0  # a slot of 0.2 s wall: mpc-zf's planning is a good part of it
+SPEEDUP = 10.0  # a slot of 0.1 s wall: mpc-zf's planning is a good part of it
 
 
 class SlowPolicy:
@@ -43,15 +43,22 @@ def sends_of(runner: MissionRunner) -> list[tuple[float, str, list]]:
 
 def test_commands_planned_ahead_go_out_at_the_slot_boundary(stub_swarm):
     """mpc-zf planning a slot takes tens of ms; planned ahead, the commands leave within a
-    fraction of that after each slot's end, every slot is flown, and the plans are counted."""
+    fraction of that after each slot's end, every slot is flown, and holds go out only for
+    the plans that missed their slot's end (none on an idle host)."""
     swarm = stub_swarm(2, speedup=SPEEDUP)
     spec = stub_spec(swarm.connection_strings, policy="mpc-zf", slots=12, time_scale=SPEEDUP)
-    summary = fly(spec)
+    runner = MissionRunner(spec)
+    sent = sends_of(runner)
+    summary = runner.run()
     assert summary["state"] == "completed", summary["reason"]
     assert summary["slots_flown"] == 12 and summary["plan_ahead"] is True
-    assert summary["plan_ms_p50"] > 0
+    assert len(runner.plan_wall_s) == 11 and summary["plan_ms_p50"] > 0
     # from a slot's end to its successor's commands: a send, not a plan
     assert summary["slot_latency_ms_p50"] < summary["plan_ms_p50"], summary
+    leads = [i for i, (_, how, _) in enumerate(sent) if how == "lead"]
+    assert len(leads) == 12
+    holds = [s for s in sent[leads[0] : leads[-1]] if s[1] == "position"]
+    assert len(holds) <= summary["missed_slots"], (holds, summary["missed_slots"])
 
 
 def test_a_late_plan_leaves_the_vehicles_holding_their_waypoints(stub_swarm):
@@ -73,20 +80,6 @@ def test_a_late_plan_leaves_the_vehicles_holding_their_waypoints(stub_swarm):
         assert holds, f"no hold between lead targets {before} and {after}: {tracking}"
         assert holds[0][2] == tracking[before][2]  # the slot's own waypoints
     assert summary["missed_slots"] >= 3
-
-
-def test_plans_in_time_send_no_holds(stub_swarm):
-    """Holds go out only for plans that missed their slot's end (none on an idle host)."""
-    swarm = stub_swarm(2, speedup=SPEEDUP)
-    spec = stub_spec(swarm.connection_strings, policy="hover-zf", slots=6, time_scale=SPEEDUP)
-    runner = MissionRunner(spec)
-    sent = sends_of(runner)
-    summary = runner.run()
-    assert summary["state"] == "completed", summary["reason"]
-    leads = [i for i, (_, how, _) in enumerate(sent) if how == "lead"]
-    assert len(leads) == 6
-    holds = [s for s in sent[leads[0] : leads[-1]] if s[1] == "position"]
-    assert len(holds) <= summary["missed_slots"], (holds, summary["missed_slots"])
 
 
 @pytest.mark.parametrize("ahead", [True, False])
