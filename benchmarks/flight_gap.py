@@ -11,8 +11,10 @@ For each policy, geometry and N, one mission (policy, geometry, seed) is
 
 Per run: mean trace(PCRB), the share of UAV-slots under gamma_min, the mean tracking error
 (distance from the waypoint sent at the slot's end), the closest approach of a UAV to a
-target, and the ratio of the flown trace to the ``model`` and ``ideal`` predictions. Rows go
-to ``--out`` (CSV) and a markdown table to stdout.
+target, the ratio of the flown trace to the ``model`` and ``ideal`` predictions, and how far
+the flown path parted from the ``model``'s (the largest distance of a UAV from where the
+model had it, after 5 slots and over the whole mission). Rows go to ``--out`` (CSV) and a
+markdown table to stdout.
 
     python benchmarks/flight_gap.py                                  # the default table
     python benchmarks/flight_gap.py --policies mpc-zf --geometries issue --n-uavs 2 \\
@@ -52,7 +54,8 @@ GEOMETRIES = {
 FAMILY_SEED_SHIFT = {"family-a": 0, "family-b": 1}  # the any-target draw follows the seed
 FIELDS = ("policy", "geometry", "n_uavs", "how", "vehicle_response", "mean_pcrb_trace",
           "violation_rate", "tracking_error_m", "closest_approach_m", "ratio_to_model",
-          "ratio_to_ideal", "wall_s")  # fmt: skip
+          "ratio_to_ideal", "parted_m_slot5", "parted_m_max", "wall_s")  # fmt: skip
+PARTED_SLOT = 5  # parted_m_slot5: after this many slots
 
 
 def mission_spec(args, policy: str, geometry: str, n: int, **kw) -> MissionSpec:
@@ -78,11 +81,26 @@ def offline(spec: MissionSpec, ideal: bool) -> dict:
         "violation_rate": rec.violation_rate(cfg.gamma_min),
         "tracking_error_m": waypoint_gap,
         "closest_approach_m": rec.closest_target_approach_m(),
+        "positions_m": rec.uav_positions[0, 1:],  # (T, N, 3) at the slots' ends
     }
 
 
+class _Positions:
+    """MissionListener keeping each slot's reported UAV positions."""
+
+    def __init__(self) -> None:
+        self.slots: list = []
+
+    def on_state(self, state, reason) -> None:
+        pass
+
+    def on_slot(self, record) -> None:
+        self.slots.append(record["uav_positions"])
+
+
 def flown(spec: MissionSpec) -> dict:
-    summary = MissionRunner(spec).run()
+    positions = _Positions()
+    summary = MissionRunner(spec, positions).run()
     if summary["state"] != "completed":
         raise RuntimeError(f"mission {summary['state']}: {summary['reason']}")
     return {
@@ -91,6 +109,7 @@ def flown(spec: MissionSpec) -> dict:
         "violation_rate": summary["violation_rate"],
         "tracking_error_m": summary["tracking_error_m_mean"],
         "closest_approach_m": summary["closest_target_approach_m"],
+        "positions_m": np.asarray(positions.slots, dtype=float),  # (T, N, 3)
     }
 
 
@@ -168,11 +187,17 @@ def main() -> None:
                         runs.append((f"stub-x{s:g}", on_stub, (args, policy, geometry, n, s)))
                         if sitl:
                             runs.append((f"sitl-x{s:g}", on_sitl, (args, policy, geometry, n, s)))
-                    predicted = {}
+                    predicted, paths = {}, {}
                     for how, run, run_args in runs:
                         start = time.monotonic()
                         result = run(*run_args)
                         predicted.setdefault(how, result["mean_pcrb_trace"])
+                        paths[how] = result.pop("positions_m")
+                        result.update(
+                            parted(paths[how], paths["model"])
+                            if how != "ideal"
+                            else {"parted_m_slot5": np.nan, "parted_m_max": np.nan}
+                        )
                         trace = result["mean_pcrb_trace"]
                         row = {"policy": policy, "geometry": geometry, "n_uavs": n, "how": how,
                                **result, "wall_s": round(time.monotonic() - start, 1),
@@ -182,6 +207,15 @@ def main() -> None:
                         fh.flush()
                         print(" | ".join(_fmt(row[f]) for f in FIELDS), flush=True)
     print(f"wrote {args.out}")
+
+
+def parted(flown_m: np.ndarray, model_m: np.ndarray) -> dict:
+    """How far a path (T, N, 3) m parted from the model's: the largest UAV distance after
+    ``PARTED_SLOT`` slots and over all the slots both have."""
+    t = min(len(flown_m), len(model_m))
+    gap = np.linalg.norm(flown_m[:t] - model_m[:t], axis=-1).max(axis=-1)  # (t,)
+    return {"parted_m_slot5": float(gap[PARTED_SLOT - 1]) if t >= PARTED_SLOT else np.nan,
+            "parted_m_max": float(gap.max()) if t else np.nan}  # fmt: skip
 
 
 def _fmt(value) -> str:
