@@ -85,22 +85,9 @@ def offline(spec: MissionSpec, ideal: bool) -> dict:
     }
 
 
-class _Positions:
-    """MissionListener keeping each slot's reported UAV positions."""
-
-    def __init__(self) -> None:
-        self.slots: list = []
-
-    def on_state(self, state, reason) -> None:
-        pass
-
-    def on_slot(self, record) -> None:
-        self.slots.append(record["uav_positions"])
-
-
 def flown(spec: MissionSpec) -> dict:
-    positions = _Positions()
-    summary = MissionRunner(spec, positions).run()
+    runner = MissionRunner(spec)
+    summary = runner.run()
     if summary["state"] != "completed":
         raise RuntimeError(f"mission {summary['state']}: {summary['reason']}")
     return {
@@ -109,7 +96,7 @@ def flown(spec: MissionSpec) -> dict:
         "violation_rate": summary["violation_rate"],
         "tracking_error_m": summary["tracking_error_m_mean"],
         "closest_approach_m": summary["closest_target_approach_m"],
-        "positions_m": np.asarray(positions.slots, dtype=float),  # (T, N, 3)
+        "positions_m": np.array([r["uav_positions"] for r in runner.records], dtype=float),
     }
 
 

@@ -141,6 +141,19 @@ class MissionRunner(LaunchPhases):
 
     # read-only views
     @property
+    def plans_ahead(self) -> bool:
+        """Whether each slot is planned before the one before it ends (``plan_ahead``; never
+        on the kinematic link, whose vehicles do not move while it plans)."""
+        return self.spec.plan_ahead and self.spec.link != "kinematic"
+
+    @property
+    def holds_waypoints(self) -> bool:
+        """Whether the vehicles are sent their waypoints as position targets at a slot's end
+        until the next slot's commands go out: a lead target is for its own slot only (the
+        kinematic link flies each command as one whole slot)."""
+        return self.cfg.waypoint_command != "position" and self.spec.link != "kinematic"
+
+    @property
     def lost(self) -> list[int]:
         """The vehicles out of the mission, whatever the cause, in the order they left."""
         return [d["vehicle"] for d in self.departures]
@@ -238,7 +251,6 @@ class MissionRunner(LaunchPhases):
             )
         core = IsacCore(cfg, batch=1, seed=spec.seed, uav_positions=self._read_positions()[None])
         self.policy.reset(spec.seed)
-        ahead = spec.plan_ahead and spec.link != "kinematic"
         start = read_at = time.monotonic()
         pending: tuple | None = None  # slot t's result, recorded once t+1's setpoints are out
         ahead_plan: _Plan | None = None  # slot t's, planned before and sent at t-1's end
@@ -253,7 +265,7 @@ class MissionRunner(LaunchPhases):
                 self._emit(*pending)
             deadline = start + t * spec.slot_wall_s
             ahead_plan = None
-            if ahead and t < spec.slots:
+            if self.plans_ahead and t < spec.slots:
                 with self._hold_if_late(plan, deadline):
                     ahead_plan = self._plan_ahead(cfg, core, plan, t + 1, deadline)
             if time.monotonic() > deadline:
@@ -264,9 +276,7 @@ class MissionRunner(LaunchPhases):
             if ahead_plan is not None:  # slot t+1's commands, out at slot t's end
                 self._send(ahead_plan.flown[0], cfg.waypoint_command)
                 self.latencies_s.append(time.monotonic() - read_at)
-            elif cfg.waypoint_command != "position" and spec.link != "kinematic":
-                # a lead target is for this slot only: until the next goes out, hold the
-                # waypoints (the kinematic link flies each command as one whole slot)
+            elif self.holds_waypoints:
                 self._send(plan.flown[0], "position")
             truth, present = self._slot_truth(core)
             reached = Motion.at_rest(positions[None], self.velocities_mps[None])
@@ -319,7 +329,7 @@ class MissionRunner(LaunchPhases):
         (monotonic s), send ``plan``'s waypoints as position targets then, from a timer
         thread (lead targets are for their slot only: the vehicles hold at the waypoints, as
         when planning after the slot's end). No hold for plain position targets."""
-        if self.cfg.waypoint_command == "position":
+        if not self.holds_waypoints:
             yield
             return
         failed: list[LinkError] = []

@@ -50,6 +50,7 @@ class MissionView(Protocol):
     departures: list[dict]
     records: list[dict]
     latencies_s: list[float]
+    plan_wall_s: list[float]
     interventions: int
     missed_slots: int
     takeoff_retries: list[int]
@@ -57,6 +58,9 @@ class MissionView(Protocol):
 
     @property
     def state(self) -> MissionState: ...
+
+    @property
+    def plans_ahead(self) -> bool: ...
 
     @property
     def reason(self) -> str: ...
@@ -316,7 +320,7 @@ def summarise_mission(runner: MissionView) -> dict:
         "tracking_error_m_p95": float(np.percentile(missed, 95)) if missed.size else None,
         "slot_latency_ms_p50": float(np.percentile(lat_ms, 50)) if lat_ms.size else None,
         "slot_latency_ms_p99": float(np.percentile(lat_ms, 99)) if lat_ms.size else None,
-        "plan_ahead": runner.spec.plan_ahead and runner.spec.link != "kinematic",
+        "plan_ahead": runner.plans_ahead,
         "plan_ms_p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
         "plan_ms_p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
         **gospa_means(records),
