@@ -248,8 +248,9 @@ class MavsdkLink:
                 due = role is not None and st.armed and st.mode not in WANTED_MODES[role]
                 if role is not None and not due:
                     self._wanted = None  # there (or landed): an operator may change it now
-            if due:
-                ask = self._action.hold if role == "hold" else self._action.return_to_launch
+            action = self._action
+            if due and action is not None:  # None: closed while a command hung past the join
+                ask = action.hold if role == "hold" else action.return_to_launch
                 with contextlib.suppress(ActionError):
                     ask()
             self._closing.wait(MODE_RETRY_S)
