@@ -76,13 +76,21 @@ from swarm_isac.mission.telemetry import (
     vehicle_reports,
 )
 from swarm_isac.policies import load as load_policy
-from swarm_isac.vehicles import Motion, WaypointCommand, advance, command, response_params
+from swarm_isac.vehicles import (
+    Motion,
+    WaypointCommand,
+    advance_to_moment,
+    command,
+    response_params,
+)
 
 LOG = logging.getLogger(__name__)
 REPORT_S = 0.5  # wall s between vehicle reports (``on_vehicles``) while no slot is flown
 PLAN_WINDOW = 5  # plans whose longest sets how early the next starts (plan_ahead)
 PLAN_SLACK_S = 0.005  # wall s added to that, for the send and the scheduler
 PLAN_LEAD_MAX = 0.9  # of a slot: the most a plan is made ahead (a slower one comes late)
+ACCELERATION_MEMORY_S = 2.0  # mission s: an older motion estimate gives no acceleration
+DEAD_RECKON_PERIODS = 2.0  # telemetry periods: the most a report is moved on for its age
 
 
 @dataclass(frozen=True)
@@ -127,7 +135,12 @@ class MissionRunner(LaunchPhases):
         self.records: list[dict] = []
         self.latencies_s: list[float] = []  # wall s from a slot's end to the next setpoints out
         self.plan_wall_s: list[float] = []  # wall s of each plan made ahead (plan_ahead)
+        # m: each vehicle's distance at a slot's end from where the plan made ahead had it
+        self.ahead_errors_m: list[float] = []
+        self._predicted_end_m = np.zeros((len(spec.vehicles), 3))
         self._targets_sent_m = np.zeros((len(spec.vehicles), 3))  # the last position targets
+        self._motion: Motion | None = None  # while tracking: the last ``_motion_now``, and when
+        self._motion_at = -np.inf
         self.missed_slots = 0
         self.interventions = 0
         self.positions_m = np.zeros((len(spec.vehicles), 3))
@@ -273,6 +286,11 @@ class MissionRunner(LaunchPhases):
             self._sleep(deadline - time.monotonic())
             read_at = time.monotonic()  # latency: from here to the next setpoints sent
             positions = self._read_positions()
+            self._motion_now(positions)
+            if ahead_plan is not None:  # how far from where the plan had them, per vehicle
+                live = [i for i in range(len(positions)) if i not in set(self.lost)]
+                missed_by = positions - self._predicted_end_m
+                self.ahead_errors_m.extend(np.linalg.norm(missed_by[live], axis=-1))
             if ahead_plan is not None:  # slot t+1's commands, out at slot t's end
                 self._send(ahead_plan.flown[0], cfg.waypoint_command)
                 self.latencies_s.append(time.monotonic() - read_at)
@@ -310,10 +328,10 @@ class MissionRunner(LaunchPhases):
         self._sleep(deadline - self._lead_wall_s() - time.monotonic())
         self._check_abort()
         began = time.monotonic()
-        self._read_positions()
+        known = self._motion_now(self._read_positions())
         left_s = max(deadline - began, 0.0) * self.spec.time_scale  # mission s to the end
-        known = Motion.at_rest(self.positions_m, self.velocities_mps)
-        there = advance(self.response, known, self._targets_sent_m, left_s)
+        there = advance_to_moment(self.response, known, self._targets_sent_m, left_s)
+        self._predicted_end_m = there.position_m
         truth, present = self._slot_truth(core, left_s)
         scratch = copy.deepcopy(core)
         scratch.step(now.flown, now.action.beams, truth,
@@ -322,6 +340,21 @@ class MissionRunner(LaunchPhases):
         plan = self._plan(cfg, scratch.observation(), t)
         self.plan_wall_s.append(time.monotonic() - began)
         return plan
+
+    def _motion_now(self, positions_m: np.ndarray) -> Motion:
+        """The vehicles' motion now: ``positions_m`` (N, 3) and the reported velocities, with
+        the acceleration the response model gives them, flown from the last such estimate to
+        the targets sent since (telemetry does not report the autopilot's acceleration; an
+        estimate made more than ``ACCELERATION_MEMORY_S`` of mission time ago is not used)."""
+        now = time.monotonic()
+        acceleration = np.zeros_like(positions_m)
+        since_s = (now - self._motion_at) * self.spec.time_scale
+        if self._motion is not None and since_s <= ACCELERATION_MEMORY_S:
+            flown = advance_to_moment(self.response, self._motion, self._targets_sent_m, since_s)
+            acceleration = flown.acceleration_mps2
+        self._motion = Motion(positions_m.copy(), self.velocities_mps.copy(), acceleration)
+        self._motion_at = now
+        return self._motion
 
     @contextlib.contextmanager
     def _hold_if_late(self, plan: _Plan, deadline: float) -> Iterator[None]:
@@ -467,21 +500,27 @@ class MissionRunner(LaunchPhases):
             link.send_position(frame.mission_to_ned(targets[i]), velocity)
 
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
-        """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
-        mission's mode leave it (``_leave``)."""
+        """Latest positions (N, 3) mission ENU m, each moved on at its reported velocity for
+        the age of its report (at most ``DEAD_RECKON_PERIODS`` telemetry periods of mission
+        time: at 10 Hz a report is up to 0.1 s old, 0.5 m at 5 m/s); vehicles that went
+        silent or left the mission's mode leave it (``_leave``)."""
+        spec = self.spec
         now, out = time.monotonic(), set(self.lost)
+        most_s = DEAD_RECKON_PERIODS / spec.telemetry_rate_hz
         for i, link in enumerate(self.links):
             if i in out:
                 continue
             st = link.state()
-            if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
-                why = f"lost: no heartbeat for {self.spec.heartbeat_timeout_s} s"
+            if st.heartbeat_age_s(now) > spec.heartbeat_timeout_s:
+                why = f"lost: no heartbeat for {spec.heartbeat_timeout_s} s"
                 self._leave(i, "silent", why, st, before_tracking)
                 continue
-            if st.position_ned_m is not None and i < len(self.frames):
-                self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
             if st.velocity_ned_mps is not None and i < len(self.frames):
                 self.velocities_mps[i] = self.frames[i].ned_velocity_to_mission(st.velocity_ned_mps)
+            if st.position_ned_m is not None and i < len(self.frames):
+                age_s = min(st.position_age_s(now) * spec.time_scale, most_s)
+                here = self.frames[i].ned_to_mission(st.position_ned_m)
+                self.positions_m[i] = here + age_s * self.velocities_mps[i]
             self._check_control(i, link.track_mode, st, before_tracking)
         return self.positions_m.copy()
 
