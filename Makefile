@@ -20,10 +20,11 @@ demo: $(STAMP)
 	$(BIN)/swarm-isac serve --demo --data-dir runs/demo-service
 
 # The whole suite on 4 pytest-xdist workers (most tests wait on sockets and stub vehicles);
-# the CPU-bound ones share one worker (tests/markers.py). slow and ray_cluster included.
+# the CPU-bound ones share one worker (tests/markers.py). slow and ray_cluster included; the
+# 25 slowest tests are listed at the end.
 XDIST := -n 4 --dist loadgroup
 test: $(STAMP) chromium postgresql
-	$(BIN)/python -m pytest $(XDIST)
+	$(BIN)/python -m pytest $(XDIST) --durations=25
 
 # The inner loop: everything but the tests marked slow (wheel, fuzzer, browser, demo,
 # learning) and ray_cluster.

@@ -98,9 +98,10 @@ def fly_cli(
     timeout_s: float,
     link: str = "mavlink",
     extra: tuple[str, ...] = (),
+    policy: str = "hover-zf",
 ) -> subprocess.CompletedProcess:
     """Fly a whole mission (``extra``: more CLI arguments) and return how the CLI ended."""
-    return MissionCli(connections, out, slots, link, extra).finish(timeout_s)
+    return MissionCli(connections, out, slots, link, extra, policy).finish(timeout_s)
 
 
 def phases(stderr: str) -> list[str]:
