@@ -25,12 +25,17 @@ Planning ahead (``plan_ahead``, the default on the mavlink and mavsdk links): th
 would hold for as long as the policy takes after a slot's end (mission time: the wall
 latency times the time scale). So slot t+1 is planned during slot t instead, starting 1.5
 times the recent planning time before its end: slot t is played on a copy of the core with
-the vehicles where the response model has them at its end (from the latest telemetry and
-the targets they were sent) and the target vehicles moved on at their velocities; the
-policy plans from that copy's observation, and slot t+1's setpoints go out as soon as slot
-t's positions are read. Slot t itself is then played on the real core with the reported
-positions, as above. A plan that runs past the slot's end leaves the vehicles holding their
-waypoints (a timer sends them), and its setpoints go out when it is done.
+the vehicles where the response model has them at its end (from the latest telemetry, with
+the acceleration the model gives them, and the targets they were sent) and the target
+vehicles moved on at their velocities; the policy plans from that copy's observation, and
+slot t+1's setpoints go out as soon as slot t's positions are read. Slot t itself is then
+played on the real core with the reported positions, as above. A plan that runs past the
+slot's end leaves the vehicles holding their waypoints (a timer sends them), and its
+setpoints go out when it is done.
+
+Every position report is moved on at its velocity for its age (the wall time since it
+arrived, times the time scale, at most ``DEAD_RECKON_PERIODS`` telemetry periods) before it
+is used: at 10 Hz a report is up to 0.1 s of mission time old.
 
 A vehicle leaves the mission for good when its heartbeat has been silent for
 ``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
@@ -287,13 +292,12 @@ class MissionRunner(LaunchPhases):
             read_at = time.monotonic()  # latency: from here to the next setpoints sent
             positions = self._read_positions()
             self._motion_now(positions)
-            if ahead_plan is not None:  # how far from where the plan had them, per vehicle
-                live = [i for i in range(len(positions)) if i not in set(self.lost)]
-                missed_by = positions - self._predicted_end_m
-                self.ahead_errors_m.extend(np.linalg.norm(missed_by[live], axis=-1))
             if ahead_plan is not None:  # slot t+1's commands, out at slot t's end
                 self._send(ahead_plan.flown[0], cfg.waypoint_command)
                 self.latencies_s.append(time.monotonic() - read_at)
+                live = [i for i in range(len(positions)) if i not in set(self.lost)]
+                missed_by = positions - self._predicted_end_m  # from where the plan had them
+                self.ahead_errors_m.extend(np.linalg.norm(missed_by[live], axis=-1))
             elif self.holds_waypoints:
                 self._send(plan.flown[0], "position")
             truth, present = self._slot_truth(core)

@@ -57,7 +57,7 @@ def test_commands_planned_ahead_go_out_at_the_slot_boundary(stub_swarm):
     assert len(runner.plan_wall_s) == 11 and summary["plan_ms_p50"] > 0
     # from a slot's end to its successor's commands: a send, not a plan
     assert summary["slot_latency_ms_p50"] < summary["plan_ms_p50"], summary
-    # 0.36-1.26 m RMS in six runs here at x10 (a plan starts up to 0.8 s of mission time
+    # 0.36-0.70 m RMS in three runs here at x10 (a plan starts up to 0.8 s of mission time
     # ahead; the stub takes a command at its model's 0.1 s steps): against the vehicles'
     # 2.7-3.7 m lag behind a plain position target, and the 5 m a slot they may fly
     assert summary["plan_ahead_error_m_rms"] < 2.0, summary
