@@ -33,10 +33,6 @@ played on the real core with the reported positions, as above. A plan that runs 
 slot's end leaves the vehicles holding their waypoints (a timer sends them), and its
 setpoints go out when it is done.
 
-Every position report is moved on at its velocity for its age (the wall time since it
-arrived, times the time scale, at most ``DEAD_RECKON_PERIODS`` telemetry periods) before it
-is used: at 10 Hz a report is up to 0.1 s of mission time old.
-
 A vehicle leaves the mission for good when its heartbeat has been silent for
 ``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
 ``track_mode``), it is seen disarmed or in another mode: an autopilot failsafe (GPS, battery,
@@ -95,7 +91,6 @@ PLAN_WINDOW = 5  # plans whose longest sets how early the next starts (plan_ahea
 PLAN_SLACK_S = 0.005  # wall s added to that, for the send and the scheduler
 PLAN_LEAD_MAX = 0.9  # of a slot: the most a plan is made ahead (a slower one comes late)
 ACCELERATION_MEMORY_S = 2.0  # mission s: an older motion estimate gives no acceleration
-DEAD_RECKON_PERIODS = 2.0  # telemetry periods: the most a report is moved on for its age
 
 
 @dataclass(frozen=True)
@@ -504,13 +499,10 @@ class MissionRunner(LaunchPhases):
             link.send_position(frame.mission_to_ned(targets[i]), velocity)
 
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
-        """Latest positions (N, 3) mission ENU m, each moved on at its reported velocity for
-        the age of its report (at most ``DEAD_RECKON_PERIODS`` telemetry periods of mission
-        time: at 10 Hz a report is up to 0.1 s old, 0.5 m at 5 m/s); vehicles that went
-        silent or left the mission's mode leave it (``_leave``)."""
+        """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
+        mission's mode leave it (``_leave``)."""
         spec = self.spec
         now, out = time.monotonic(), set(self.lost)
-        most_s = DEAD_RECKON_PERIODS / spec.telemetry_rate_hz
         for i, link in enumerate(self.links):
             if i in out:
                 continue
@@ -522,9 +514,7 @@ class MissionRunner(LaunchPhases):
             if st.velocity_ned_mps is not None and i < len(self.frames):
                 self.velocities_mps[i] = self.frames[i].ned_velocity_to_mission(st.velocity_ned_mps)
             if st.position_ned_m is not None and i < len(self.frames):
-                age_s = min(st.position_age_s(now) * spec.time_scale, most_s)
-                here = self.frames[i].ned_to_mission(st.position_ned_m)
-                self.positions_m[i] = here + age_s * self.velocities_mps[i]
+                self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
             self._check_control(i, link.track_mode, st, before_tracking)
         return self.positions_m.copy()
 

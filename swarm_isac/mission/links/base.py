@@ -32,8 +32,7 @@ class VehicleState:
     last_heartbeat: time.monotonic() when the vehicle was last heard (None: never): its
     HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines
     (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all;
-    position_time: time.monotonic() when that position arrived (None: never, or a link whose
-    state is exact at any moment, the kinematic one); geodetic: (lat deg, lon deg, altitude
+    geodetic: (lat deg, lon deg, altitude
     m AMSL) from the last GLOBAL_POSITION_INT (None before one; the mavlink link only);
     velocity_ned_mps: (3,) m/s, from the last GLOBAL_POSITION_INT (mavlink) or with the
     position (mavsdk, kinematic), None before one; battery_pct: the
@@ -51,7 +50,6 @@ class VehicleState:
     velocity_ned_mps: np.ndarray | None = None
     battery_pct: float | None = None
     battery_v: float | None = None
-    position_time: float | None = None
 
     def snapshot(self) -> VehicleState:
         """An independent copy (the links hand these out while their reader threads write)."""
@@ -60,11 +58,6 @@ class VehicleState:
         texts = list(self.status_texts)
         return dataclasses.replace(self, position_ned_m=pos, velocity_ned_mps=vel,
                                    status_texts=texts)  # fmt: skip
-
-    def position_age_s(self, now: float) -> float:
-        """Wall-clock seconds since the position arrived at ``now`` (time.monotonic()); 0 for
-        a link without arrival times (its state is exact at any moment)."""
-        return 0.0 if self.position_time is None else max(now - self.position_time, 0.0)
 
     def add_text(self, text: str) -> None:
         """Keep one STATUSTEXT line (the oldest beyond ``TEXTS_KEPT`` goes)."""

@@ -215,7 +215,6 @@ class MavlinkLink:
         if kind == "LOCAL_POSITION_NED":
             with self._lock:
                 self._state.position_ned_m = np.array([msg.x, msg.y, msg.z], dtype=float)
-                self._state.position_time = time.monotonic()
         elif kind == "GLOBAL_POSITION_INT":
             with self._lock:
                 self._state.geodetic = (msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)

@@ -124,7 +124,7 @@ class MavsdkLink:
         with self._lock:
             self._state.position_ned_m = np.array([p.north_m, p.east_m, p.down_m])
             self._state.velocity_ned_mps = np.array([v.north_m_s, v.east_m_s, v.down_m_s])
-            self._state.last_heartbeat = self._state.position_time = now
+            self._state.last_heartbeat = now
 
     def _on_armed(self, armed, _user) -> None:
         with self._lock:
