@@ -24,7 +24,6 @@ pytestmark = SITL_MARKS
 
 SLOTS = 60
 MISSION = ("--seed", "3", "--target", "180,90,70,-2,0,0")
-STANDOFF_M = 20.0  # min_target_standoff_m: a mission's default
 
 
 def test_sitl_flight_tracks_as_predicted(copters, tmp_path):
@@ -48,4 +47,5 @@ def test_sitl_flight_tracks_as_predicted(copters, tmp_path):
           f"{flown['closest_target_approach_m']:.2f} m")  # fmt: skip
     assert 0.9 <= ratio <= 1.1, (ratio, report)
     assert flown["violation_rate"] <= 0.01, report
-    assert flown["closest_target_approach_m"] >= STANDOFF_M, report
+    assert flown["min_target_standoff_m"] == 20.0, report  # a mission's default
+    assert flown["closest_target_approach_m"] >= flown["min_target_standoff_m"], report
