@@ -53,6 +53,10 @@ METRICS: dict[str, tuple[str, str]] = {
     "plan_ahead": ("", "whether each slot was planned before the one before it ended"),
     "plan_ms_p50": ("ms", "median planning time ahead of a slot's end (plan_ahead)"),
     "plan_ms_p99": ("ms", "99th percentile of that time"),
+    "plan_ahead_error_m_rms": (
+        "m",
+        "RMS distance of the vehicles at a slot's end from where the plan made ahead had them",
+    ),
     "slots_flown": ("count", "tracking slots flown"),
     "all_vehicles_landed": ("", "after the return, whether every vehicle landed and disarmed"),
 }

@@ -48,6 +48,13 @@ class PointMass:
         return self._motion.velocity_mps * NED_TO_UP
 
     @property
+    def reported_position_ned_m(self) -> np.ndarray:
+        """(3,) m where the vehicle is now, between the model's steps: the last step's
+        position moved on at its velocity for the time since (an autopilot's EKF reports the
+        present, not its last control step)."""
+        return self.position_ned_m + self.velocity_ned_mps * self._clock.pending_s
+
+    @property
     def on_ground(self) -> bool:
         return self.position_ned_m[2] >= -0.05 and self.velocity_ned_mps[2] >= 0.0
 

@@ -90,10 +90,10 @@ def send(v: StubVehicle, name: str) -> None:
     elif name == "ATTITUDE":
         mav.attitude_send(ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     elif name == "LOCAL_POSITION_NED":  # about the EKF origin, which lies above home
-        n, e, d = b.position_ned_m + v.wind.offset_ned_m
+        n, e, d = b.reported_position_ned_m + v.wind.offset_ned_m
         mav.local_position_ned_send(ms, n, e, d + v.origin_offset_m, *b.velocity_ned_mps)
     elif name == "GLOBAL_POSITION_INT":
-        n, e, d = (float(x) for x in b.position_ned_m + v.wind.offset_ned_m)
+        n, e, d = (float(x) for x in b.reported_position_ned_m + v.wind.offset_ned_m)
         glat, glon, galt = pymap3d.ned2geodetic(n, e, d, lat, lon, alt)
         vn, ve, vd = (int(x) for x in b.velocity_ned_mps * 100)
         mav.global_position_int_send(ms, int(glat * 1e7), int(glon * 1e7), int(galt * 1e3),

@@ -58,7 +58,9 @@ class Observation:
     predicted position, swept ``target_standoff_lookahead_s`` along its velocity; None: no
     standoff); target_tracked: (B, K) bool, the target slots holding a confirmed track
     (``tracker: gm-phd``; an empty slot's estimate is a prior, not a target; None: every
-    slot is a target, as ekf and imm are told).
+    slot is a target, as ekf and imm are told); uav_accelerations: (B, N, 3) m/s^2 as flown
+    (a mission's: the response model's estimate, telemetry reporting none; None: ideal
+    vehicles, or zero).
     """
 
     comm_sinr: np.ndarray
@@ -70,6 +72,7 @@ class Observation:
     uav_velocities: np.ndarray | None = None
     keep_out: KeepOut | None = None
     target_tracked: np.ndarray | None = None
+    uav_accelerations: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -167,6 +170,9 @@ def safety_limits(
     )  # fmt: skip
 
 
+FLIGHTS_KEPT = 4  # reach_models: flights remembered (the standoff asks of a few waypoints)
+
+
 def reach_model(
     cfg: SystemConfig,
     obs: Observation,
@@ -176,26 +182,49 @@ def reach_model(
     """waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after being sent them,
     by ``vehicle_response`` and ``waypoint_command`` (lead targets kept inside ``limits``'
     floor and box; default the configuration's); ``stopping``: where they would stop from
-    there, braking at the acceleration limit (v |v| / 2a, horizontally and vertically). None
-    for ideal vehicles: at the waypoints."""
+    there (``reach_models``). None for ideal vehicles: at the waypoints."""
+    reach, stop = reach_models(cfg, obs, limits)
+    return stop if stopping else reach
+
+
+def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | None = None):
+    """(reach, stop): waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after
+    being sent them (``reach_model``), and where they would stop from there, braking at the
+    acceleration limit (v |v| / 2a, horizontally and vertically); both from one flight of
+    the model (the last few flights are remembered, by their waypoints). (None, None) for ideal
+    vehicles. The commands are made from the positions and velocities (what telemetry
+    reports), the flight starts from ``obs.uav_accelerations`` too where known."""
     params = response_params(cfg.vehicle_response)
     if params.ideal:
-        return None
-    start = Motion.at_rest(obs.uav_positions, obs.uav_velocities)
+        return None, None
+    known = Motion.at_rest(obs.uav_positions, obs.uav_velocities)
+    start = known
+    if obs.uav_accelerations is not None:
+        start = Motion(known.position_m, known.velocity_mps, np.asarray(obs.uav_accelerations))
     duration, how = cfg.slot_duration_s, cfg.waypoint_command
     bounds = region_bounds(safety_limits(cfg) if limits is None else limits)
     accel = np.array([params.accel_h_mps2, params.accel_h_mps2, params.accel_z_mps2])
+    flights: dict[bytes, Motion] = {}  # the last FLIGHTS_KEPT flights, by their waypoints
+
+    def end_of(waypoints: np.ndarray) -> Motion:
+        key = np.ascontiguousarray(waypoints, dtype=float).tobytes()
+        if key not in flights:
+            if len(flights) >= FLIGHTS_KEPT:
+                del flights[next(iter(flights))]
+            flights[key] = fly(params, start, waypoints, duration, how, bounds, known)
+        return flights[key]
 
     def reach(waypoints: np.ndarray) -> np.ndarray:
-        end = fly(params, start, waypoints, duration, how, bounds)
-        if not stopping:
-            return end.position_m
+        return end_of(waypoints).position_m
+
+    def stop(waypoints: np.ndarray) -> np.ndarray:
+        end = end_of(waypoints)
         v = end.velocity_mps
         speed = np.concatenate([np.repeat(np.linalg.norm(v[..., :2], axis=-1, keepdims=True),
                                           2, -1), np.abs(v[..., 2:])], -1)  # fmt: skip
         return end.position_m + v * speed / (2.0 * accel)
 
-    return reach
+    return reach, stop
 
 
 def region_bounds(limits: SafetyLimits):
@@ -208,22 +237,25 @@ def fly_filter(
 ) -> np.ndarray:
     """The waypoints (B, N, 3) m flown in the slot of ``obs`` for ``candidate`` (B, N, 3):
     ``safe_waypoints`` from the UAVs' positions, with the target standoff kept by the
-    positions the vehicles reach (``vehicle_response``), and the no-fly zones by where they
-    could stop from there, each checked where a slot's flight at the vehicles' top speed
-    could end inside."""
-    keep_out, reach = obs.keep_out, None
+    positions the vehicles reach (``vehicle_response``) and where they could stop from there,
+    and the no-fly zones by where they could stop, each checked where a slot's flight at the
+    vehicles' top speed, and its braking, could end inside."""
+    keep_out, reach, stop = obs.keep_out, None, None
     params = response_params(cfg.vehicle_response)
-    farthest_m = max(params.speed_h_mps, params.speed_up_mps, params.speed_down_mps)
-    farthest_m *= cfg.slot_duration_s
+    speed = max(params.speed_h_mps, params.speed_up_mps, params.speed_down_mps)
+    farthest_m = speed * cfg.slot_duration_s
+    if not params.ideal:  # and its braking from the top speeds
+        climb = max(params.speed_up_mps, params.speed_down_mps)
+        farthest_m += max(params.speed_h_mps**2 / params.accel_h_mps2,
+                          climb**2 / params.accel_z_mps2) / 2.0  # fmt: skip
     near = keep_out is not None and (keep_out.distance_m(obs.uav_positions) <= farthest_m).any()
     if limits.zones:
         clearance = zones_clearance_m(limits.zones, obs.uav_positions)
         near = near or bool((clearance <= farthest_m + limits.zone_clearance_m).any())
-    stop = None
-    if near:  # a slot's flight may end inside: check it
-        reach = reach_model(cfg, obs, limits)
-        stop = reach_model(cfg, obs, limits, stopping=True) if limits.zones else None
-    return safe_waypoints(obs.uav_positions, candidate, limits, keep_out, reach, stop)
+    if near:  # a slot's flight, or the braking after it, may end inside: check both
+        reach, stop = reach_models(cfg, obs, limits)
+    return safe_waypoints(obs.uav_positions, candidate, limits, keep_out, reach, stop,
+                          cfg.slot_duration_s)  # fmt: skip
 
 
 # How far a modelled vehicle's end of slot may be from where the model, knowing only its
@@ -374,6 +406,7 @@ class IsacCore:
             None if self.response.ideal else self.motion.velocity_mps.copy(),
             self._keep_out(),
             self._tracked(),
+            None if self.response.ideal else self.motion.acceleration_mps2.copy(),
         )
 
     def _tracked(self) -> np.ndarray | None:

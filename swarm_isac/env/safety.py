@@ -8,11 +8,14 @@ standoff plus k sigma of its position covariance, swept a few seconds along the 
 velocity) is kept last, by pushing a waypoint out
 along the ray from the target; given ``reach`` (where the vehicles will be at the slot's end
 when sent given waypoints, from the vehicle response model), it is kept by the positions the
-vehicles reach, not only by the waypoints sent.
+vehicles reach, not only by the waypoints sent, and given ``stop`` (where they could stop
+from there) by that too, against the spheres of the slot after, so that a vehicle closing on
+a target brakes in time.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -85,6 +88,19 @@ class KeepOut:
         gap = np.linalg.norm(points[:, :, None] - centres[:, None], axis=-1)
         return (gap - radii[:, None]).min(axis=-1)
 
+    def extended(self, by_s: float) -> KeepOut:
+        """The same spheres swept ``by_s`` further along the targets' velocities (one more
+        sphere at the sweep's end plus ``by_s``): where they will be kept out of then."""
+        return dataclasses.replace(self, ahead_s=(*self.ahead_s, self.ahead_s[-1] + by_s))
+
+    def deepest(self, *points: np.ndarray) -> np.ndarray:
+        """Of several candidate points (B, N, 3) for each vehicle, the one nearest a sphere's
+        inside (the least ``distance_m``): (B, N, 3)."""
+        stacked = np.stack(points)  # (P, B, N, 3)
+        depth = np.stack([self.distance_m(p) for p in points])  # (P, B, N)
+        pick = depth.argmin(axis=0)[None, ..., None]
+        return np.take_along_axis(stacked, pick, axis=0)[0]
+
 
 def push_out(points: np.ndarray, keep_out: KeepOut, ref: np.ndarray | None = None) -> np.ndarray:
     """Points (B, N, 3) moved out of every sphere: along the ray from its centre through the
@@ -107,13 +123,40 @@ def keep_standoff(
     waypoints: np.ndarray,
     keep_out: KeepOut,
     reach: Callable[[np.ndarray], np.ndarray] | None = None,
+    stop: Callable[[np.ndarray], np.ndarray] | None = None,
+    slot_s: float = 1.0,
 ) -> np.ndarray:
     """Waypoints (B, N, 3) outside every sphere; with ``reach`` (waypoints -> where the
     vehicles are at the slot's end, both (B, N, 3)) also the positions reached: a waypoint
-    whose vehicle would end inside is pushed out by the depth, ``STANDOFF_ROUNDS`` times."""
+    whose vehicle would end inside is pushed out by the depth, ``STANDOFF_ROUNDS`` times.
+    With ``stop`` (the same, to where they could stop from there) the waypoints are then
+    pushed on until those are outside the spheres swept on a slot of ``slot_s`` s
+    (``KeepOut.extended``: next slot's) too, so that a vehicle still closing on a target can
+    brake before its standoff next slot; a vehicle keeps the waypoint that keeps its end of
+    slot outside where that would put its end inside, or bring its stop no nearer (already
+    braking as hard as it can)."""
     out = push_out(waypoints, keep_out)
     if reach is None:
         return out
+    out = _push_until_out(out, keep_out, reach)
+    if stop is None:
+        return out
+    later = keep_out.extended(slot_s)
+    braked = _push_until_out(push_out(out, later), later,
+                             lambda w: later.deepest(reach(w), stop(w)))  # fmt: skip
+    if np.array_equal(braked, out):
+        return out
+    ends_out = keep_out.distance_m(reach(braked)) >= 0.0
+    better = later.distance_m(stop(braked)) > later.distance_m(stop(out)) + 1e-6
+    return np.where((ends_out & better)[..., None], braked, out)
+
+
+def _push_until_out(
+    waypoints: np.ndarray, keep_out: KeepOut, reach: Callable[[np.ndarray], np.ndarray]
+) -> np.ndarray:
+    """Waypoints (B, N, 3) pushed out by the depth of where ``reach`` has their vehicles, until
+    those are outside every sphere or ``STANDOFF_ROUNDS`` rounds are done."""
+    out = waypoints
     for _ in range(STANDOFF_ROUNDS):
         reached = reach(out)
         if not (keep_out.distance_m(reached) < 0).any():
@@ -193,11 +236,13 @@ def safe_waypoints(
     keep_out: KeepOut | None = None,
     reach: Callable[[np.ndarray], np.ndarray] | None = None,
     stop: Callable[[np.ndarray], np.ndarray] | None = None,
+    slot_s: float = 1.0,
 ) -> np.ndarray:
     """The waypoints actually flown: speed clip, region clamp, separation projection, then, if
     the projection broke a limit, the largest safe fraction of the way from ``previous``;
-    then the target standoff (``keep_standoff``, with ``reach`` if given); last, the no-fly
-    zones (``keep_out_of_zones``, with ``stop``, where the vehicles could stop, if given).
+    then the target standoff (``keep_standoff``, with ``reach`` and ``stop`` if given, on
+    slots of ``slot_s`` s); last, the no-fly zones (``keep_out_of_zones``, with ``stop``,
+    where the vehicles could stop, if given).
 
     previous, candidate: (B, N, 3) m. Returns (B, N, 3).
     """
@@ -210,7 +255,7 @@ def safe_waypoints(
         alpha = _safe_fraction(previous, proposed, limits.min_separation_m)
         proposed = previous + alpha[:, None, None] * (proposed - previous)
     if keep_out is not None:
-        proposed = keep_standoff(proposed, keep_out, reach)
+        proposed = keep_standoff(proposed, keep_out, reach, stop, slot_s)
     if limits.zones:
         proposed = keep_out_of_zones(previous, proposed, limits, stop)
     return proposed

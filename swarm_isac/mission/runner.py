@@ -25,12 +25,13 @@ Planning ahead (``plan_ahead``, the default on the mavlink and mavsdk links): th
 would hold for as long as the policy takes after a slot's end (mission time: the wall
 latency times the time scale). So slot t+1 is planned during slot t instead, starting 1.5
 times the recent planning time before its end: slot t is played on a copy of the core with
-the vehicles where the response model has them at its end (from the latest telemetry and
-the targets they were sent) and the target vehicles moved on at their velocities; the
-policy plans from that copy's observation, and slot t+1's setpoints go out as soon as slot
-t's positions are read. Slot t itself is then played on the real core with the reported
-positions, as above. A plan that runs past the slot's end leaves the vehicles holding their
-waypoints (a timer sends them), and its setpoints go out when it is done.
+the vehicles where the response model has them at its end (from the latest telemetry, with
+the acceleration the model gives them, and the targets they were sent) and the target
+vehicles moved on at their velocities; the policy plans from that copy's observation, and
+slot t+1's setpoints go out as soon as slot t's positions are read. Slot t itself is then
+played on the real core with the reported positions, as above. A plan that runs past the
+slot's end leaves the vehicles holding their waypoints (a timer sends them), and its
+setpoints go out when it is done.
 
 A vehicle leaves the mission for good when its heartbeat has been silent for
 ``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
@@ -76,13 +77,20 @@ from swarm_isac.mission.telemetry import (
     vehicle_reports,
 )
 from swarm_isac.policies import load as load_policy
-from swarm_isac.vehicles import Motion, WaypointCommand, advance, command, response_params
+from swarm_isac.vehicles import (
+    Motion,
+    WaypointCommand,
+    advance_to_moment,
+    command,
+    response_params,
+)
 
 LOG = logging.getLogger(__name__)
 REPORT_S = 0.5  # wall s between vehicle reports (``on_vehicles``) while no slot is flown
 PLAN_WINDOW = 5  # plans whose longest sets how early the next starts (plan_ahead)
 PLAN_SLACK_S = 0.005  # wall s added to that, for the send and the scheduler
 PLAN_LEAD_MAX = 0.9  # of a slot: the most a plan is made ahead (a slower one comes late)
+ACCELERATION_MEMORY_S = 2.0  # mission s: an older motion estimate gives no acceleration
 
 
 @dataclass(frozen=True)
@@ -127,11 +135,18 @@ class MissionRunner(LaunchPhases):
         self.records: list[dict] = []
         self.latencies_s: list[float] = []  # wall s from a slot's end to the next setpoints out
         self.plan_wall_s: list[float] = []  # wall s of each plan made ahead (plan_ahead)
+        # m: each vehicle's distance at a slot's end from where the plan made ahead had it
+        self.ahead_errors_m: list[float] = []
+        self._predicted_end_m = np.zeros((len(spec.vehicles), 3))
         self._targets_sent_m = np.zeros((len(spec.vehicles), 3))  # the last position targets
+        self._motion: Motion | None = None  # while tracking: the last ``_motion_now``, and when
+        self._motion_at = -np.inf
         self.missed_slots = 0
         self.interventions = 0
         self.positions_m = np.zeros((len(spec.vehicles), 3))
         self.velocities_mps = np.zeros((len(spec.vehicles), 3))  # mission ENU, as reported
+        # mission ENU m/s^2 where the link reports it (kinematic), NaN where it does not
+        self.accelerations_mps2 = np.full((len(spec.vehicles), 3), np.nan)
         self.homes_m: np.ndarray | None = None  # (N, 3) where each stood before take-off
         self.speeds: list[FlightSpeeds] = []
         self.takeoff_retries = [0] * len(spec.vehicles)
@@ -273,14 +288,19 @@ class MissionRunner(LaunchPhases):
             self._sleep(deadline - time.monotonic())
             read_at = time.monotonic()  # latency: from here to the next setpoints sent
             positions = self._read_positions()
+            reached = self._motion_now(positions)
             if ahead_plan is not None:  # slot t+1's commands, out at slot t's end
                 self._send(ahead_plan.flown[0], cfg.waypoint_command)
                 self.latencies_s.append(time.monotonic() - read_at)
+                live = [i for i in range(len(positions)) if i not in set(self.lost)]
+                missed_by = positions - self._predicted_end_m  # from where the plan had them
+                self.ahead_errors_m.extend(np.linalg.norm(missed_by[live], axis=-1))
             elif self.holds_waypoints:
                 self._send(plan.flown[0], "position")
             truth, present = self._slot_truth(core)
-            reached = Motion.at_rest(positions[None], self.velocities_mps[None])
-            result = core.step(plan.flown, plan.action.beams, truth, reached, present)
+            flown = Motion(*(a[None] for a in (reached.position_m, reached.velocity_mps,
+                                               reached.acceleration_mps2)))  # fmt: skip
+            result = core.step(plan.flown, plan.action.beams, truth, flown, present)
             self.interventions += plan.interventions
             self._slot = t
             missed_m = np.linalg.norm(positions - plan.flown[0], axis=-1)  # wind, lag, dead link
@@ -310,18 +330,36 @@ class MissionRunner(LaunchPhases):
         self._sleep(deadline - self._lead_wall_s() - time.monotonic())
         self._check_abort()
         began = time.monotonic()
-        self._read_positions()
+        known = self._motion_now(self._read_positions())
         left_s = max(deadline - began, 0.0) * self.spec.time_scale  # mission s to the end
-        known = Motion.at_rest(self.positions_m, self.velocities_mps)
-        there = advance(self.response, known, self._targets_sent_m, left_s)
+        there = advance_to_moment(self.response, known, self._targets_sent_m, left_s)
+        self._predicted_end_m = there.position_m
         truth, present = self._slot_truth(core, left_s)
         scratch = copy.deepcopy(core)
-        scratch.step(now.flown, now.action.beams, truth,
-                     Motion.at_rest(there.position_m[None], there.velocity_mps[None]),
-                     present)  # fmt: skip
+        ended = Motion(there.position_m[None], there.velocity_mps[None],
+                       there.acceleration_mps2[None])  # fmt: skip
+        scratch.step(now.flown, now.action.beams, truth, ended, present)
         plan = self._plan(cfg, scratch.observation(), t)
         self.plan_wall_s.append(time.monotonic() - began)
         return plan
+
+    def _motion_now(self, positions_m: np.ndarray) -> Motion:
+        """The vehicles' motion now: ``positions_m`` (N, 3) and the reported velocities, with
+        the reported acceleration where the link knows it (kinematic) and elsewhere the one the
+        response model gives them, flown from the last such estimate to the targets sent since
+        (MAVLink and MAVSDK telemetry do not report the autopilot's acceleration; an estimate
+        made more than ``ACCELERATION_MEMORY_S`` of mission time ago is not used)."""
+        now = time.monotonic()
+        acceleration = np.zeros_like(positions_m)
+        since_s = (now - self._motion_at) * self.spec.time_scale
+        if self._motion is not None and since_s <= ACCELERATION_MEMORY_S:
+            flown = advance_to_moment(self.response, self._motion, self._targets_sent_m, since_s)
+            acceleration = flown.acceleration_mps2
+        reported = ~np.isnan(self.accelerations_mps2)
+        acceleration = np.where(reported, self.accelerations_mps2, acceleration)
+        self._motion = Motion(positions_m.copy(), self.velocities_mps.copy(), acceleration)
+        self._motion_at = now
+        return self._motion
 
     @contextlib.contextmanager
     def _hold_if_late(self, plan: _Plan, deadline: float) -> Iterator[None]:
@@ -469,19 +507,23 @@ class MissionRunner(LaunchPhases):
     def _read_positions(self, before_tracking: bool = False) -> np.ndarray:
         """Latest positions (N, 3) mission ENU m; vehicles that went silent or left the
         mission's mode leave it (``_leave``)."""
+        spec = self.spec
         now, out = time.monotonic(), set(self.lost)
         for i, link in enumerate(self.links):
             if i in out:
                 continue
             st = link.state()
-            if st.heartbeat_age_s(now) > self.spec.heartbeat_timeout_s:
-                why = f"lost: no heartbeat for {self.spec.heartbeat_timeout_s} s"
+            if st.heartbeat_age_s(now) > spec.heartbeat_timeout_s:
+                why = f"lost: no heartbeat for {spec.heartbeat_timeout_s} s"
                 self._leave(i, "silent", why, st, before_tracking)
                 continue
-            if st.position_ned_m is not None and i < len(self.frames):
-                self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
             if st.velocity_ned_mps is not None and i < len(self.frames):
                 self.velocities_mps[i] = self.frames[i].ned_velocity_to_mission(st.velocity_ned_mps)
+            if st.acceleration_ned_mps2 is not None and i < len(self.frames):
+                frame = self.frames[i]
+                self.accelerations_mps2[i] = frame.ned_velocity_to_mission(st.acceleration_ned_mps2)
+            if st.position_ned_m is not None and i < len(self.frames):
+                self.positions_m[i] = self.frames[i].ned_to_mission(st.position_ned_m)
             self._check_control(i, link.track_mode, st, before_tracking)
         return self.positions_m.copy()
 

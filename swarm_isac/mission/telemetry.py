@@ -264,7 +264,9 @@ def summarise_mission(runner: MissionView) -> dict:
     take-offs tried again, routine for ArduCopter just after arming), tracking_error_m mean
     and p95 (distance of each vehicle from the waypoint it was sent, at the slot's end, m),
     slot latency p50/p99 in ms (from a slot's end to the next slot's setpoints out), with
-    plan_ahead the plan_ms p50/p99 (the planning made before each slot's end); n_targets,
+    plan_ahead the plan_ms p50/p99 (the planning made before each slot's end) and
+    plan_ahead_error_m_rms (how far, RMS, the vehicles ended their slots from where those
+    plans had them: the response model run from the latest telemetry); n_targets,
     and with K > 1 targets per_target_mean_pcrb_trace
     (K,); all_vehicles_landed (after the return, whether every vehicle landed and disarmed;
     None when none had been told to arm); the vehicle_response the mission predicted its
@@ -283,6 +285,7 @@ def summarise_mission(runner: MissionView) -> dict:
     sinr = np.array([r["sinr_comm"] for r in records], dtype=float)
     lat_ms = 1e3 * np.asarray(runner.latencies_s)
     plan_ms = 1e3 * np.asarray(runner.plan_wall_s)
+    ahead_m = np.asarray(runner.ahead_errors_m)
     per_target = {}
     if cfg.n_targets > 1 and records:
         traces = np.array([[t["pcrb_trace"] for t in r["targets"]] for r in records], float)
@@ -323,6 +326,7 @@ def summarise_mission(runner: MissionView) -> dict:
         "plan_ahead": runner.plans_ahead,
         "plan_ms_p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
         "plan_ms_p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
+        "plan_ahead_error_m_rms": float(np.sqrt(np.mean(ahead_m**2))) if ahead_m.size else None,
         **gospa_means(records),
         "gospa_cutoff_m": cfg.gmphd.gospa_cutoff_m,
     }

@@ -303,6 +303,20 @@ def advance(
     return ResponseClock(p).run(motion, duration_s, target, target_velocity_mps)[0]
 
 
+def advance_to_moment(
+    p: ResponseParams, motion: Motion, target_m: np.ndarray, duration_s: float
+) -> Motion:
+    """Like ``advance``, but ``duration_s`` need not be whole steps: what is left after the
+    last whole step is flown at the velocity reached there (where a vehicle is between its
+    model steps, as the stub reports it); velocity and acceleration as at that step."""
+    moved = advance(p, motion, target_m, duration_s)
+    if p.ideal:
+        return moved
+    rest_s = duration_s - math.floor(duration_s / p.step_s + 1e-9) * p.step_s
+    position = moved.position_m + rest_s * moved.velocity_mps
+    return Motion(position, moved.velocity_mps, moved.acceleration_mps2)
+
+
 def command(
     p: ResponseParams,
     motion: Motion,
@@ -373,6 +387,11 @@ class ResponseClock:
     def __init__(self, params: ResponseParams) -> None:
         self.params = params
         self._pending_s = 0.0
+
+    @property
+    def pending_s(self) -> float:
+        """Simulated seconds run since the last whole step, kept for the next call."""
+        return self._pending_s
 
     def run(
         self,

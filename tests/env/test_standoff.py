@@ -44,6 +44,48 @@ def test_the_standoff_is_kept_where_the_vehicles_arrive(rng):
     assert (obs.keep_out.distance_m(flown) >= 0).all()
 
 
+def test_a_vehicle_that_would_overrun_its_waypoint_is_sent_where_it_can_still_stop():
+    """Vehicles that end a slot at their waypoints but would overrun them by 6 m east while
+    braking: kept out by their ends only, they would stop inside a still target's sphere;
+    kept out by their stopping points too (against the next slot's spheres), they stop
+    outside, and still end outside."""
+    state = np.array([[[0.0, 0.0, 70.0, 0.0, 0.0, 0.0]]])
+    keep_out = KeepOut.around(state, np.zeros((1, 1, 3, 3)), 20.0, 3.0, (0.0, 1.0))
+    candidate = np.array([[[-15.0, 0.0, 70.0], [-12.0, 3.0, 70.0]]])  # (1, 2, 3): inside
+
+    def reach(waypoints):
+        return waypoints
+
+    def stop(waypoints):
+        return waypoints + np.array([6.0, 0.0, 0.0])
+
+    ended_only = keep_standoff(candidate, keep_out, reach)
+    assert (keep_out.distance_m(ended_only) >= -1e-6).all()
+    assert (keep_out.distance_m(stop(ended_only)) < -1.0).all()
+    braked = keep_standoff(candidate, keep_out, reach, stop, 1.0)
+    assert (keep_out.distance_m(braked) >= -1e-6).all()
+    assert (keep_out.extended(1.0).distance_m(stop(braked)) >= -1e-6).all()
+    # a vehicle whose stop no waypoint brings nearer keeps the one its end needs
+    np.testing.assert_array_equal(
+        keep_standoff(candidate, keep_out, reach, lambda w: np.full_like(w, 3.0), 1.0),
+        ended_only,
+    )
+
+
+def test_the_shipped_far_target_policy_keeps_the_standoff_offline():
+    """res-happo-far-target-n2-arducopter, the far-target geometry's default at N = 2, in a
+    mission's system: it came 18.6 m from the target while only the slots' ends were kept
+    out (the vehicles overran their standoff while braking)."""
+    spec = MissionSpec(policy="res-happo-far-target-n2-arducopter", vehicles=["k"] * 2,
+                       link="kinematic", scenario="far-target", slots=60, seed=3)  # fmt: skip
+    cfg = spec.check()
+    from swarm_isac.experiments.rollout import rollout
+
+    rec = rollout(load(spec.policy, cfg, spec.seed), cfg, episodes=1, seed=spec.seed)
+    assert cfg.min_target_standoff_m == 20.0
+    assert rec.closest_target_approach_m() >= cfg.min_target_standoff_m
+
+
 def test_no_standoff_leaves_the_paper_filter_as_it_was(rng, cfg):
     core = IsacCore(cfg, batch=3, seed=2)
     obs = core.observation()

@@ -4,20 +4,33 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 
+from swarm_isac.mission.runner import MissionRunner
 from tests.mission.helpers import SCALE, Recorder, fly, stub_spec
 
 
 def test_mavsdk_mission_against_px4_stubs(stub_swarm):
+    """approach-zf's UAVs fly toward the target: the link reports their velocities (the lead
+    targets and the plans start from them), and the mission tracks as in-process."""
     swarm = stub_swarm(2, flavour="px4", speedup=SCALE)
-    rec = Recorder()
-    summary = fly(stub_spec(swarm.connection_strings, link="mavsdk", slots=30), rec)
+    speeds: list[float] = []
+    spec = stub_spec(swarm.connection_strings, link="mavsdk", slots=30, policy="approach-zf")
+    runner = MissionRunner(spec, Recorder(lambda _: speeds.append(_speed(runner))))
+    summary = runner.run()
     assert summary["state"] == "completed", summary["reason"]
     assert summary["slots_flown"] == 30 and summary["all_vehicles_landed"] is True
-    assert {v["mode"] for v in rec.records[-1]["vehicles"]} == {"OFFBOARD"}
-    ref = fly(stub_spec(["kinematic"] * 2, link="kinematic", slots=30, time_scale=1e5))
+    assert {v["mode"] for v in runner.listener.records[-1]["vehicles"]} == {"OFFBOARD"}
+    assert max(speeds) > 1.0, speeds  # m/s: reported, not the zeros it starts from
+    ref = fly(spec.model_copy(update={"vehicles": ["k"] * 2, "link": "kinematic",
+                                      "time_scale": 1e5}))  # fmt: skip
     assert summary["mean_pcrb_trace"] == pytest.approx(ref["mean_pcrb_trace"], rel=0.02)
+
+
+def _speed(runner: MissionRunner) -> float:
+    """The fastest UAV's reported speed (m/s)."""
+    return float(np.linalg.norm(runner.velocities_mps, axis=-1).max())
 
 
 @pytest.mark.parametrize(

@@ -43,8 +43,10 @@ def sends_of(runner: MissionRunner) -> list[tuple[float, str, list]]:
 
 def test_commands_planned_ahead_go_out_at_the_slot_boundary(stub_swarm):
     """mpc-zf planning a slot takes tens of ms; planned ahead, the commands leave within a
-    fraction of that after each slot's end, every slot is flown, and holds go out only for
-    the plans that missed their slot's end (none on an idle host)."""
+    fraction of that after each slot's end, every slot is flown, holds go out only for the
+    plans that missed their slot's end (none on an idle host), and the vehicles end each slot
+    near where the plan had them (the stub flies the model the plans predict with: what is
+    left is the acceleration and the part step the ground station estimates)."""
     swarm = stub_swarm(2, speedup=SPEEDUP)
     spec = stub_spec(swarm.connection_strings, policy="mpc-zf", slots=12, time_scale=SPEEDUP)
     runner = MissionRunner(spec)
@@ -55,6 +57,10 @@ def test_commands_planned_ahead_go_out_at_the_slot_boundary(stub_swarm):
     assert len(runner.plan_wall_s) == 11 and summary["plan_ms_p50"] > 0
     # from a slot's end to its successor's commands: a send, not a plan
     assert summary["slot_latency_ms_p50"] < summary["plan_ms_p50"], summary
+    # 0.36-0.70 m RMS in three runs here at x10 (a plan starts up to 0.8 s of mission time
+    # ahead; the stub takes a command at its model's 0.1 s steps): against the vehicles'
+    # 2.7-3.7 m lag behind a plain position target, and the 5 m a slot they may fly
+    assert summary["plan_ahead_error_m_rms"] < 2.0, summary
     leads = [i for i, (_, how, _) in enumerate(sent) if how == "lead"]
     assert len(leads) == 12
     holds = [s for s in sent[leads[0] : leads[-1]] if s[1] == "position"]

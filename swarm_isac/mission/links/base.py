@@ -8,6 +8,7 @@ reason (a COMMAND_ACK result, a STATUSTEXT) when they fail.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -31,10 +32,14 @@ class VehicleState:
     last_heartbeat: time.monotonic() when the vehicle was last heard (None: never): its
     HEARTBEAT or any other message it sent; status_texts: the most recent STATUSTEXT lines
     (at most ``TEXTS_KEPT``), oldest first; texts_heard: how many arrived in all;
-    geodetic: (lat deg, lon deg, altitude m AMSL) and velocity_ned_mps: (3,) from the last
-    GLOBAL_POSITION_INT (None before one; the mavlink link only); battery_pct: the
+    geodetic: (lat deg, lon deg, altitude
+    m AMSL) from the last GLOBAL_POSITION_INT (None before one; the mavlink link only);
+    velocity_ned_mps: (3,) m/s, from the last GLOBAL_POSITION_INT (mavlink) or with the
+    position (mavsdk, kinematic), None before one; battery_pct: the
     remaining charge, % (None: not reported), battery_v: the battery voltage, V (None: not
-    reported), from SYS_STATUS (mavlink) or the Telemetry battery stream (mavsdk).
+    reported), from SYS_STATUS (mavlink) or the Telemetry battery stream (mavsdk);
+    acceleration_ned_mps2: (3,) m/s^2, where the link knows it (kinematic: its model's own;
+    None over MAVLink and MAVSDK, whose telemetry does not report it).
     """
 
     armed: bool = False
@@ -47,16 +52,16 @@ class VehicleState:
     velocity_ned_mps: np.ndarray | None = None
     battery_pct: float | None = None
     battery_v: float | None = None
+    acceleration_ned_mps2: np.ndarray | None = None
 
     def snapshot(self) -> VehicleState:
         """An independent copy (the links hand these out while their reader threads write)."""
         pos = None if self.position_ned_m is None else self.position_ned_m.copy()
-        texts = list(self.status_texts)
         vel = None if self.velocity_ned_mps is None else self.velocity_ned_mps.copy()
-        return VehicleState(
-            self.armed, self.mode, pos, self.last_heartbeat, texts, self.texts_heard,
-            self.geodetic, vel, self.battery_pct, self.battery_v,
-        )  # fmt: skip
+        acc = None if self.acceleration_ned_mps2 is None else self.acceleration_ned_mps2.copy()
+        texts = list(self.status_texts)
+        return dataclasses.replace(self, position_ned_m=pos, velocity_ned_mps=vel,
+                                   acceleration_ned_mps2=acc, status_texts=texts)  # fmt: skip
 
     def add_text(self, text: str) -> None:
         """Keep one STATUSTEXT line (the oldest beyond ``TEXTS_KEPT`` goes)."""

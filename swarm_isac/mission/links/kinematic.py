@@ -66,6 +66,7 @@ class KinematicLink:
         self._motion = motion
         self._state.position_ned_m = motion.position_m * NED_TO_UP
         self._state.velocity_ned_mps = motion.velocity_mps * NED_TO_UP
+        self._state.acceleration_ned_mps2 = motion.acceleration_mps2 * NED_TO_UP
 
     def take_off(self, altitude_m: float, timeout_s: float) -> None:
         if not self._state.armed:

@@ -120,10 +120,11 @@ class MavsdkLink:
             self._state.last_heartbeat = time.monotonic()
 
     def _on_position(self, pv, _user) -> None:
-        p = pv.position
+        p, v, now = pv.position, pv.velocity, time.monotonic()
         with self._lock:
             self._state.position_ned_m = np.array([p.north_m, p.east_m, p.down_m])
-            self._state.last_heartbeat = time.monotonic()
+            self._state.velocity_ned_mps = np.array([v.north_m_s, v.east_m_s, v.down_m_s])
+            self._state.last_heartbeat = now
 
     def _on_armed(self, armed, _user) -> None:
         with self._lock:
