@@ -59,8 +59,8 @@ class Observation:
     standoff); target_tracked: (B, K) bool, the target slots holding a confirmed track
     (``tracker: gm-phd``; an empty slot's estimate is a prior, not a target; None: every
     slot is a target, as ekf and imm are told); uav_accelerations: (B, N, 3) m/s^2 as flown
-    (a mission's: the response model's estimate, telemetry reporting none; None: ideal
-    vehicles, or zero).
+    (in a mission: the link's where it reports them, kinematic, else the response model's
+    estimate, MAVLink and MAVSDK reporting none; None: ideal vehicles).
     """
 
     comm_sinr: np.ndarray
@@ -190,10 +190,11 @@ def reach_model(
 def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | None = None):
     """(reach, stop): waypoints (B, N, 3) -> where the UAVs of ``obs`` are one slot after
     being sent them (``reach_model``), and where they would stop from there, braking at the
-    acceleration limit (v |v| / 2a, horizontally and vertically); both from one flight of
-    the model (the last few flights are remembered, by their waypoints). (None, None) for ideal
-    vehicles. The commands are made from the positions and velocities (what telemetry
-    reports), the flight starts from ``obs.uav_accelerations`` too where known."""
+    acceleration limit a once the jerk limit j has built it up (v |v| / 2a + v a / 2j,
+    horizontally and vertically); both from one flight of
+    the model (the last ``FLIGHTS_KEPT`` are remembered, by their waypoints). (None, None)
+    for ideal vehicles. The commands are made from the positions and velocities (what
+    telemetry reports); the flight starts from ``obs.uav_accelerations`` too where known."""
     params = response_params(cfg.vehicle_response)
     if params.ideal:
         return None, None
@@ -204,6 +205,7 @@ def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | Non
     duration, how = cfg.slot_duration_s, cfg.waypoint_command
     bounds = region_bounds(safety_limits(cfg) if limits is None else limits)
     accel = np.array([params.accel_h_mps2, params.accel_h_mps2, params.accel_z_mps2])
+    jerk = np.array([params.jerk_h_mps3, params.jerk_h_mps3, params.jerk_z_mps3])
     flights: dict[bytes, Motion] = {}  # the last FLIGHTS_KEPT flights, by their waypoints
 
     def end_of(waypoints: np.ndarray) -> Motion:
@@ -222,7 +224,7 @@ def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | Non
         v = end.velocity_mps
         speed = np.concatenate([np.repeat(np.linalg.norm(v[..., :2], axis=-1, keepdims=True),
                                           2, -1), np.abs(v[..., 2:])], -1)  # fmt: skip
-        return end.position_m + v * speed / (2.0 * accel)
+        return end.position_m + v * (speed / (2.0 * accel) + accel / (2.0 * jerk))
 
     return reach, stop
 
