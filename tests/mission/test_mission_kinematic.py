@@ -128,9 +128,12 @@ def test_the_safety_filter_overrides_a_reckless_policy():
 
 
 def test_a_shipped_learned_policy_flies_a_mission():
-    """The mission loads shipped policies like ``evaluate`` does. The learned UAVs move, and
-    the flown positions are the vehicles' (not exactly the waypoints), so the PCRB matches
-    the simulation's episode closely rather than exactly."""
+    """The mission loads shipped policies like ``evaluate`` does, and flies the simulation's
+    episode: the learned UAVs move, and the flown positions are the vehicles' (not exactly
+    the waypoints). The vehicles start their first slot at rest on their start positions,
+    as the simulation's do (a 1 mm position tolerance: the default 0.5 m lets the transit
+    end 0.11 m short and still moving, which this policy's 10 slots turned into 7 % of
+    trace)."""
     from swarm_isac.policies import load
 
     spec = MissionSpec(
@@ -140,12 +143,13 @@ def test_a_shipped_learned_policy_flies_a_mission():
         slots=10,
         time_scale=1e5,
         seed=2,
+        position_tolerance_m=1e-3,
     )
     summary = MissionRunner(spec).run()
     cfg = spec.check()
     sim = rollout(load("c-happo-n2", cfg, 2), cfg, episodes=1, seed=2)
     assert summary["state"] == "completed" and summary["slots_flown"] == 10
-    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=0.05)
+    assert summary["mean_pcrb_trace"] == pytest.approx(sim.pcrb_trace.mean(), rel=0.01)
 
 
 def test_a_mission_tracks_a_turning_target_with_the_imm():
