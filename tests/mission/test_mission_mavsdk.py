@@ -22,8 +22,8 @@ def test_mavsdk_mission_against_px4_stubs(stub_swarm):
     assert summary["state"] == "completed", summary["reason"]
     assert summary["slots_flown"] == 30 and summary["all_vehicles_landed"] is True
     assert {v["mode"] for v in runner.listener.records[-1]["vehicles"]} == {"OFFBOARD"}
-    # m/s at the slots' ends: reported, not the zeros it starts from (1.0-1.5 alone, 0.97
-    # once under make test's load; 0.0 where the link kept no velocities)
+    # m/s at the slots' ends: reported, not the zeros it starts from (0.97 once under make
+    # test's load, where 1.0 was asserted; 0.0 where the link kept no velocities)
     assert max(speeds) > 0.5, speeds
     ref = fly(spec.model_copy(update={"vehicles": ["k"] * 2, "link": "kinematic",
                                       "time_scale": 1e5}))  # fmt: skip
