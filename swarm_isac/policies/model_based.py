@@ -262,16 +262,27 @@ class ModelBasedPolicy:
 
 
 class HoverPolicy(ModelBasedPolicy):
-    """``hover-mrt`` / ``hover-zf``: the UAVs hold position."""
+    """``hover-mrt`` / ``hover-zf``: the UAVs hold the stations (B, N, 3) m where an
+    episode's first slot saw them, as a loitering copter holds its point: a vehicle that
+    wind, a gust or the safety filter moved flies back, where holding wherever it was last
+    seen would let each such error move the station for good."""
 
     def __init__(
         self, cfg: SystemConfig, kind: Literal["mrt", "zf"] = "mrt", margin_db: float = 10.0
     ) -> None:
         super().__init__(cfg, kind, margin_db)
         self.name = f"hover-{kind}"
+        self.stations: np.ndarray | None = None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the stations: the next observation sets them."""
+        self.stations = None
 
     def waypoints(self, obs: Observation) -> np.ndarray:
-        return obs.uav_positions.copy()
+        seen = obs.uav_positions
+        if self.stations is None or obs.slot == 1 or self.stations.shape != seen.shape:
+            self.stations = seen.copy()
+        return self.stations.copy()
 
 
 class ApproachPolicy(ModelBasedPolicy):
