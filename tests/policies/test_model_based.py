@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -33,6 +35,20 @@ def test_hover_power_control_meets_the_target_sinr_exactly_on_los(kind, n_uavs):
         Fading.draw(None, 2, n_uavs, 1),
     )
     np.testing.assert_allclose(rep.sinr_comm, db_to_linear(cfg.gamma_min_db + 2.0), rtol=1e-6)
+
+
+def test_hover_flies_back_to_the_stations_of_the_first_slot():
+    """A UAV moved off its station (wind, a gust, the safety filter) is sent back to it, not
+    held where it was moved to; a new episode (slot 1) takes new stations."""
+    cfg = SystemConfig(n_uavs=2)
+    policy = make_policy("hover-zf", cfg)
+    obs = IsacCore(cfg, batch=2, seed=0).reset(0)
+    stations = obs.uav_positions.copy()
+    np.testing.assert_array_equal(policy.act(obs).waypoints, stations)
+    pushed = replace(obs, uav_positions=stations + [0.3, 0.0, 0.0], slot=2)
+    np.testing.assert_array_equal(policy.act(pushed).waypoints, stations)
+    moved = replace(obs, uav_positions=stations + [0.0, 5.0, 0.0], slot=1)
+    np.testing.assert_array_equal(policy.act(moved).waypoints, moved.uav_positions)
 
 
 def test_zero_forcing_beams_null_the_target_and_the_other_uavs():
