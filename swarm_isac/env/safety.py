@@ -24,6 +24,7 @@ import numpy as np
 from swarm_isac.config.zones import ZoneShape, zones_clearance_m
 
 STANDOFF_ROUNDS = 10  # corrections of the waypoints for where the vehicles will really be
+GAIN_MIN = 0.1  # the least gain (m of a vehicle's end per m of its waypoint) a push assumes
 ZONE_ROUNDS = 6  # rounds of the push out of the no-fly zones, the step clip and the region
 
 
@@ -102,11 +103,18 @@ class KeepOut:
         return np.take_along_axis(stacked, pick, axis=0)[0]
 
 
-def push_out(points: np.ndarray, keep_out: KeepOut, ref: np.ndarray | None = None) -> np.ndarray:
+def push_out(
+    points: np.ndarray,
+    keep_out: KeepOut,
+    ref: np.ndarray | None = None,
+    gain: np.ndarray | None = None,
+) -> np.ndarray:
     """Points (B, N, 3) moved out of every sphere: along the ray from its centre through the
     point ``ref`` (B, N, 3) (default the point itself), far enough that ``ref`` would be on
-    the sphere; straight up for a point at a centre."""
+    the sphere if it moved ``gain`` (B, N) m per metre the point moves (default 1: with it);
+    straight up for a point at a centre."""
     ref = points if ref is None else ref
+    per_m = 1.0 if gain is None else gain[..., None]
     out = points.copy()
     centres, radii = keep_out.spheres()
     for k in range(radii.shape[1]):
@@ -115,7 +123,7 @@ def push_out(points: np.ndarray, keep_out: KeepOut, ref: np.ndarray | None = Non
         dist = np.linalg.norm(rel, axis=-1, keepdims=True)
         unit = np.where(dist > 1e-9, rel / np.maximum(dist, 1e-9), np.array([0.0, 0.0, 1.0]))
         shift = np.where(dist < radius, unit * (radius - dist), 0.0)
-        out, ref = out + shift, ref + shift
+        out, ref = out + shift / per_m, ref + shift
     return out
 
 
@@ -128,7 +136,7 @@ def keep_standoff(
 ) -> np.ndarray:
     """Waypoints (B, N, 3) outside every sphere; with ``reach`` (waypoints -> where the
     vehicles are at the slot's end, both (B, N, 3)) also the positions reached: a waypoint
-    whose vehicle would end inside is pushed out by the depth, ``STANDOFF_ROUNDS`` times.
+    whose vehicle would end inside is pushed out (``_push_until_out``).
     With ``stop`` (the same, to where they could stop from there) the waypoints are then
     pushed on until those are outside the spheres swept on a slot of ``slot_s`` s
     (``KeepOut.extended``: next slot's) too, so that a vehicle still closing on a target can
@@ -155,13 +163,28 @@ def _push_until_out(
     waypoints: np.ndarray, keep_out: KeepOut, reach: Callable[[np.ndarray], np.ndarray]
 ) -> np.ndarray:
     """Waypoints (B, N, 3) pushed out by the depth of where ``reach`` has their vehicles, until
-    those are outside every sphere or ``STANDOFF_ROUNDS`` rounds are done."""
-    out = waypoints
+    those are outside every sphere or ``STANDOFF_ROUNDS`` rounds are done. A vehicle's end
+    moves less than its waypoint (it lags): from the second round each push is the depth
+    over the gain the round before measured (a secant step), not the depth, which would
+    only close in on the sphere geometrically. A vehicle whose gain falls under ``GAIN_MIN``
+    is left where it is: a waypoint pushed further barely moves it (it brakes already as
+    hard as it can)."""
+    out, gain, depth_before = waypoints, np.ones(waypoints.shape[:2]), None
+    stuck = np.zeros(waypoints.shape[:2], dtype=bool)
     for _ in range(STANDOFF_ROUNDS):
         reached = reach(out)
-        if not (keep_out.distance_m(reached) < 0).any():
+        depth = -keep_out.distance_m(reached)  # (B, N) m, > 0 inside
+        if depth_before is not None:  # m the end came out per metre of the last push
+            pushed = (depth_before > 0) & (depth > 0) & ~stuck
+            measured = (depth_before - depth) * gain / np.where(pushed, depth_before, 1.0)
+            stuck |= pushed & (measured < GAIN_MIN)
+            gain = np.where(pushed, np.clip(measured, GAIN_MIN, 1.0), gain)
+        move = (depth > 0) & ~stuck
+        if not move.any():
             break
-        out = push_out(push_out(out, keep_out, ref=reached), keep_out)
+        moved = push_out(push_out(out, keep_out, ref=reached, gain=gain), keep_out)
+        out = np.where(move[..., None], moved, out)
+        depth_before = depth
     return out
 
 

@@ -72,6 +72,35 @@ def test_a_vehicle_that_would_overrun_its_waypoint_is_sent_where_it_can_still_st
     )
 
 
+def test_a_lagging_vehicle_is_pushed_out_in_a_few_model_flights():
+    """A vehicle carried 10 m east by its momentum whose slot ends 40 % of the way to its
+    waypoint (it lags) ends 3.6 m inside: the pushes follow the measured gain, so its end is
+    out after two pushes (3 flights of the model), where pushing by the depth alone closes
+    in 0.6x a round and leaves it 2 cm inside after the 10 rounds. One that barely answers
+    (1 %: it brakes as hard as it can) is left after one push, not sent off after an end
+    that will not come."""
+    state = np.array([[[0.0, 0.0, 70.0, 0.0, 0.0, 0.0]]])
+    keep_out = KeepOut.around(state, np.zeros((1, 1, 3, 3)), 20.0, 0.0)
+    here = np.array([[[-30.0, 0.0, 70.0]]])
+    candidate = np.array([[[-21.0, 0.0, 70.0]]])
+
+    def counted(gain):
+        flights = []
+
+        def reach(waypoints):
+            flights.append(1)
+            return here + [10.0, 0.0, 0.0] + gain * (waypoints - here)
+
+        return flights, reach
+
+    flights, lagging = counted(0.4)
+    out = keep_standoff(candidate, keep_out, lagging)
+    assert len(flights) == 3 and keep_out.distance_m(lagging(out)).min() >= 0.0
+    flights, stiff = counted(0.01)
+    out = keep_standoff(candidate, keep_out, stiff)
+    assert len(flights) == 2 and np.linalg.norm(out - candidate) < 0.2
+
+
 def test_the_shipped_far_target_policy_keeps_the_standoff_offline():
     """res-happo-far-target-n2-arducopter, the far-target geometry's default at N = 2, in a
     mission's system: it came 18.6 m from the target while only the slots' ends were kept
