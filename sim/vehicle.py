@@ -172,19 +172,19 @@ class StubVehicle(FlightModes):
     def run(self) -> None:
         last = time.monotonic()
         while self.running:
-            self.io.wait(TICK_S)
+            self.io.wait(TICK_S)  # wakes as input arrives: "now" is its arrival
+            now = time.monotonic()
+            dt_s = min(now - last, MAX_TICK_S) * self.speedup
+            self.sim_s += dt_s
+            self.fly(dt_s, now)  # up to the input's arrival on the commands before it
+            last = now
             for chunk in self.io.receive():
                 for msg in self.mav.parse_buffer(chunk) or []:
                     self.handle(msg)
-            now = time.monotonic()
             if self.io.new_peer:  # greet a new ground station at once, not at the next second
                 self.io.new_peer = False
                 self.next_send["HEARTBEAT"] = self.sim_s
             self._boot(now)
-            dt_s = min(now - last, MAX_TICK_S) * self.speedup
-            self.sim_s += dt_s
-            self.fly(dt_s, now)
-            last = now
             self.stream(self.sim_s)
             self.io.flush()
             die = self.io.faults.die_after_s
