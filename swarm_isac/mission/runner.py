@@ -31,7 +31,9 @@ vehicles moved on at their velocities; the policy plans from that copy's observa
 slot t+1's setpoints go out as soon as slot t's positions are read. Slot t itself is then
 played on the real core with the reported positions, as above. A plan that runs past the
 slot's end leaves the vehicles holding their waypoints (a timer sends them), and its
-setpoints go out when it is done.
+setpoints go out when it is done. Slot 1 is planned before the mission's clock starts, which
+is when its setpoints go out: the vehicles do not spend part of it holding for its plan
+(0.2-0.5 s of its 1 s at x5 with mpc-zf), as the simulation's never do.
 
 A vehicle leaves the mission for good when its heartbeat has been silent for
 ``heartbeat_timeout_s`` (lost), or when, once flying the mission (armed in its link's
@@ -276,6 +278,8 @@ class MissionRunner(LaunchPhases):
                 plan = self._plan(cfg, core.observation(), t)
                 self._send(plan.flown[0], cfg.waypoint_command)
                 self.latencies_s.append(time.monotonic() - read_at)
+                if t == 1:  # the mission's clock starts as its first commands go out
+                    start = time.monotonic()
             if pending is not None:
                 self._emit(*pending)
             deadline = start + t * spec.slot_wall_s

@@ -14,17 +14,18 @@ SPEEDUP = 10.0  # a slot of 0.1 s wall: mpc-zf's planning is a good part of it
 
 
 class SlowPolicy:
-    """The mission's policy, taking ``delay_s`` wall s more over each action from slot 2."""
+    """The mission's policy, taking ``delay_s`` wall s more over each action from its call
+    ``from_call`` on (1: the first slot's)."""
 
-    def __init__(self, policy, delay_s: float) -> None:
-        self.policy, self.delay_s, self.calls = policy, delay_s, 0
+    def __init__(self, policy, delay_s: float, from_call: int = 2) -> None:
+        self.policy, self.delay_s, self.from_call, self.calls = policy, delay_s, from_call, 0
 
     def reset(self, seed):
         self.policy.reset(seed)
 
     def act(self, obs):
         self.calls += 1
-        if self.calls > 1:
+        if self.calls >= self.from_call:
             time.sleep(self.delay_s)
         return self.policy.act(obs)
 
@@ -97,3 +98,18 @@ def test_the_kinematic_link_always_plans_after(ahead):
     summary = fly(spec.model_copy(update={"plan_ahead": ahead}))
     assert summary["plan_ahead"] is False and summary["plan_ms_p50"] is None
     assert summary["mean_pcrb_trace"] == base["mean_pcrb_trace"]
+
+
+def test_the_first_slot_is_whole_however_long_its_plan_takes(stub_swarm):
+    """Slot 1 is planned before the mission's clock starts: with a policy that takes 0.4 of
+    a slot, slot 2's commands still go out a whole slot after slot 1's (before, the vehicles
+    held for the plan and flew slot 1 in 0.6 of its time)."""
+    swarm = stub_swarm(2, speedup=SPEEDUP)
+    spec = stub_spec(swarm.connection_strings, policy="approach-zf", slots=3, time_scale=SPEEDUP)
+    runner = MissionRunner(spec)
+    runner.policy = SlowPolicy(runner.policy, 0.4 * spec.slot_wall_s, from_call=1)
+    sent = sends_of(runner)
+    summary = runner.run()
+    assert summary["state"] == "completed", summary["reason"]
+    leads = [when for when, how, _ in sent if how == "lead"]
+    assert leads[1] - leads[0] > 0.8 * spec.slot_wall_s, (leads, spec.slot_wall_s)
