@@ -302,9 +302,7 @@ class MissionRunner(LaunchPhases):
             elif self.holds_waypoints:
                 self._send(plan.flown[0], "position")
             truth, present = self._slot_truth(core)
-            flown = Motion(*(a[None] for a in (reached.position_m, reached.velocity_mps,
-                                               reached.acceleration_mps2)))  # fmt: skip
-            result = core.step(plan.flown, plan.action.beams, truth, flown, present)
+            result = core.step(plan.flown, plan.action.beams, truth, reached.batched(), present)
             self.interventions += plan.interventions
             self._slot = t
             missed_m = np.linalg.norm(positions - plan.flown[0], axis=-1)  # wind, lag, dead link
@@ -340,9 +338,7 @@ class MissionRunner(LaunchPhases):
         self._predicted_end_m = there.position_m
         truth, present = self._slot_truth(core, left_s)
         scratch = copy.deepcopy(core)
-        ended = Motion(there.position_m[None], there.velocity_mps[None],
-                       there.acceleration_mps2[None])  # fmt: skip
-        scratch.step(now.flown, now.action.beams, truth, ended, present)
+        scratch.step(now.flown, now.action.beams, truth, there.batched(), present)
         plan = self._plan(cfg, scratch.observation(), t)
         self.plan_wall_s.append(time.monotonic() - began)
         return plan
@@ -356,10 +352,11 @@ class MissionRunner(LaunchPhases):
         now = time.monotonic()
         acceleration = np.zeros_like(positions_m)
         since_s = (now - self._motion_at) * self.spec.time_scale
-        if self._motion is not None and since_s <= ACCELERATION_MEMORY_S:
+        reported = ~np.isnan(self.accelerations_mps2)
+        estimate = self._motion is not None and since_s <= ACCELERATION_MEMORY_S
+        if estimate and not reported.all():
             flown = advance_to_moment(self.response, self._motion, self._targets_sent_m, since_s)
             acceleration = flown.acceleration_mps2
-        reported = ~np.isnan(self.accelerations_mps2)
         acceleration = np.where(reported, self.accelerations_mps2, acceleration)
         self._motion = Motion(positions_m.copy(), self.velocities_mps.copy(), acceleration)
         self._motion_at = now

@@ -152,6 +152,10 @@ class Motion:
         return Motion(self.position_m.copy(), self.velocity_mps.copy(),
                       self.acceleration_mps2.copy())  # fmt: skip
 
+    def batched(self) -> Motion:
+        """The same with a batch axis of one in front: (1, ..., 3) each."""
+        return Motion(self.position_m[None], self.velocity_mps[None], self.acceleration_mps2[None])
+
 
 NED_TO_UP = np.array([1.0, 1.0, -1.0])  # LOCAL_NED (..., 3) * this = the model's z-up frame
 
