@@ -34,7 +34,7 @@ def test_vehicle_killed_mid_mission(stub_swarm, policy, final):
     )
     summary = fly(spec, rec)
     assert killed.is_set()
-    assert summary["state"] == final and summary["lost_vehicles"] == [1]
+    assert summary["state"] == final and summary["lost_vehicles"] == [1], summary["reason"]
     assert "vehicle 1" in summary["reason"] and "lost" in summary["reason"]
     assert not any(r["vehicles"][0]["lost"] or r["vehicles"][2]["lost"] for r in rec.records)
     if policy == "continue":
