@@ -41,7 +41,7 @@ from swarm_isac.tracking.extract import ExtractedTracks
 from swarm_isac.tracking.measurement import position_from_measurement
 from swarm_isac.tracking.tracker import Tracker
 from swarm_isac.tracking.truth import truth_path
-from swarm_isac.vehicles import Motion, fly, response_params
+from swarm_isac.vehicles import Motion, fly, group_norm, response_params
 
 
 @dataclass(frozen=True)
@@ -204,8 +204,7 @@ def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | Non
         start = Motion(known.position_m, known.velocity_mps, np.asarray(obs.uav_accelerations))
     duration, how = cfg.slot_duration_s, cfg.waypoint_command
     bounds = region_bounds(safety_limits(cfg) if limits is None else limits)
-    accel = np.array([params.accel_h_mps2, params.accel_h_mps2, params.accel_z_mps2])
-    jerk = np.array([params.jerk_h_mps3, params.jerk_h_mps3, params.jerk_z_mps3])
+    accel, jerk = params.accel_mps2, params.jerk_mps3
     flights: dict[bytes, Motion] = {}  # the last FLIGHTS_KEPT flights, by their waypoints
 
     def end_of(waypoints: np.ndarray) -> Motion:
@@ -222,9 +221,7 @@ def reach_models(cfg: SystemConfig, obs: Observation, limits: SafetyLimits | Non
     def stop(waypoints: np.ndarray) -> np.ndarray:
         end = end_of(waypoints)
         v = end.velocity_mps
-        speed = np.concatenate([np.repeat(np.linalg.norm(v[..., :2], axis=-1, keepdims=True),
-                                          2, -1), np.abs(v[..., 2:])], -1)  # fmt: skip
-        return end.position_m + v * (speed / (2.0 * accel) + accel / (2.0 * jerk))
+        return end.position_m + v * (group_norm(v) / (2.0 * accel) + accel / (2.0 * jerk))
 
     return reach, stop
 

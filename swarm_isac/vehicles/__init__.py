@@ -12,6 +12,7 @@ from swarm_isac.vehicles.response import (
     advance_to_moment,
     command,
     fly,
+    group_norm,
     response_params,
 )
 
@@ -27,5 +28,6 @@ __all__ = [
     "advance_to_moment",
     "command",
     "fly",
+    "group_norm",
     "response_params",
 ]

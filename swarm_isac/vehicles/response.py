@@ -85,6 +85,16 @@ class ResponseParams:
     def ideal(self) -> bool:
         return self.name == "ideal"
 
+    @property
+    def accel_mps2(self) -> np.ndarray:
+        """The acceleration limits per component (3,): x and y horizontal, z vertical."""
+        return np.array([self.accel_h_mps2, self.accel_h_mps2, self.accel_z_mps2])
+
+    @property
+    def jerk_mps3(self) -> np.ndarray:
+        """The jerk limits per component (3,): x and y horizontal, z vertical."""
+        return np.array([self.jerk_h_mps3, self.jerk_h_mps3, self.jerk_z_mps3])
+
     def with_speeds(self, **speeds: float) -> ResponseParams:
         """The same vehicle with other limits (a landing's descent speed, RTL_SPEED)."""
         return dataclasses.replace(self, **speeds)
@@ -167,8 +177,9 @@ _GROUPS = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 LINEAR = 1e9  # a square-root controller's limit that makes it linear at any error in reach
 
 
-def _group_norm(vectors: np.ndarray) -> np.ndarray:
-    """Each component's group norm (M, 3): |(x, y)| for x and y, |z| for z."""
+def group_norm(vectors: np.ndarray) -> np.ndarray:
+    """Each component's group norm (..., 3) of ``vectors`` (..., 3): |(x, y)| for x and y,
+    |z| for z."""
     return np.sqrt(np.dot(vectors * vectors, _GROUPS))
 
 
@@ -189,7 +200,7 @@ class SqrtController:
     def __call__(self, error: np.ndarray) -> np.ndarray:
         """The demand (M, 3) for ``error`` (M, 3)."""
         linear, half_linear, twice_limit = self._constants
-        dist = _group_norm(error)
+        dist = group_norm(error)
         far = np.sqrt(twice_limit * np.maximum(dist - half_linear, 0.0))
         ratio = np.where(dist > linear, far / np.maximum(dist, 1e-12), self.gain_per_s)
         return error * ratio
@@ -198,7 +209,7 @@ class SqrtController:
 def _cap_norm(vectors: np.ndarray, limit) -> np.ndarray:
     """Each group of ``vectors`` (M, 3) scaled down to norm ``limit`` (scalar or (3,))
     where longer."""
-    return vectors * np.minimum(1.0, limit / np.maximum(_group_norm(vectors), 1e-12))
+    return vectors * np.minimum(1.0, limit / np.maximum(group_norm(vectors), 1e-12))
 
 
 @dataclass(frozen=True)
@@ -218,8 +229,7 @@ class _Shaping:
     @classmethod
     @functools.cache
     def of(cls, p: ResponseParams) -> _Shaping:
-        accel = np.array([p.accel_h_mps2, p.accel_h_mps2, p.accel_z_mps2])
-        jerk = np.array([p.jerk_h_mps3, p.jerk_h_mps3, p.jerk_z_mps3])
+        accel, jerk = p.accel_mps2, p.jerk_mps3
         position = SqrtController(0.5 * jerk / accel, 0.5 * accel)
         velocity = SqrtController(jerk / accel, jerk)
         if p.position_gain_h_per_s is not None:  # linear loops (PX4)
