@@ -29,7 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 UNLABELLED = -1  # a birth component's label until the filter gives it one
-EXACT_PASS_SIZE = 512  # merge_all: a pass over at most this many components skips the bound
+MERGE_BLOCK = 64  # merge_all: mixtures whose pairs are bounded in one Gram product
+BOUND_DIMS = 3  # merge_all's bound: the leading block of the state (the position)
+BORDER = 1e-3  # merge_all: a distance within this share of U is tested with P^+ itself
+FAR = 1e30  # merge_all: a padded component's squared norm (m^2), beyond any bound
 
 
 @dataclass(frozen=True)
@@ -154,7 +157,12 @@ def merge_all(
     (B, J, ...), each one's components in order of increasing weight; each round takes
     every mixture's heaviest remaining component, and each step of a round tests all the
     others of every mixture still merging against its merge so far (one vectorised pass),
-    merging the first that passes (the lightest from where the last one was found)."""
+    merging the first that passes (the lightest from where the last one was found).
+
+    Most rounds merge nothing: their heaviest has no component within the threshold of its
+    own mean. Those are found for every component at once (``_head_passes``), and every
+    such round before the next one that merges is done in one step. Tests go through a
+    bound first (``_near``) and P^-1 (``_Inverses``); the clusters are the rule's."""
     b = len(mixtures)
     sizes = np.array([len(mx) for mx in mixtures], dtype=int)
     if b == 0 or sizes.max() <= 1:
@@ -168,22 +176,33 @@ def merge_all(
         size = sizes[env]
         weights[env, :size], means[env, :size] = mx.weights[order], mx.means[order]
         covs[env, :size], labels[env, :size] = mx.covs[order], mx.labels[order]
-    inv_covs = covs.copy()  # the padding's identity stays: it is never tested
-    inv_covs[valid] = np.linalg.pinv(covs[valid])
-    traces = np.trace(covs, axis1=-2, axis2=-1)
+    inverses = _Inverses(covs)
+    traces = np.trace(covs[..., :BOUND_DIMS, :BOUND_DIMS], axis1=-2, axis2=-1)
     at = np.arange(j)
     head = np.zeros((b, j), dtype=bool)  # a cluster's heaviest: the cluster is stored there
     out_w, out_m, out_p = weights.copy(), means.copy(), covs.copy()
+    pair_env, pair_head, pair_other = _head_passes(means, inverses, traces, valid, threshold)
     while valid.any():
-        rows = np.flatnonzero(valid.any(axis=1))
-        best = j - 1 - np.argmax(valid[rows, ::-1], axis=1)  # the heaviest left in each
+        # a round whose heaviest finds no component passing against its own mean (its first
+        # test) merges nothing: every such round before the next that does is done at once
+        live = valid[pair_env, pair_other] & valid[pair_env, pair_head]
+        merging = np.zeros((b, j), dtype=bool)
+        merging[pair_env[live], pair_head[live]] = True
+        top = np.where(merging.any(axis=1), j - 1 - np.argmax(merging[:, ::-1], axis=1), -1)
+        alone = valid & (at[None] > top[:, None])
+        head |= alone
+        valid &= ~alone
+        rows = np.flatnonzero(top >= 0)
+        if rows.size == 0:
+            break
+        best = top[rows]  # the heaviest left in each, with a component to merge
         w, m, p = weights[rows, best], means[rows, best], covs[rows, best]
         valid[rows, best] = False
         start, going = np.zeros(rows.size, dtype=int), np.ones(rows.size, dtype=bool)
         while going.any():
             live = np.flatnonzero(going)
             env, s0 = rows[live], int(start[live].min())  # positions before s0: all tested
-            hit = _passing(means, inv_covs, traces, valid, env, s0, m[live], threshold)
+            hit = _passing(means, inverses, traces, valid, env, s0, m[live], threshold)
             hit &= at[None, s0:] >= start[live, None]
             found = hit.any(axis=1)
             going[live[~found]] = False
@@ -205,28 +224,83 @@ def merge_all(
     return merged
 
 
+class _Inverses:
+    """The merge test's d^T P^+ d < U for padded components' covariances P (B, J, n, n).
+    P^+ (the pseudo-inverse, Stone Soup's) is P^-1 for a positive-definite P: each
+    component's P^-1 (LU, several times cheaper than the SVD of P^+) is computed when a test
+    first needs it, and only a distance within ``BORDER`` of U is computed again with P^+
+    (the two differ by about cond(P) eps, far less than that), so the decisions are P^+'s."""
+
+    def __init__(self, covs: np.ndarray) -> None:
+        self.covs, self.inv = covs, np.empty_like(covs)
+        self.have = np.zeros(covs.shape[:2], dtype=bool)
+
+    def passes(
+        self, delta: np.ndarray, env: np.ndarray, index: np.ndarray, threshold: float
+    ) -> np.ndarray:
+        """delta^T P^+ delta < ``threshold`` for differences ``delta`` (G, n) of components
+        ``index`` of mixtures ``env`` (both (G,) int): (G,) bool."""
+        new = ~self.have[env, index]
+        if new.any():
+            wanted = np.zeros(self.have.shape, dtype=bool)
+            wanted[env[new], index[new]] = True  # each once
+            self.inv[wanted] = np.linalg.inv(self.covs[wanted])
+            self.have |= wanted
+        dist = np.einsum("ki,kij,kj->k", delta, self.inv[env, index], delta)
+        close = np.abs(dist - threshold) <= BORDER * threshold
+        if close.any():
+            pinv = np.linalg.pinv(self.covs[env[close], index[close]])
+            dist[close] = np.einsum("ki,kij,kj->k", delta[close], pinv, delta[close])
+        return dist < threshold
+
+
+def _near(delta: np.ndarray, traces: np.ndarray, threshold: float) -> np.ndarray:
+    """Which differences of means ``delta`` (..., n) can pass the merge test of components
+    whose position-block traces are ``traces`` (...): a necessary condition, (...) bool. For
+    a positive-definite P, d^T P^-1 d >= d_1^T P_11^-1 d_1 (the leading block, the marginal)
+    >= |d_1|^2 / lambda_max(P_11) >= |d_1|^2 / trace(P_11)."""
+    lead = delta[..., :BOUND_DIMS]
+    return np.einsum("...i,...i->...", lead, lead) < threshold * traces
+
+
+def _head_passes(
+    means: np.ndarray, inverses: _Inverses, traces: np.ndarray, valid: np.ndarray,
+    threshold: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Every pair of components (h, i), i lighter than h, of padded mixtures (B, J, ...) in
+    order of increasing weight, where i passes ``merge``'s test against h's own mean: three
+    (P,) int arrays, the mixture, h and i. ``_near``'s bound for every pair comes from one
+    Gram product of the leading blocks per block of mixtures (with a slack for its
+    rounding); only the pairs within it are tested exactly."""
+    found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    lighter = np.tri(means.shape[1], k=-1, dtype=bool)  # [h, i]: i < h
+    for start in range(0, means.shape[0], MERGE_BLOCK):
+        block = slice(start, start + MERGE_BLOCK)
+        lead, ok = means[block, :, :BOUND_DIMS], valid[block]
+        sq = np.where(ok, np.einsum("bji,bji->bj", lead, lead), FAR)
+        slack = 1e-9 * (2.0 * sq.max(axis=1, initial=0.0, where=ok) + 1.0)
+        dist2 = sq[:, :, None] + sq[:, None, :] - 2.0 * (lead @ np.swapaxes(lead, -1, -2))
+        bound = np.where(ok, threshold * traces[block], -1.0)[:, None, :] + slack[:, None, None]
+        env, h, i = np.nonzero((dist2 < bound) & lighter)
+        env = env + start
+        delta = means[env, i] - means[env, h]
+        exact = inverses.passes(delta, env, i, threshold)
+        found.append((env[exact], h[exact], i[exact]))
+    return tuple(np.concatenate(parts) for parts in zip(*found, strict=True))
+
+
 def _passing(
-    means: np.ndarray, inv_covs: np.ndarray, traces: np.ndarray, valid: np.ndarray,
+    means: np.ndarray, inverses: _Inverses, traces: np.ndarray, valid: np.ndarray,
     env: np.ndarray, s0: int, m: np.ndarray, threshold: float,
 ) -> np.ndarray:  # fmt: skip
     """Which remaining components at positions s0.. of mixtures ``env`` (G,) pass the merge
-    test against their merge's mean ``m`` (G, n): (G, J - s0) bool (``merge``'s rule)."""
-    if env.size == 1:  # one mixture: views, not copies
-        e = int(env[0])
-        delta = means[e, s0:] - m[0]
-        dist = np.einsum("ki,kij,kj->k", delta, inv_covs[e, s0:], delta)
-        return (valid[e, s0:] & (dist < threshold))[None]
+    test against their merge's mean ``m`` (G, n): (G, J - s0) bool (``merge``'s rule; only
+    those within ``_near``'s bound are tested exactly)."""
     delta = means[env, s0:] - m[:, None]  # (G, J - s0, n)
-    hit = valid[env, s0:]
-    if hit.size <= EXACT_PASS_SIZE:  # small: the test itself is cheaper than any bound
-        dist = np.einsum("gki,gkij,gkj->gk", delta, inv_covs[env, s0:], delta)
-        return hit & (dist < threshold)
-    # d^T P^+ d >= |d|^2 / lambda_max(P) >= |d|^2 / trace(P) for a positive-definite P: only
-    # the components nearer than that bound can pass
-    hit = hit & (np.einsum("gki,gki->gk", delta, delta) < threshold * traces[env, s0:])
+    hit = valid[env, s0:] & _near(delta, traces[env, s0:], threshold)
     g, c = np.nonzero(hit)
     near = delta[g, c]
-    hit[g, c] = np.einsum("ki,kij,kj->k", near, inv_covs[env[g], s0 + c], near) < threshold
+    hit[g, c] = inverses.passes(near, env[g], s0 + c, threshold)
     return hit
 
 

@@ -233,6 +233,44 @@ def test_merging_a_batch_equals_merging_each_mixture_alone():
     assert sum(len(mx) - len(out) for mx, out in zip(batch, together, strict=True)) > 10
 
 
+def sequential_merge(mx: GaussianMixture, threshold: float, cap: float):
+    """The merge rule as merge's docstring states it, one component at a time with P^+."""
+    left = list(np.argsort(mx.weights, kind="stable"))  # increasing weight
+    clusters = []
+    while left:
+        h = left.pop()
+        w, m, p = mx.weights[h], mx.means[h], mx.covs[h]
+        for i in list(left):
+            d = mx.means[i] - m
+            if d @ np.linalg.pinv(mx.covs[i]) @ d < threshold:
+                w, m, p = merge_pair(w, m, p, mx.weights[i], mx.means[i], mx.covs[i], cap)
+                left.remove(i)
+        clusters.append((w, m, p, mx.labels[h]))
+    return clusters
+
+
+def test_merging_follows_the_rule_one_component_at_a_time():
+    """merge_all does at once every round whose heaviest finds nothing within its own mean's
+    threshold, and bounds the pairs before testing them; the clusters are still those of
+    the rule applied one component at a time, chains included (a component that passes
+    only against a merge's moved mean, and a lone heaviest absorbed by a heavier one)."""
+    rng = np.random.default_rng(11)
+    batch = [random_mixture(rng, j) for j in (60, 3, 25)]
+    spread = batch[0].means * [8.0, 8.0, 8.0, 1, 1, 1]  # most components alone
+    batch.append(GaussianMixture(batch[0].weights, spread, batch[0].covs, batch[0].labels))
+    merged_somewhere = 0
+    for mx, out in zip(batch, merge_all(batch, 4.0, 1.0), strict=True):
+        expected = sequential_merge(mx, 4.0, 1.0)
+        assert len(out) == len(expected)
+        merged_somewhere += len(mx) - len(out)
+        for k, (w, m, p, label) in enumerate(expected):
+            assert out.labels[k] == label
+            np.testing.assert_allclose(out.weights[k], w, rtol=1e-12)
+            np.testing.assert_allclose(out.means[k], m, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(out.covs[k], p, rtol=1e-12, atol=1e-9)
+    assert merged_somewhere > 20 and len(merge_all(batch[3:], 4.0, 1.0)[0]) > 30
+
+
 def test_an_update_that_forms_only_what_the_pruning_keeps_reduces_the_same():
     """phd_update with prune_threshold T leaves out the pairs under T; with their weight
     (explained less the detected kept) the reduction gives what the full update gives."""
