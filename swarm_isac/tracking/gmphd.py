@@ -20,7 +20,6 @@ range variance of the CRB-derived Psi is ~1e-9 m^2; densities overflow and under
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import logsumexp
 
 from swarm_isac.tracking.ekf import covariance_update, innovation_covariance, predict_covariance
 from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
@@ -51,16 +50,23 @@ def gaussian_log_likelihood(
     with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...).
 
     With ``of`` (Z,) int the residuals are (..., Z, m) and share U covariances
-    (..., U, m, m): residual z has covariance ``of[z]``; each S is inverted once."""
+    (..., U, m, m): residual z has covariance ``of[z]``; each S is inverted once, and the
+    residuals of each are taken together."""
+    m = residual.shape[-1]
     if of is None:
         solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
         _, logdet = np.linalg.slogdet(innov_cov)
+        quadratic = np.einsum("...i,...i->...", residual, solved)
     else:
         inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
-        solved = np.einsum("...zab,...zb->...za", inverse[..., of, :, :], residual)
+        quadratic = np.empty(residual.shape[:-1])
+        for u in range(innov_cov.shape[-3]):
+            cols = np.flatnonzero(of == u)
+            part = residual[..., cols, :]
+            solved = part @ inverse[..., u, :, :]  # S^-1 is symmetric
+            quadratic[..., cols] = np.einsum("...za,...za->...z", solved, part)
         logdet = logdet[..., of]
-    m = residual.shape[-1]
-    return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
+    return -0.5 * (quadratic + logdet + m * LOG_2PI)
 
 
 def detection_weights(
@@ -73,9 +79,11 @@ def detection_weights(
     numerators = log_detected_weight[:, None] + log_likelihood
     with np.errstate(divide="ignore"):  # kappa = 0: no clutter
         log_kappa = np.log(clutter_density)
-    log_norms = np.logaddexp(log_kappa, logsumexp(numerators, axis=0))  # (Z,)
-    with np.errstate(invalid="ignore"):  # -inf - -inf where nothing explains z
-        weights = np.exp(numerators - log_norms)
+    # kappa + sum_l p_D,l w_l q_l(z), scaled by the largest term of each column
+    shift = np.maximum(numerators.max(axis=0), log_kappa)  # (Z,)
+    with np.errstate(invalid="ignore"):  # -inf - -inf: nothing explains z and kappa = 0
+        terms = np.exp(numerators - shift)
+        weights = terms / (np.exp(log_kappa - shift) + terms.sum(axis=0))
     return np.nan_to_num(weights, nan=0.0)
 
 
@@ -108,8 +116,9 @@ def phd_update(
         return missed, np.zeros(z)
     # the covariances depend on z only through its Psi: computed once per distinct Psi (U of
     # them; clutter shares one), then taken for every measurement that has it
-    distinct, of_z = np.unique(meas_cov.reshape(z, -1), axis=0, return_inverse=True)
-    u, psi_u = distinct.shape[0], distinct.reshape(-1, 4, 4)
+    rows = np.ascontiguousarray(meas_cov.reshape(z, 16), dtype=float).view(np.dtype((np.void, 128)))
+    _, first, of_z = np.unique(rows.ravel(), return_index=True, return_inverse=True)
+    u, psi_u = first.size, meas_cov[first]
     jac_j = measurement_jacobian(predicted.means, bs_position)  # (J, 4, n)
     jac = np.broadcast_to(jac_j[:, None], (j, u, *jac_j.shape[1:]))
     covs = np.broadcast_to(predicted.covs[:, None], (j, u, *predicted.covs.shape[1:]))
