@@ -24,9 +24,10 @@ covariance grows), starting from the EKF's initial estimate (zeta_0, or drawn wi
 GOSPA counts every confirmed track, slotted or not.
 
 The bank runs one ``GmPhdTracker`` per environment and each of its phases over the batch:
-p_D's SINRs for every environment's components in one call, the reduction's merge over
-every mixture at once (``mixture.merge_all``); the update and the track book are a Python
-loop over the B environments (the mixtures differ in size). Everything around it (links,
+p_D's SINRs for every environment's components in one call, the update
+(``gmphd_tracker.update_all``) and the reduction's merge (``mixture.merge_all``) over
+blocks of environments padded together; the births and the track book are a Python loop
+over the B environments (the mixtures differ in size). Everything around it (links,
 detections, clutter, the PCRB) is batched.
 """
 
@@ -49,7 +50,7 @@ from swarm_isac.isac.detection import (
 from swarm_isac.isac.links import LinkReport, point_sensing_sinrs
 from swarm_isac.tracking.ekf import covariance_update, predict_covariance
 from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules
-from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker
+from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker, update_all
 from swarm_isac.tracking.measurement import measurement_jacobian
 from swarm_isac.tracking.metrics import gospa
 from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction, reduce_mixtures
@@ -199,9 +200,7 @@ class GmPhdBank:
         trackers = self.trackers
         predicted = [tracker.predict() for tracker in trackers]
         p_d = self._p_d(predicted, uav_positions, beams)
-        per_env = zip(trackers, predicted, sets, p_d, strict=True)
-        updates = [t.update(pr, z, psi, pd) for t, pr, (z, psi), pd in per_env]
-        updated, explained, pruned = zip(*updates, strict=True)
+        updated, explained, pruned = zip(*update_all(trackers, predicted, sets, p_d), strict=True)
         labels = [t.labels for t in trackers]
         posteriors = reduce_mixtures(list(updated), self.filter_config.reduction, labels,
                                      list(pruned))  # fmt: skip

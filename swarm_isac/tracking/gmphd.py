@@ -12,9 +12,11 @@ wrap_angles``), and each component once more as missed, weight (1 - p_D) w. Orde
 Stone Soup orders it: measurement-major detections, then the missed copies. The update's
 components inherit their prior's label.
 
-Per environment (``mixture``'s note); the update is vectorised over components and
-measurements, (J, Z, ...). The Gaussian likelihoods are taken in the log domain (the
-range variance of the CRB-derived Psi is ~1e-9 m^2; densities overflow and underflow).
+A mixture is one environment's (``mixture``'s note); the update is vectorised over
+components and measurements, and over environments too (``phd_update_all``: blocks of
+environments padded to their largest J and Z, (G, J, Z, ...)). The Gaussian likelihoods
+are taken in the log domain (the range variance of the CRB-derived Psi is ~1e-9 m^2;
+densities overflow and underflow).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_
 from swarm_isac.tracking.mixture import GaussianMixture
 
 LOG_2PI = float(np.log(2.0 * np.pi))
+UPDATE_BLOCK = 32  # phd_update_all: environments padded and updated together
+PAD_OFFSET_M = np.array([50.0, 0.0, 50.0])  # a padded component's mean, off the BS and its axis
 
 
 def phd_predict(
@@ -49,41 +53,43 @@ def gaussian_log_likelihood(
     """log q = log N(r; 0, S) = -(r^T S^-1 r + log det(2 pi S)) / 2 of residuals r (..., m)
     with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...).
 
-    With ``of`` (Z,) int the residuals are (..., Z, m) and share U covariances
-    (..., U, m, m): residual z has covariance ``of[z]``; each S is inverted once, and the
-    residuals of each are taken together."""
+    With ``of`` (G, Z) int, G environments' residuals (G, J, Z, m) share U covariances per
+    component (G, J, U, m, m): measurement z of environment g has covariance ``of[g, z]``.
+    Each S is inverted once; each environment's most shared S (its clutter's) meets all its
+    residuals in one product, and only the other measurements' are taken one by one.
+    Returns (G, J, Z)."""
     m = residual.shape[-1]
     if of is None:
         solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
         _, logdet = np.linalg.slogdet(innov_cov)
-        quadratic = np.einsum("...i,...i->...", residual, solved)
-    else:
-        inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
-        quadratic = np.empty(residual.shape[:-1])
-        for u in range(innov_cov.shape[-3]):
-            cols = np.flatnonzero(of == u)
-            part = residual[..., cols, :]
-            solved = part @ inverse[..., u, :, :]  # S^-1 is symmetric
-            quadratic[..., cols] = np.einsum("...za,...za->...z", solved, part)
-        logdet = logdet[..., of]
-    return -0.5 * (quadratic + logdet + m * LOG_2PI)
+        return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
+    inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
+    envs = np.arange(of.shape[0])
+    common = np.array([np.bincount(row).argmax() for row in of])  # (G,)
+    solved = residual @ inverse[envs, :, common]  # (G, J, Z, m): S^-1 is symmetric
+    g, z = np.nonzero(of != common[:, None])
+    if g.size:
+        own = inverse[g, :, of[g, z]]  # (P, J, m, m)
+        solved[g, :, z] = (residual[g, :, z, None, :] @ own)[..., 0, :]
+    quadratic = np.einsum("gjza,gjza->gjz", solved, residual)
+    return -0.5 * (quadratic + np.take_along_axis(logdet, of[:, None, :], axis=2) + m * LOG_2PI)
 
 
 def detection_weights(
     log_detected_weight: np.ndarray, log_likelihood: np.ndarray, clutter_density: float
 ) -> np.ndarray:
     """Proposition 2's updated weights, w_j(z) = p_D,j w_j q_j(z) / (kappa(z) +
-    sum_l p_D,l w_l q_l(z)), in the log domain. log_detected_weight: (J,) log p_D,j w_j;
-    log_likelihood: (J, Z) log q_j(z); clutter_density: kappa, uniform over the measurement
-    space (1 / (m rad^2 m/s)). Returns (J, Z)."""
-    numerators = log_detected_weight[:, None] + log_likelihood
+    sum_l p_D,l w_l q_l(z)), in the log domain. log_detected_weight: (..., J) log p_D,j w_j;
+    log_likelihood: (..., J, Z) log q_j(z); clutter_density: kappa, uniform over the
+    measurement space (1 / (m rad^2 m/s)). Returns (..., J, Z)."""
+    numerators = log_detected_weight[..., None] + log_likelihood
     with np.errstate(divide="ignore"):  # kappa = 0: no clutter
         log_kappa = np.log(clutter_density)
     # kappa + sum_l p_D,l w_l q_l(z), scaled by the largest term of each column
-    shift = np.maximum(numerators.max(axis=0), log_kappa)  # (Z,)
+    shift = np.maximum(numerators.max(axis=-2, keepdims=True), log_kappa)  # (..., 1, Z)
     with np.errstate(invalid="ignore"):  # -inf - -inf: nothing explains z and kappa = 0
         terms = np.exp(numerators - shift)
-        weights = terms / (np.exp(log_kappa - shift) + terms.sum(axis=0))
+        weights = terms / (np.exp(log_kappa - shift) + terms.sum(axis=-2, keepdims=True))
     return np.nan_to_num(weights, nan=0.0)
 
 
@@ -107,33 +113,106 @@ def phd_update(
     is explained.sum() less the formed detected components'). Returns (the posterior, with
     ``prune_threshold`` 0 J (Z + 1) components: for z_0 components 0..J-1, z_1 ..., then
     the missed; and ``explained`` (Z,), sum_j w_j(z): the share of each measurement that the
-    predicted targets explain, in [0, 1)).
+    predicted targets explain, in [0, 1)). ``phd_update_all`` of one environment.
     """
-    j, z = len(predicted), measurements.shape[0]
-    p_d = np.broadcast_to(np.asarray(detection_probability, dtype=float), (j,))
-    missed = predicted.with_weights((1.0 - p_d) * predicted.weights)
-    if z == 0 or j == 0:
-        return missed, np.zeros(z)
+    return phd_update_all([predicted], [measurements], [meas_cov], bs_position,
+                          [detection_probability], clutter_density, prune_threshold)[0]  # fmt: skip
+
+
+def phd_update_all(
+    predicted: list[GaussianMixture],
+    measurements: list[np.ndarray],
+    meas_cov: list[np.ndarray],
+    bs_position: np.ndarray,
+    detection_probability: list[float | np.ndarray],
+    clutter_density: float,
+    prune_threshold: float = 0.0,
+) -> list[tuple[GaussianMixture, np.ndarray]]:
+    """``phd_update`` of each of B environments (its predicted mixture, measurement set,
+    Psi and p_D), blocks of ``UPDATE_BLOCK`` of them at once: components and measurements
+    padded to the block's largest J and Z (the padding forms nothing)."""
+    out: list[tuple[GaussianMixture, np.ndarray] | None] = [None] * len(predicted)
+    busy = []
+    for env, (mx, z) in enumerate(zip(predicted, measurements, strict=True)):
+        p_d = np.broadcast_to(np.asarray(detection_probability[env], dtype=float), (len(mx),))
+        if len(mx) == 0 or z.shape[0] == 0:
+            out[env] = mx.with_weights((1.0 - p_d) * mx.weights), np.zeros(z.shape[0])
+        else:
+            busy.append((env, p_d))
+    for start in range(0, len(busy), UPDATE_BLOCK):
+        block = busy[start : start + UPDATE_BLOCK]
+        envs = [env for env, _ in block]
+        results = _update_block([predicted[e] for e in envs], [measurements[e] for e in envs],
+                                [meas_cov[e] for e in envs], bs_position,
+                                [p_d for _, p_d in block], clutter_density,
+                                prune_threshold)  # fmt: skip
+        for env, result in zip(envs, results, strict=True):
+            out[env] = result
+    return out  # type: ignore[return-value]
+
+
+def _update_block(
+    predicted: list[GaussianMixture], measurements: list[np.ndarray], meas_cov: list[np.ndarray],
+    bs_position: np.ndarray, p_d: list[np.ndarray], clutter_density: float,
+    prune_threshold: float,
+) -> list[tuple[GaussianMixture, np.ndarray]]:  # fmt: skip
+    """``phd_update_all`` of G environments, each with J_g >= 1 components and Z_g >= 1
+    measurements, padded together (G, J, ...), (G, Z, ...)."""
+    g = len(predicted)
+    sizes = np.array([len(mx) for mx in predicted])
+    counts = np.array([z.shape[0] for z in measurements])
+    j, z, n = int(sizes.max()), int(counts.max()), predicted[0].means.shape[1]
+    comp = np.arange(j)[None] < sizes[:, None]  # (G, J) real components
+    real_z = np.arange(z)[None] < counts[:, None]  # (G, Z) real measurements
+    means = np.broadcast_to(np.r_[bs_position + PAD_OFFSET_M, np.zeros(n - 3)], (g, j, n)).copy()
+    covs = np.broadcast_to(np.eye(n), (g, j, n, n)).copy()
+    log_detected = np.full((g, j), -np.inf)
+    meas = np.zeros((g, z, 4))
     # the covariances depend on z only through its Psi: computed once per distinct Psi (U of
-    # them; clutter shares one), then taken for every measurement that has it
-    rows = np.ascontiguousarray(meas_cov.reshape(z, 16), dtype=float).view(np.dtype((np.void, 128)))
-    _, first, of_z = np.unique(rows.ravel(), return_index=True, return_inverse=True)
-    u, psi_u = first.size, meas_cov[first]
-    jac_j = measurement_jacobian(predicted.means, bs_position)  # (J, 4, n)
-    jac = np.broadcast_to(jac_j[:, None], (j, u, *jac_j.shape[1:]))
-    covs = np.broadcast_to(predicted.covs[:, None], (j, u, *predicted.covs.shape[1:]))
-    psi = np.broadcast_to(psi_u[None], (j, *psi_u.shape))
-    innov_cov = innovation_covariance(jac, covs @ np.swapaxes(jac, -1, -2), psi)  # (J, U, 4, 4)
-    of_z = of_z.ravel()
-    residual = wrap_angles(measurements[None] - measure(predicted.means, bs_position)[:, None])
-    log_q = gaussian_log_likelihood(residual, innov_cov, of_z)  # (J, Z)
-    with np.errstate(divide="ignore"):  # p_D w = 0
-        log_detected = np.log(p_d * predicted.weights)
-    weights = detection_weights(log_detected, log_q, clutter_density)  # (J, Z)
-    post_covs, gain = covariance_update(covs, jac, psi)  # (J, U, n, n), (J, U, n, 4)
-    zs, js = np.nonzero(np.greater_equal(weights.T, prune_threshold))  # measurement-major
-    us = of_z[zs]
-    post_means = predicted.means[js] + np.einsum("kia,ka->ki", gain[js, us], residual[js, zs])
-    detected = GaussianMixture(weights[js, zs], post_means, post_covs[js, us],
-                               predicted.labels[js])  # fmt: skip
-    return GaussianMixture.concatenate(detected, missed), weights.sum(axis=0)
+    # them per environment; clutter shares one), then taken for every measurement with it
+    of_z = np.zeros((g, z), dtype=np.int64)
+    distinct = []
+    for env, (mx, y, psi, pd) in enumerate(zip(predicted, measurements, meas_cov, p_d,
+                                               strict=True)):  # fmt: skip
+        means[env, : sizes[env]], covs[env, : sizes[env]] = mx.means, mx.covs
+        with np.errstate(divide="ignore"):  # p_D w = 0
+            log_detected[env, : sizes[env]] = np.log(pd * mx.weights)
+        meas[env, : counts[env]] = y
+        rows = np.ascontiguousarray(psi.reshape(-1, 16), dtype=float)
+        _, first, of = np.unique(rows.view(np.dtype((np.void, 128))).ravel(), return_index=True,
+                                 return_inverse=True)  # fmt: skip
+        of_z[env, : counts[env]] = of.ravel()
+        distinct.append(psi[first])
+    u = max(d.shape[0] for d in distinct)
+    psi_u = np.broadcast_to(np.eye(4), (g, u, 4, 4)).copy()
+    for env, d in enumerate(distinct):
+        psi_u[env, : d.shape[0]] = d
+    jac_j = measurement_jacobian(means, bs_position)  # (G, J, 4, n)
+    jac = np.broadcast_to(jac_j[:, :, None], (g, j, u, 4, n))
+    cov_u = np.broadcast_to(covs[:, :, None], (g, j, u, n, n))
+    psi = np.broadcast_to(psi_u[:, None], (g, j, u, 4, 4))
+    innov_cov = innovation_covariance(jac, cov_u @ np.swapaxes(jac, -1, -2), psi)  # (G, J, U, 4, 4)
+    residual = wrap_angles(meas[:, None] - measure(means, bs_position)[:, :, None])  # (G, J, Z, 4)
+    log_q = gaussian_log_likelihood(residual, innov_cov, of_z)  # (G, J, Z)
+    log_q[~np.broadcast_to(real_z[:, None], log_q.shape)] = -np.inf  # padding explains nothing
+    weights = detection_weights(log_detected, log_q, clutter_density)  # (G, J, Z)
+    formed = np.greater_equal(weights, prune_threshold) & comp[:, :, None] & real_z[:, None]
+    gs, zs, js = np.nonzero(np.swapaxes(formed, 1, 2))  # by environment, measurement-major
+    us = of_z[gs, zs]
+    # the Kalman update of each (component, Psi) that a formed pair has, once
+    key = (gs * j + js) * u + us
+    _, first, which = np.unique(key, return_index=True, return_inverse=True)
+    at = gs[first], js[first], us[first]
+    post_covs, gain = covariance_update(cov_u[at], jac[at], psi[at])  # (P, n, n), (P, n, 4)
+    post_means = means[gs, js] + np.einsum("kia,ka->ki", gain[which], residual[gs, js, zs])
+    post_weights, post_p = weights[gs, js, zs], post_covs[which]
+    explained = weights.sum(axis=1)  # (G, Z)
+    ends = np.cumsum(np.bincount(gs, minlength=g))
+    out = []
+    for env, mx in enumerate(predicted):
+        rows = slice(ends[env - 1] if env else 0, ends[env])
+        detected = GaussianMixture(post_weights[rows], post_means[rows], post_p[rows],
+                                   mx.labels[js[rows]])  # fmt: skip
+        missed = mx.with_weights((1.0 - p_d[env]) * mx.weights)
+        out.append((GaussianMixture.concatenate(detected, missed), explained[env, : counts[env]]))
+    return out

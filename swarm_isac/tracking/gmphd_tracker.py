@@ -9,8 +9,7 @@ and draw the next slot's measurement-driven births from this slot's measurements
 
 The phases (``predict``, ``update``, the reduction, ``births``, ``finish``) are public so
 that a batch of trackers can run each one over every environment at once where it pays:
-p_D's SINRs and the merge (``env.rfs.GmPhdBank``); the update is per environment, vectorised
-over components and measurements.
+p_D's SINRs, the update (``update_all``) and the merge (``env.rfs.GmPhdBank``).
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ import numpy as np
 
 from swarm_isac.tracking.birth import measurement_birth
 from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules, TrackExtractor
-from swarm_isac.tracking.gmphd import phd_predict, phd_update
+from swarm_isac.tracking.gmphd import phd_predict, phd_update_all
 from swarm_isac.tracking.mixture import (
     GaussianMixture,
     LabelSource,
@@ -75,14 +74,9 @@ class GmPhdTracker:
     ) -> tuple[GaussianMixture, np.ndarray, float]:  # fmt: skip
         """Proposition 2 (``phd_update``) with p_D, a scalar or (J,) per predicted component;
         the pairs that the reduction would prune are never formed. Returns (the updated
-        mixture, ``explained`` (Z,), the weight of the pairs not formed)."""
-        cfg = self.config
-        threshold = cfg.reduction.prune_threshold
-        updated, explained = phd_update(
-            predicted, measurements, meas_cov, self.bs, p_d, cfg.clutter_density, threshold
-        )
-        detected = updated.weights[: len(updated) - len(predicted)]  # then the missed copies
-        return updated, explained, max(float(explained.sum() - detected.sum()), 0.0)
+        mixture, ``explained`` (Z,), the weight of the pairs not formed). ``update_all``
+        of one tracker."""
+        return update_all([self], [predicted], [(measurements, meas_cov)], [p_d])[0]
 
     def births(
         self, measurements: np.ndarray, meas_cov: np.ndarray, explained: np.ndarray
@@ -124,3 +118,22 @@ class GmPhdTracker:
         births = self.births(measurements, meas_cov, explained)
         weigh = callable(p_d) and len(births) > 0
         return self.finish(posterior, births, p_d(births) if weigh else None)
+
+
+def update_all(
+    trackers: list[GmPhdTracker], predicted: list[GaussianMixture],
+    measurement_sets: list[tuple[np.ndarray, np.ndarray]], p_d: list[float | np.ndarray],
+) -> list[tuple[GaussianMixture, np.ndarray, float]]:  # fmt: skip
+    """``GmPhdTracker.update`` of B trackers of one configuration and BS, each with its
+    predicted mixture, measurement set ((Z, 4), (Z, 4, 4)) and p_D, at once
+    (``phd_update_all``)."""
+    cfg, bs = trackers[0].config, trackers[0].bs
+    zs, psis = zip(*measurement_sets, strict=True)
+    threshold = cfg.reduction.prune_threshold
+    updates = phd_update_all(list(predicted), list(zs), list(psis), bs, list(p_d),
+                             cfg.clutter_density, threshold)  # fmt: skip
+    out = []
+    for (updated, explained), prior in zip(updates, predicted, strict=True):
+        detected = updated.weights[: len(updated) - len(prior)]  # then the missed copies
+        out.append((updated, explained, max(float(explained.sum() - detected.sum()), 0.0)))
+    return out

@@ -32,7 +32,6 @@ UNLABELLED = -1  # a birth component's label until the filter gives it one
 MERGE_BLOCK = 64  # merge_all: mixtures whose pairs are bounded in one Gram product
 BOUND_DIMS = 3  # merge_all's bound: the leading block of the state (the position)
 BORDER = 1e-3  # merge_all: a distance within this share of U is tested with P^+ itself
-FAR = 1e30  # merge_all: a padded component's squared norm (m^2), beyond any bound
 
 
 @dataclass(frozen=True)
@@ -181,7 +180,7 @@ def merge_all(
     at = np.arange(j)
     head = np.zeros((b, j), dtype=bool)  # a cluster's heaviest: the cluster is stored there
     out_w, out_m, out_p = weights.copy(), means.copy(), covs.copy()
-    pair_env, pair_head, pair_other = _head_passes(means, inverses, traces, valid, threshold)
+    pair_env, pair_head, pair_other = _head_passes(means, inverses, valid, threshold)
     while valid.any():
         # a round whose heaviest finds no component passing against its own mean (its first
         # test) merges nothing: every such round before the next that does is done at once
@@ -235,17 +234,21 @@ class _Inverses:
         self.covs, self.inv = covs, np.empty_like(covs)
         self.have = np.zeros(covs.shape[:2], dtype=bool)
 
+    def ensure(self, wanted: np.ndarray) -> None:
+        """Compute P^-1 of the components ``wanted`` (B, J) bool that lack it, each once."""
+        wanted = wanted & ~self.have
+        if wanted.any():
+            self.inv[wanted] = np.linalg.inv(self.covs[wanted])
+            self.have |= wanted
+
     def passes(
         self, delta: np.ndarray, env: np.ndarray, index: np.ndarray, threshold: float
     ) -> np.ndarray:
         """delta^T P^+ delta < ``threshold`` for differences ``delta`` (G, n) of components
         ``index`` of mixtures ``env`` (both (G,) int): (G,) bool."""
-        new = ~self.have[env, index]
-        if new.any():
-            wanted = np.zeros(self.have.shape, dtype=bool)
-            wanted[env[new], index[new]] = True  # each once
-            self.inv[wanted] = np.linalg.inv(self.covs[wanted])
-            self.have |= wanted
+        wanted = np.zeros(self.have.shape, dtype=bool)
+        wanted[env, index] = True
+        self.ensure(wanted)
         dist = np.einsum("ki,kij,kj->k", delta, self.inv[env, index], delta)
         close = np.abs(dist - threshold) <= BORDER * threshold
         if close.any():
@@ -264,24 +267,42 @@ def _near(delta: np.ndarray, traces: np.ndarray, threshold: float) -> np.ndarray
 
 
 def _head_passes(
-    means: np.ndarray, inverses: _Inverses, traces: np.ndarray, valid: np.ndarray,
-    threshold: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    means: np.ndarray, inverses: _Inverses, valid: np.ndarray, threshold: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every pair of components (h, i), i lighter than h, of padded mixtures (B, J, ...) in
     order of increasing weight, where i passes ``merge``'s test against h's own mean: three
-    (P,) int arrays, the mixture, h and i. ``_near``'s bound for every pair comes from one
-    Gram product of the leading blocks per block of mixtures (with a slack for its
-    rounding); only the pairs within it are tested exactly."""
+    (P,) int arrays, the mixture, h and i.
+
+    Per block of mixtures, every pair's d^T P_i^-1 d (d = m_h - m_i, the means taken about
+    their mixture's centre c) comes from Gram products: c_h^T A_i c_h - 2 c_h^T A_i c_i +
+    c_i^T A_i c_i, A_i = P_i^-1. Rounding is bounded (by 1e-12 of |c_h|_1^2 max|A_i| and the
+    other terms' sizes, far above the products' n^2 eps); only the pairs under U plus that
+    bound are tested exactly (``_Inverses.passes``)."""
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    lighter = np.tri(means.shape[1], k=-1, dtype=bool)  # [h, i]: i < h
-    for start in range(0, means.shape[0], MERGE_BLOCK):
+    b_all, j, n = means.shape
+    lighter = np.tri(j, k=-1, dtype=bool)  # [h, i]: i < h
+    for start in range(0, b_all, MERGE_BLOCK):
         block = slice(start, start + MERGE_BLOCK)
-        lead, ok = means[block, :, :BOUND_DIMS], valid[block]
-        sq = np.where(ok, np.einsum("bji,bji->bj", lead, lead), FAR)
-        slack = 1e-9 * (2.0 * sq.max(axis=1, initial=0.0, where=ok) + 1.0)
-        dist2 = sq[:, :, None] + sq[:, None, :] - 2.0 * (lead @ np.swapaxes(lead, -1, -2))
-        bound = np.where(ok, threshold * traces[block], -1.0)[:, None, :] + slack[:, None, None]
-        env, h, i = np.nonzero((dist2 < bound) & lighter)
+        ok = valid[block]
+        wanted = np.zeros(valid.shape, dtype=bool)
+        wanted[block] = ok
+        inverses.ensure(wanted)
+        a = np.where(ok[..., None, None], inverses.inv[block], 0.0)  # (b, J, n, n)
+        centre = (means[block] * ok[..., None]).sum(axis=1) / np.maximum(ok.sum(axis=1), 1)[:, None]
+        c = np.where(ok[..., None], means[block] - centre[:, None], 0.0)  # (b, J, n)
+        ac = (a @ c[..., None])[..., 0]  # A_i c_i
+        own = np.einsum("bjn,bjn->bj", c, ac)  # c_i^T A_i c_i
+        outer = (c[..., :, None] * c[..., None, :]).reshape(*c.shape[:2], n * n)
+        dist = own[:, None, :] - 2.0 * (c @ np.swapaxes(ac, -1, -2)) + outer @ np.swapaxes(
+            a.reshape(*c.shape[:2], n * n), -1, -2
+        )  # fmt: skip
+        l1 = np.abs(c).sum(axis=-1)  # |c_h|_1
+        size = (l1[:, :, None] ** 2 * np.abs(a).max(axis=(-2, -1))[:, None, :]
+                + 2.0 * l1[:, :, None] * np.abs(ac).sum(axis=-1)[:, None, :]
+                + np.abs(own)[:, None, :])  # fmt: skip
+        candidate = (dist < threshold + 1e-12 * size + 1e-12) & lighter
+        candidate &= ok[:, :, None] & ok[:, None, :]
+        env, h, i = np.nonzero(candidate)
         env = env + start
         delta = means[env, i] - means[env, h]
         exact = inverses.passes(delta, env, i, threshold)

@@ -9,7 +9,12 @@ from scipy.stats import multivariate_normal
 
 from swarm_isac.tracking.birth import edge_birth, measurement_birth
 from swarm_isac.tracking.extract import ExtractionRules, TrackExtractor
-from swarm_isac.tracking.gmphd import gaussian_log_likelihood, phd_predict, phd_update
+from swarm_isac.tracking.gmphd import (
+    gaussian_log_likelihood,
+    phd_predict,
+    phd_update,
+    phd_update_all,
+)
 from swarm_isac.tracking.measurement import measure, measurement_jacobian, wrap_angles
 from swarm_isac.tracking.mixture import (
     UNLABELLED,
@@ -269,6 +274,38 @@ def test_merging_follows_the_rule_one_component_at_a_time():
             np.testing.assert_allclose(out.means[k], m, rtol=1e-12, atol=1e-9)
             np.testing.assert_allclose(out.covs[k], p, rtol=1e-12, atol=1e-9)
     assert merged_somewhere > 20 and len(merge_all(batch[3:], 4.0, 1.0)[0]) > 30
+
+
+def test_updating_a_batch_equals_updating_each_environment_alone():
+    """phd_update_all pads B environments of different J, Z and distinct Psi (none, one,
+    many; an environment with no measurements, one with no components) into blocks: each
+    comes out as it does alone, component for component, pruned or not."""
+    rng = np.random.default_rng(5)
+    priors, sets, p_ds = [], [], []
+    for j, z in ((12, 7), (3, 0), (0, 4), (25, 11), (1, 1), (40, 3)):
+        prior = random_mixture(rng, j)
+        prior = GaussianMixture(prior.weights, prior.means + [200.0, 100.0, 80.0, 0, 0, 0],
+                                prior.covs, prior.labels)  # fmt: skip
+        truth = prior.means[: min(j, z)] if j else np.zeros((0, 6))
+        clutter = rng.uniform([50.0, 0.5, -3.0, -5.0], [300.0, 1.5, 3.0, 5.0], (z - len(truth), 4))
+        meas = np.concatenate([measure(truth, BS) if len(truth) else np.zeros((0, 4)), clutter])
+        psi = np.broadcast_to(PSI, (z, 4, 4)).copy()
+        psi[: len(truth)] *= rng.uniform(0.5, 2.0, (len(truth), 1, 1))  # detections: their own
+        priors.append(prior)
+        sets.append((meas, psi))
+        p_ds.append(rng.uniform(0.3, 0.95, j))
+    for threshold in (0.0, 1e-5):
+        together = phd_update_all(priors, [m for m, _ in sets], [p for _, p in sets], BS, p_ds,
+                                  1e-6, threshold)  # fmt: skip
+        for prior, (meas, psi), p_d, (out, explained) in zip(priors, sets, p_ds, together,
+                                                             strict=True):  # fmt: skip
+            alone, alone_explained = phd_update(prior, meas, psi, BS, p_d, 1e-6, threshold)
+            assert len(out) == len(alone) and explained.shape == alone_explained.shape
+            np.testing.assert_allclose(explained, alone_explained, rtol=1e-12)
+            for name in ("weights", "means", "covs", "labels"):
+                np.testing.assert_allclose(getattr(out, name), getattr(alone, name), rtol=1e-12,
+                                           atol=1e-300)  # fmt: skip
+    assert len(together[3][0]) > len(priors[3])  # the pruned update formed detections
 
 
 def test_an_update_that_forms_only_what_the_pruning_keeps_reduces_the_same():
