@@ -45,9 +45,14 @@ def measurement_jacobian(state: np.ndarray, bs_position: np.ndarray) -> np.ndarr
 
 
 def wrap_angles(residual: np.ndarray) -> np.ndarray:
-    """Wrap the two angle components (theta, varphi) of residuals (..., 4) to (-pi, pi]."""
+    """Wrap the two angle components (theta, varphi) of residuals (..., 4) to (-pi, pi]:
+    pi - mod(pi - r, 2 pi). mod(x, 2 pi) is x itself for x in [0, 2 pi), so it is taken only
+    where x is outside (most residuals are not: the same bits, several times faster)."""
     out = residual.copy()
-    out[..., 1:3] = np.pi - np.mod(np.pi - residual[..., 1:3], 2.0 * np.pi)
+    x = np.pi - residual[..., 1:3]
+    outside = (x < 0.0) | (x >= 2.0 * np.pi)
+    x[outside] = np.mod(x[outside], 2.0 * np.pi)
+    np.subtract(np.pi, x, out=out[..., 1:3])
     return out
 
 

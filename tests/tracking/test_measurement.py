@@ -42,3 +42,20 @@ def test_wrap_angles_to_half_open_interval():
     out = wrap_angles(res)
     np.testing.assert_allclose(out[0], [0.0, 0.1, np.pi - 0.1, 5.0])
     np.testing.assert_allclose(out[1, 1:3], [np.pi, np.pi])
+
+
+def test_wrap_angles_gives_the_bits_of_the_mod_everywhere():
+    """Taking mod only outside [0, 2 pi) changes no bit of pi - mod(pi - r, 2 pi): on the
+    interval's edges, at +-0, +-pi, +-2 pi and their neighbours, and far out."""
+    edges = [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, -2 * np.pi, 3 * np.pi, 1e-300, -1e-300, 1e6]
+    near = [np.nextafter(e, d) for e in edges for d in (-np.inf, np.inf)]
+    rng = np.random.default_rng(2)
+    angles = np.concatenate([edges, near, rng.uniform(-7.0, 7.0, 4000)])
+    res = np.zeros((angles.size, 4))
+    res[:, 1], res[:, 2], res[:, 0] = angles, angles[::-1], rng.normal(size=angles.size)
+    expected = res.copy()
+    expected[:, 1:3] = np.pi - np.mod(np.pi - res[:, 1:3], 2.0 * np.pi)
+    out = wrap_angles(res)
+    assert out.tobytes() == expected.tobytes()
+    wrapped = out[len(edges) + len(near) :, 1]  # the uniform draws
+    assert np.all((wrapped > -np.pi) & (wrapped <= np.pi)) and np.ptp(wrapped) > 6.0
