@@ -192,7 +192,10 @@ def _update_block(
     cov_u = np.broadcast_to(covs[:, :, None], (g, j, u, n, n))
     psi = np.broadcast_to(psi_u[:, None], (g, j, u, 4, 4))
     innov_cov = innovation_covariance(jac, cov_u @ np.swapaxes(jac, -1, -2), psi)  # (G, J, U, 4, 4)
-    residual = wrap_angles(meas[:, None] - measure(means, bs_position)[:, :, None])  # (G, J, Z, 4)
+    predicted_z, residual = measure(means, bs_position), np.empty((g, j, z, 4))  # (G, J, Z, 4)
+    for k in range(4):  # one coordinate at a time: (J, Z) planes, not 4-long inner loops
+        np.subtract(meas[:, None, :, k], predicted_z[:, :, None, k], out=residual[..., k])
+    residual = wrap_angles(residual)
     log_q = gaussian_log_likelihood(residual, innov_cov, of_z)  # (G, J, Z)
     log_q[~np.broadcast_to(real_z[:, None], log_q.shape)] = -np.inf  # padding explains nothing
     weights = detection_weights(log_detected, log_q, clutter_density)  # (G, J, Z)
