@@ -26,8 +26,9 @@ GOSPA counts every confirmed track, slotted or not.
 The bank runs one ``GmPhdTracker`` per environment and each of its phases over the batch:
 p_D's SINRs for every environment's components in one call, the update
 (``gmphd_tracker.update_all``) and the reduction's merge (``mixture.merge_all``) over
-blocks of environments padded together; the births and the track book are a Python loop
-over the B environments (the mixtures differ in size). Everything around it (links,
+blocks of environments padded together, and the track books as one table
+(``extract.TrackBook``); the births are a Python loop over the B environments (the
+mixtures differ in size). Everything around it (links,
 detections, clutter, the PCRB) is batched.
 """
 
@@ -49,7 +50,7 @@ from swarm_isac.isac.detection import (
 )
 from swarm_isac.isac.links import LinkReport, point_sensing_sinrs
 from swarm_isac.tracking.ekf import covariance_update, predict_covariance
-from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules
+from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules, TrackBook
 from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker, update_all
 from swarm_isac.tracking.measurement import measurement_jacobian
 from swarm_isac.tracking.metrics import gospa
@@ -160,6 +161,7 @@ class GmPhdBank:
                             g.delete_threshold, g.delete_slots),
         )  # fmt: skip
         self.trackers = [GmPhdTracker(self.filter_config, f, q, bs) for _ in range(batch)]
+        self.book = TrackBook(self.filter_config.rules, batch)  # every environment's tracks
         self.slot_label = np.full((batch, cfg.n_targets), -1)
         self.estimate, self.covariance = state.copy(), cov.copy()
         self.reinitialised = np.zeros(state.shape[0], dtype=bool)
@@ -208,8 +210,11 @@ class GmPhdBank:
                                                                   strict=True)]  # fmt: skip
         births_p_d = self._p_d(births, uav_positions, beams)
         for env, tracker in enumerate(trackers):
-            weigh = births_p_d[env] if len(births[env]) else None
-            self.tracks[env] = tracker.finish(posteriors[env], births[env], weigh)
+            tracker.finish(
+                posteriors[env], births[env], births_p_d[env] if len(births[env]) else None
+            )
+        self.tracks = self.book.step(posteriors)
+        for env in range(b):
             self._fill_slots(env)
         n = truth.shape[0] * truth.shape[1]
         step = detected_pcrb_step(pcrb.reshape(n, 6, 6), self.f, self.q, truth.reshape(n, 6),

@@ -10,12 +10,11 @@ weight. Rules (M-of-N confirmation, as Clark, Panta and Vo's GM-PHD tracker read
 - a confirmed label is deleted once its weight has stayed under ``delete_threshold`` for
   ``delete_slots`` slots in a row (a label no component carries any more weighs 0). A
   deleted label may be confirmed again by the same rule.
-Per environment, like the mixture.
+``TrackBook`` keeps the books of B environments in one table; ``TrackExtractor`` is one's.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,38 +60,93 @@ def label_weights(mixture: GaussianMixture) -> tuple[np.ndarray, np.ndarray, np.
 
 
 class TrackExtractor:
-    """One environment's track book: per label the last ``confirm_n`` slots' confirmation
-    tests, and per confirmed label its slots in a row under the deletion threshold."""
+    """One environment's track book: ``TrackBook`` of one."""
 
     def __init__(self, rules: ExtractionRules = ExtractionRules()) -> None:
-        self.rules = rules
-        self.history: dict[int, deque[bool]] = {}
-        self.low_run: dict[int, int] = {}  # confirmed label -> slots in a row under threshold
+        self.book = TrackBook(rules, 1)
 
     @property
     def confirmed(self) -> set[int]:
-        return set(self.low_run)
+        return self.book.confirmed(0)
 
     def step(self, mixture: GaussianMixture) -> ExtractedTracks:
         """Update the book with this slot's reduced mixture; the confirmed tracks."""
-        rules = self.rules
-        labels, weights, heaviest = label_weights(mixture)
-        weight_of = dict(zip(labels.tolist(), weights.tolist(), strict=True))
-        for label in set(self.history) | set(weight_of):
-            seen = self.history.setdefault(label, deque(maxlen=rules.confirm_n))
-            seen.append(weight_of.get(label, 0.0) >= rules.confirm_threshold)
-            if not any(seen) and label not in weight_of:
-                del self.history[label]  # gone for confirm_n slots
-        for label in list(self.low_run):
-            low = weight_of.get(label, 0.0) < rules.delete_threshold
-            self.low_run[label] = self.low_run[label] + 1 if low else 0
-            if self.low_run[label] >= rules.delete_slots:
-                del self.low_run[label]
-                self.history.pop(label, None)
-        for label, seen in self.history.items():
-            if label not in self.low_run and sum(seen) >= rules.confirm_m and label in weight_of:
-                self.low_run[label] = 0
-        keep = np.array([label in self.low_run for label in labels.tolist()], dtype=bool)
-        index = heaviest[keep]
-        return ExtractedTracks(labels[keep], mixture.means[index], mixture.covs[index],
-                               weights[keep])  # fmt: skip
+        return self.book.step([mixture])[0]
+
+
+LABEL_SPAN = 1 << 40  # TrackBook: a row's key is environment * LABEL_SPAN + label
+
+
+class TrackBook:
+    """The track books of B environments (module docstring) in one table: a row per
+    (environment, label) that has a confirmation history or is confirmed, sorted by
+    environment then label; per row the last ``confirm_n`` slots' confirmation tests (older
+    first; False before the label's first slot, which counts as a deque's missing entry)
+    and, confirmed, its slots in a row under the deletion threshold."""
+
+    def __init__(self, rules: ExtractionRules, batch: int) -> None:
+        self.rules, self.batch = rules, batch
+        self.key = np.zeros(0, dtype=np.int64)
+        self.seen = np.zeros((0, rules.confirm_n), dtype=bool)
+        self.has_history = np.zeros(0, dtype=bool)
+        self.is_confirmed = np.zeros(0, dtype=bool)
+        self.low_run = np.zeros(0, dtype=np.int64)
+
+    def confirmed(self, env: int) -> set[int]:
+        """Environment ``env``'s confirmed labels."""
+        rows = self.is_confirmed & (self.key // LABEL_SPAN == env)
+        return set((self.key[rows] % LABEL_SPAN).tolist())
+
+    def step(self, mixtures: list[GaussianMixture]) -> list[ExtractedTracks]:
+        """Update every book with its environment's reduced mixture (B of them); each
+        environment's confirmed tracks, in increasing label order."""
+        r = self.rules
+        merged = GaussianMixture.concatenate(*mixtures)
+        sizes = [len(mx) for mx in mixtures]
+        env_of = np.repeat(np.arange(len(mixtures)), sizes)
+        now, weight_now, heaviest = label_weights(
+            GaussianMixture(
+                merged.weights, merged.means, merged.covs, env_of * LABEL_SPAN + merged.labels
+            )  # fmt: skip
+        )
+        keys = np.union1d(self.key, now)
+        old, at = np.searchsorted(keys, self.key), np.searchsorted(keys, now)
+        present = np.zeros(keys.size, dtype=bool)
+        present[at] = True
+        weight = np.zeros(keys.size)
+        weight[at] = weight_now
+        seen = np.zeros((keys.size, r.confirm_n), dtype=bool)
+        seen[old] = self.seen
+        has, confirmed = np.zeros_like(present), np.zeros_like(present)
+        has[old], confirmed[old] = self.has_history, self.is_confirmed
+        low_run = np.zeros(keys.size, dtype=np.int64)
+        low_run[old] = self.low_run
+        # every label with a history or a component: this slot's test; a history with no
+        # test passed in confirm_n slots, of a label no component carries, is dropped
+        tested = has | present
+        seen[tested] = np.concatenate(
+            [seen[tested, 1:], (weight[tested] >= r.confirm_threshold)[:, None]], axis=1
+        )
+        has = tested & (seen.any(axis=1) | present)
+        # the labels confirmed before this slot: deleted after delete_slots low slots
+        low_run = np.where(confirmed, np.where(weight < r.delete_threshold, low_run + 1, 0), 0)
+        deleted = confirmed & (low_run >= r.delete_slots)
+        confirmed &= ~deleted
+        has &= ~deleted
+        confirmed |= has & present & (seen.sum(axis=1) >= r.confirm_m)
+        low_run = np.where(confirmed, low_run, 0)
+        keep = has | confirmed
+        seen[~has] = False
+        self.key, self.seen, self.has_history = keys[keep], seen[keep], has[keep]
+        self.is_confirmed, self.low_run = confirmed[keep], low_run[keep]
+        shown = confirmed[at]  # of this slot's labels (sorted by environment, label)
+        index = heaviest[shown]
+        envs = now[shown] // LABEL_SPAN
+        ends = np.cumsum(np.bincount(envs, minlength=len(mixtures)))
+        out = []
+        for env in range(len(mixtures)):
+            rows = slice(ends[env - 1] if env else 0, ends[env])
+            pick = index[rows]
+            out.append(ExtractedTracks(now[shown][rows] % LABEL_SPAN, merged.means[pick],
+                                       merged.covs[pick], weight_now[shown][rows]))  # fmt: skip
+        return out

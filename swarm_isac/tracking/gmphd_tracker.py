@@ -88,15 +88,15 @@ class GmPhdTracker:
 
     def finish(
         self, posterior: GaussianMixture, births: GaussianMixture, births_p_d: np.ndarray | None
-    ) -> ExtractedTracks:
+    ) -> None:
         """Keep the reduced ``posterior`` and the ``births`` (each weighed by its p_D
         ``births_p_d`` where given: a detection where no sensor could detect a target is
-        clutter's), pruned; returns the confirmed tracks."""
+        clutter's), pruned. The confirmed tracks are then the book's (``extractor``, or one
+        ``extract.TrackBook`` for a batch of trackers)."""
         self.posterior = posterior
         if births_p_d is not None:
             births = births.with_weights(births.weights * births_p_d)
         self._births = births.take(births.weights >= self.config.reduction.prune_threshold)
-        return self.extractor.step(self.posterior)
 
     def step(
         self,
@@ -117,7 +117,8 @@ class GmPhdTracker:
         posterior = reduce_mixture(updated, self.config.reduction, self.labels, pruned)
         births = self.births(measurements, meas_cov, explained)
         weigh = callable(p_d) and len(births) > 0
-        return self.finish(posterior, births, p_d(births) if weigh else None)
+        self.finish(posterior, births, p_d(births) if weigh else None)
+        return self.extractor.step(self.posterior)
 
 
 def update_all(

@@ -8,7 +8,7 @@ import pytest
 from scipy.stats import multivariate_normal
 
 from swarm_isac.tracking.birth import edge_birth, measurement_birth
-from swarm_isac.tracking.extract import ExtractionRules, TrackExtractor
+from swarm_isac.tracking.extract import ExtractionRules, TrackBook, TrackExtractor
 from swarm_isac.tracking.gmphd import (
     gaussian_log_likelihood,
     phd_predict,
@@ -213,6 +213,59 @@ def test_extractor_confirms_m_of_n_and_deletes_after_low_slots():
     out = ex.step(labelled({2: 0.7}))  # 1 gone: low twice in a row -> deleted
     np.testing.assert_array_equal(out.labels, [2])
     assert ex.confirmed == {2}
+
+
+class RuleBook:
+    """The extraction rules as extract's docstring states them, one label at a time."""
+
+    def __init__(self, rules: ExtractionRules) -> None:
+        self.rules, self.history, self.low_run = rules, {}, {}
+
+    def step(self, weights: dict[int, float]) -> list[int]:
+        r = self.rules
+        for label in set(self.history) | set(weights):
+            seen = self.history.setdefault(label, [])
+            seen[:] = [*seen, weights.get(label, 0.0) >= r.confirm_threshold][-r.confirm_n :]
+            if not any(seen) and label not in weights:
+                del self.history[label]
+        for label in list(self.low_run):
+            low = weights.get(label, 0.0) < r.delete_threshold
+            self.low_run[label] = self.low_run[label] + 1 if low else 0
+            if self.low_run[label] >= r.delete_slots:
+                del self.low_run[label]
+                self.history.pop(label, None)
+        for label, seen in self.history.items():
+            if label not in self.low_run and sum(seen) >= r.confirm_m and label in weights:
+                self.low_run[label] = 0
+        return sorted(label for label in weights if label in self.low_run)
+
+
+def test_a_batch_of_track_books_follows_the_rules_label_by_label():
+    """TrackBook keeps B environments' books in one table; each environment's confirmed
+    tracks are those of the rules applied label by label, slot after slot (labels that
+    come, fade, go, come back, and share numbers across environments)."""
+    rules = ExtractionRules(0.5, 2, 3, 0.1, 2)
+    rng = np.random.default_rng(4)
+    book, references = TrackBook(rules, 3), [RuleBook(rules) for _ in range(3)]
+    confirmed_somewhere = deleted_somewhere = 0
+    for _ in range(40):
+        mixtures, expected = [], []
+        for reference in references:
+            labels = rng.choice(12, size=rng.integers(0, 8), replace=False)
+            drawn = rng.choice([0.02, 0.3, 0.7, 0.95], labels.size).tolist()
+            weights = dict(zip(labels.tolist(), drawn, strict=True))
+            mixtures.append(labelled(weights) if weights else GaussianMixture.empty(6))
+            before = set(reference.low_run)
+            expected.append(reference.step(weights))
+            deleted_somewhere += len(before - set(reference.low_run))
+        for out, want, mx in zip(book.step(mixtures), expected, mixtures, strict=True):
+            np.testing.assert_array_equal(out.labels, want)
+            at = [int(np.flatnonzero(mx.labels == label)[0]) for label in want]
+            np.testing.assert_array_equal(out.means, mx.means[at])
+            np.testing.assert_array_equal(out.weights, mx.weights[at])
+            confirmed_somewhere += len(want)
+    assert [book.confirmed(env) for env in range(3)] == [set(r.low_run) for r in references]
+    assert confirmed_somewhere > 40 and deleted_somewhere > 5
 
 
 def random_mixture(rng: np.random.Generator, j: int) -> GaussianMixture:
