@@ -274,13 +274,16 @@ def _head_passes(
     (P,) int arrays, the mixture, h and i.
 
     Per block of mixtures, every pair's d^T P_i^-1 d (d = m_h - m_i, the means taken about
-    their mixture's centre c) comes from Gram products: c_h^T A_i c_h - 2 c_h^T A_i c_i +
-    c_i^T A_i c_i, A_i = P_i^-1. Rounding is bounded (by 1e-12 of |c_h|_1^2 max|A_i| and the
-    other terms' sizes, far above the products' n^2 eps); only the pairs under U plus that
-    bound are tested exactly (``_Inverses.passes``)."""
+    their mixture's centre c) comes from one Gram product: c_h^T A_i c_h - 2 c_h^T A_i c_i +
+    c_i^T A_i c_i (A_i = P_i^-1) is [c_h c_h^T (its upper triangle), c_h, 1] . [A_i (off the
+    diagonal twice), -2 A_i c_i, c_i^T A_i c_i]. Its terms sum in size to at most
+    max|A_i| (|c_h|_1 + |c_i|_1)^2, and the product's rounding to 28 eps of that; only the
+    pairs under U plus 1e-12 of it are tested exactly (``_Inverses.passes``)."""
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     b_all, j, n = means.shape
     lighter = np.tri(j, k=-1, dtype=bool)  # [h, i]: i < h
+    upper = np.triu_indices(n)
+    twice = np.where(upper[0] == upper[1], 1.0, 2.0)
     for start in range(0, b_all, MERGE_BLOCK):
         block = slice(start, start + MERGE_BLOCK)
         ok = valid[block]
@@ -291,16 +294,14 @@ def _head_passes(
         centre = (means[block] * ok[..., None]).sum(axis=1) / np.maximum(ok.sum(axis=1), 1)[:, None]
         c = np.where(ok[..., None], means[block] - centre[:, None], 0.0)  # (b, J, n)
         ac = (a @ c[..., None])[..., 0]  # A_i c_i
-        own = np.einsum("bjn,bjn->bj", c, ac)  # c_i^T A_i c_i
-        outer = (c[..., :, None] * c[..., None, :]).reshape(*c.shape[:2], n * n)
-        dist = own[:, None, :] - 2.0 * (c @ np.swapaxes(ac, -1, -2)) + outer @ np.swapaxes(
-            a.reshape(*c.shape[:2], n * n), -1, -2
-        )  # fmt: skip
-        l1 = np.abs(c).sum(axis=-1)  # |c_h|_1
-        size = (l1[:, :, None] ** 2 * np.abs(a).max(axis=(-2, -1))[:, None, :]
-                + 2.0 * l1[:, :, None] * np.abs(ac).sum(axis=-1)[:, None, :]
-                + np.abs(own)[:, None, :])  # fmt: skip
-        candidate = (dist < threshold + 1e-12 * size + 1e-12) & lighter
+        own = np.einsum("bjn,bjn->bj", c, ac)[..., None]  # c_i^T A_i c_i
+        head = np.concatenate([c[..., upper[0]] * c[..., upper[1]], c, np.ones_like(own)], -1)
+        other = np.concatenate([a[..., upper[0], upper[1]] * twice, -2.0 * ac, own], -1)
+        dist = head @ np.swapaxes(other, -1, -2)  # (b, J_h, J_i)
+        l1 = np.abs(c).sum(axis=-1)  # |c|_1
+        spread = l1[:, :, None] + l1[:, None, :]
+        slack = (1e-12 * np.abs(a).max(axis=(-2, -1)))[:, None, :] * spread * spread + 1e-12
+        candidate = (dist < threshold + slack) & lighter
         candidate &= ok[:, :, None] & ok[:, None, :]
         env, h, i = np.nonzero(candidate)
         env = env + start
