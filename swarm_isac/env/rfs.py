@@ -26,10 +26,11 @@ GOSPA counts every confirmed track, slotted or not.
 The bank runs one ``GmPhdTracker`` per environment and each of its phases over the batch:
 p_D's SINRs for every environment's components in one call, the update
 (``gmphd_tracker.update_all``) and the reduction's merge (``mixture.merge_all``) over
-blocks of environments padded together, and the track books as one table
-(``extract.TrackBook``); the births are a Python loop over the B environments (the
-mixtures differ in size). Everything around it (links,
-detections, clutter, the PCRB) is batched.
+blocks of environments padded together (the mixtures differ in size), the prediction and
+the births on all environments' components at once, and the track books as one table
+(``extract.TrackBook``); each environment's measurement set and target slots are filled
+one environment at a time. Everything around it (links, detections, clutter, the PCRB) is
+batched.
 """
 
 from __future__ import annotations
@@ -51,7 +52,13 @@ from swarm_isac.isac.detection import (
 from swarm_isac.isac.links import LinkReport, point_sensing_sinrs
 from swarm_isac.tracking.ekf import covariance_update, predict_covariance
 from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules, TrackBook
-from swarm_isac.tracking.gmphd_tracker import GmPhdConfig, GmPhdTracker, update_all
+from swarm_isac.tracking.gmphd_tracker import (
+    GmPhdConfig,
+    GmPhdTracker,
+    births_all,
+    predict_all,
+    update_all,
+)
 from swarm_isac.tracking.measurement import measurement_jacobian
 from swarm_isac.tracking.metrics import gospa
 from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction, reduce_mixtures
@@ -200,14 +207,13 @@ class GmPhdBank:
         sets = [self._measurement_set(found, clutter, env) for env in range(b)]
         # the trackers' phases (``GmPhdTracker.step``), each over the batch
         trackers = self.trackers
-        predicted = [tracker.predict() for tracker in trackers]
+        predicted = predict_all(trackers)
         p_d = self._p_d(predicted, uav_positions, beams)
         updated, explained, pruned = zip(*update_all(trackers, predicted, sets, p_d), strict=True)
         labels = [t.labels for t in trackers]
         posteriors = reduce_mixtures(list(updated), self.filter_config.reduction, labels,
                                      list(pruned))  # fmt: skip
-        births = [t.births(z, psi, e) for t, (z, psi), e in zip(trackers, sets, explained,
-                                                                  strict=True)]  # fmt: skip
+        births = births_all(trackers, sets, list(explained))
         births_p_d = self._p_d(births, uav_positions, beams)
         for env, tracker in enumerate(trackers):
             tracker.finish(

@@ -9,7 +9,8 @@ and draw the next slot's measurement-driven births from this slot's measurements
 
 The phases (``predict``, ``update``, the reduction, ``births``, ``finish``) are public so
 that a batch of trackers can run each one over every environment at once where it pays:
-p_D's SINRs, the update (``update_all``) and the merge (``env.rfs.GmPhdBank``).
+the prediction (``predict_all``), p_D's SINRs, the update (``update_all``), the merge and
+the births (``births_all``) (``env.rfs.GmPhdBank``).
 """
 
 from __future__ import annotations
@@ -61,12 +62,9 @@ class GmPhdTracker:
         self._births = GaussianMixture.empty(6)  # measurement-driven, for the next slot
 
     def predict(self) -> GaussianMixture:
-        """This slot's predicted intensity: survivors, then births (labelled)."""
-        cfg = self.config
-        parts = [phd_predict(self.posterior, self.f, self.q, cfg.survival_probability)]
-        parts += [] if cfg.edge is None else [cfg.edge]
-        parts.append(phd_predict(self._births, self.f, self.q, 1.0))
-        return self.labels.label(GaussianMixture.concatenate(*parts))
+        """This slot's predicted intensity: survivors, then births (labelled). ``predict_all``
+        of one tracker."""
+        return predict_all([self])[0]
 
     def update(
         self, predicted: GaussianMixture, measurements: np.ndarray, meas_cov: np.ndarray,
@@ -81,10 +79,9 @@ class GmPhdTracker:
     def births(
         self, measurements: np.ndarray, meas_cov: np.ndarray, explained: np.ndarray
     ) -> GaussianMixture:
-        """The next slot's measurement-driven births, before any weighing by p_D."""
-        cfg = self.config
-        return measurement_birth(measurements, meas_cov, self.bs, cfg.birth_weight,
-                                 cfg.birth_transverse_velocity_var, explained)  # fmt: skip
+        """The next slot's measurement-driven births, before any weighing by p_D.
+        ``births_all`` of one tracker."""
+        return births_all([self], [(measurements, meas_cov)], [explained])[0]
 
     def finish(
         self, posterior: GaussianMixture, births: GaussianMixture, births_p_d: np.ndarray | None
@@ -138,3 +135,39 @@ def update_all(
         detected = updated.weights[: len(updated) - len(prior)]  # then the missed copies
         out.append((updated, explained, max(float(explained.sum() - detected.sum()), 0.0)))
     return out
+
+
+def _split(mixture: GaussianMixture, sizes: list[int]) -> list[GaussianMixture]:
+    """``mixture``'s components in consecutive runs of ``sizes``."""
+    ends = np.cumsum(sizes)
+    return [mixture.take(slice(end - size, end)) for size, end in zip(sizes, ends, strict=True)]
+
+
+def predict_all(trackers: list[GmPhdTracker]) -> list[GaussianMixture]:
+    """``GmPhdTracker.predict`` of B trackers of one configuration: every survivor and every
+    birth predicted in one call each, each tracker's then labelled by its own source."""
+    cfg, f, q = trackers[0].config, trackers[0].f, trackers[0].q
+    posteriors, births = [t.posterior for t in trackers], [t._births for t in trackers]
+    survivors = phd_predict(GaussianMixture.concatenate(*posteriors), f, q,
+                            cfg.survival_probability)  # fmt: skip
+    born = phd_predict(GaussianMixture.concatenate(*births), f, q, 1.0)
+    edge = [] if cfg.edge is None else [cfg.edge]
+    own = _split(survivors, [len(m) for m in posteriors])
+    new = _split(born, [len(m) for m in births])
+    return [tracker.labels.label(GaussianMixture.concatenate(mine, *edge, born_here))
+            for tracker, mine, born_here in zip(trackers, own, new, strict=True)]  # fmt: skip
+
+
+def births_all(
+    trackers: list[GmPhdTracker], measurement_sets: list[tuple[np.ndarray, np.ndarray]],
+    explained: list[np.ndarray],
+) -> list[GaussianMixture]:  # fmt: skip
+    """``GmPhdTracker.births`` of B trackers of one configuration and BS, each from its
+    measurement set ((Z, 4), (Z, 4, 4)) and ``explained`` (Z,), in one call."""
+    cfg, bs = trackers[0].config, trackers[0].bs
+    zs, psis = zip(*measurement_sets, strict=True)
+    born = measurement_birth(
+        np.concatenate(zs), np.concatenate(psis), bs, cfg.birth_weight,
+        cfg.birth_transverse_velocity_var, np.concatenate(explained),
+    )  # fmt: skip
+    return _split(born, [z.shape[0] for z in zs])
