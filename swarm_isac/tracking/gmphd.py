@@ -181,6 +181,7 @@ def _update_block(
         rows = np.ascontiguousarray(psi.reshape(-1, 16), dtype=float)
         _, first, of = np.unique(rows.view(np.dtype((np.void, 128))).ravel(), return_index=True,
                                  return_inverse=True)  # fmt: skip
+        of_z[env] = np.bincount(of.ravel()).argmax()  # the padding: the most shared Psi's
         of_z[env, : counts[env]] = of.ravel()
         distinct.append(psi[first])
     u = max(d.shape[0] for d in distinct)

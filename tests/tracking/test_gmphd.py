@@ -347,7 +347,7 @@ def test_updating_a_batch_equals_updating_each_environment_alone():
         priors.append(prior)
         sets.append((meas, psi))
         p_ds.append(rng.uniform(0.3, 0.95, j))
-    for threshold in (0.0, 1e-5):
+    for threshold in (0.0, 1e-5, 1.5):  # 1.5: no detection is formed
         together = phd_update_all(priors, [m for m, _ in sets], [p for _, p in sets], BS, p_ds,
                                   1e-6, threshold)  # fmt: skip
         for prior, (meas, psi), p_d, (out, explained) in zip(priors, sets, p_ds, together,
@@ -358,7 +358,8 @@ def test_updating_a_batch_equals_updating_each_environment_alone():
             for name in ("weights", "means", "covs", "labels"):
                 np.testing.assert_allclose(getattr(out, name), getattr(alone, name), rtol=1e-12,
                                            atol=1e-300)  # fmt: skip
-    assert len(together[3][0]) > len(priors[3])  # the pruned update formed detections
+        formed = len(together[3][0]) - len(priors[3])  # detections beside the missed copies
+        assert formed == 0 if threshold > 1 else formed > 0
 
 
 def test_an_update_that_forms_only_what_the_pruning_keeps_reduces_the_same():
