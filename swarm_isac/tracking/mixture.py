@@ -160,8 +160,9 @@ def merge_all(
 
     Most rounds merge nothing: their heaviest has no component within the threshold of its
     own mean. Those are found for every component at once (``_head_passes``), and every
-    such round before the next one that merges is done in one step. Tests go through a
-    bound first (``_near``) and P^-1 (``_Inverses``); the clusters are the rule's."""
+    such round before the next one that merges is done in one step. The first tests come
+    from a bounded Gram product (``_head_passes``), a merging round's later ones through
+    ``_near``'s bound, and both end in ``_Inverses.passes``: the clusters are the rule's."""
     b = len(mixtures)
     sizes = np.array([len(mx) for mx in mixtures], dtype=int)
     if b == 0 or sizes.max() <= 1:
@@ -278,7 +279,8 @@ def _head_passes(
     c_i^T A_i c_i (A_i = P_i^-1) is [c_h c_h^T (its upper triangle), c_h, 1] . [A_i (off the
     diagonal twice), -2 A_i c_i, c_i^T A_i c_i]. Its terms sum in size to at most
     max|A_i| (|c_h|_1 + |c_i|_1)^2, and the product's rounding to 28 eps of that; only the
-    pairs under U plus 1e-12 of it are tested exactly (``_Inverses.passes``)."""
+    pairs under U (1 + ``BORDER``: P^-1 is not P^+) plus 1e-12 of it are tested exactly
+    (``_Inverses.passes``)."""
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     b_all, j, n = means.shape
     lighter = np.tri(j, k=-1, dtype=bool)  # [h, i]: i < h
@@ -301,7 +303,7 @@ def _head_passes(
         l1 = np.abs(c).sum(axis=-1)  # |c|_1
         spread = l1[:, :, None] + l1[:, None, :]
         slack = (1e-12 * np.abs(a).max(axis=(-2, -1)))[:, None, :] * spread * spread + 1e-12
-        candidate = (dist < threshold + slack) & lighter
+        candidate = (dist < threshold * (1.0 + BORDER) + slack) & lighter
         candidate &= ok[:, :, None] & ok[:, None, :]
         env, h, i = np.nonzero(candidate)
         env = env + start
