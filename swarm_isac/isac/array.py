@@ -56,6 +56,22 @@ def array_gains(steering: np.ndarray, beams: np.ndarray) -> np.ndarray:
     return np.matmul(steering.conj(), beams)
 
 
+def point_array_gains(
+    points: np.ndarray, bs_position: np.ndarray, beams: np.ndarray, mx: int, my: int
+) -> np.ndarray:
+    """``array_gains`` of the steering vectors of P points (B, P, 3) m under beams
+    (B, M, N+K) complex: (B, P, N+K), a_p^H w_j. a = kron(a_x, a_y) is never formed:
+    a^H w = sum_x conj(a_x[x]) sum_y conj(a_y[y]) W[x My + y], one factor at a time (the
+    same products, summed in another order: equal to ``array_gains`` to rounding)."""
+    psi, phi = direction_cosines(points, bs_position)
+    ax = np.exp(-1j * np.pi * np.arange(mx) * psi[..., None])  # conj(a_x), (B, P, Mx)
+    ay = np.exp(-1j * np.pi * np.arange(my) * phi[..., None])  # conj(a_y), (B, P, My)
+    b, _, cols = beams.shape
+    w = beams.reshape(b, mx, my, cols).transpose(0, 2, 1, 3).reshape(b, my, mx * cols)
+    partial = (ay @ w).reshape(*psi.shape, mx, cols)  # sum over y, (B, P, Mx, N+K)
+    return (ax[..., None, :] @ partial)[..., 0, :]
+
+
 def normalise_power(beams: np.ndarray, power_w: float) -> np.ndarray:
     """Eq. OptimizationProblemd: sqrt(P) W / ||W||_F, so ||W||_F^2 = P.
 

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 
 from swarm_isac.config import SystemConfig
-from swarm_isac.isac.array import array_gains, steering_vector
+from swarm_isac.isac.array import array_gains, point_array_gains, steering_vector
 from swarm_isac.isac.channels import (
     bs_sensing_gain,
     comm_gain,
@@ -97,10 +97,10 @@ class UavLinks:
     steering: np.ndarray
 
 
-def _target_gains(
+def _sensing_gains(
     cfg: SystemConfig, uav_positions: np.ndarray, target_positions: np.ndarray, fading: Fading
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bs (B, K), uav (B, K, N), steering (B, K, M)) of the targets at (B, K, 3) m, UAVs
+) -> tuple[np.ndarray, np.ndarray]:
+    """(bs (B, K), uav (B, K, N)) sensing channel gains of the targets at (B, K, 3) m, UAVs
     (B, N, 3) m."""
     bs = np.asarray(cfg.bs_position_m, dtype=float)
     d_bt = np.linalg.norm(target_positions - bs, axis=-1)
@@ -108,8 +108,17 @@ def _target_gains(
     return (
         bs_sensing_gain(d_bt, cfg.beta0_sense, cfg.rician_k, fading.bs),
         uav_sensing_gain(d_bt, d_ut, cfg.beta0_sense, cfg.rician_k, fading.uav),
-        steering_vector(target_positions, bs, cfg.mx, cfg.my),
     )
+
+
+def _target_gains(
+    cfg: SystemConfig, uav_positions: np.ndarray, target_positions: np.ndarray, fading: Fading
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bs (B, K), uav (B, K, N), steering (B, K, M)) of the targets at (B, K, 3) m, UAVs
+    (B, N, 3) m."""
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    steering = steering_vector(target_positions, bs, cfg.mx, cfg.my)
+    return (*_sensing_gains(cfg, uav_positions, target_positions, fading), steering)
 
 
 def uav_links(cfg: SystemConfig, uav_positions: np.ndarray, fading: Fading) -> UavLinks:
@@ -187,8 +196,9 @@ def point_sensing_sinrs(
     know the fading expects at a hypothesised target (the GM-PHD's p_D(x))."""
     b, n, p = uav_positions.shape[0], uav_positions.shape[1], points.shape[1]
     los = Fading.draw(None, b, n, p)
-    g_bs, g_uav, a_t = _target_gains(cfg, uav_positions, points, los)
-    gt = array_gains(a_t, beams)  # (B, P, N+K)
+    g_bs, g_uav = _sensing_gains(cfg, uav_positions, points, los)
+    bs = np.asarray(cfg.bs_position_m, dtype=float)
+    gt = point_array_gains(points, bs, beams, cfg.mx, cfg.my)  # (B, P, N+K)
     own = strongest_beam(gt, n)
     s_bs = bs_sensing_sinr(
         g_bs, gt, cfg.rcs_target, cfg.bs_interference_w, cfg.noise_w, n_uavs=n, own=own

@@ -12,11 +12,20 @@ wrap_angles``), and each component once more as missed, weight (1 - p_D) w. Orde
 Stone Soup orders it: measurement-major detections, then the missed copies. The update's
 components inherit their prior's label.
 
+The gate. With clutter (kappa > 0) a pair (j, z) whose term p_D,j w_j q_j(z) is below GATE
+kappa weighs less than GATE (its denominator is at least kappa) and moves every other
+weight of z by less than GATE of itself: it is neither formed nor counted. The bound comes
+before the likelihood, from the range residual alone: r^T S^-1 r >= r_d^2 / S_dd (S's range
+marginal), so log p_D w q <= log p_D w - (r_d^2 / S_dd + log det 2 pi S) / 2, taken with
+each component's largest S_dd and smallest det S over its measurements' Psi. With the
+CRB's metre-scale range spread most pairs fail it; the rest are the pairs that Stone Soup
+forms and that weigh something. With ``prune_threshold`` 0 or no clutter nothing is gated.
+
 A mixture is one environment's (``mixture``'s note); the update is vectorised over
 components and measurements, and over environments too (``phd_update_all``: blocks of
-environments padded to their largest J and Z, (G, J, Z, ...)). The Gaussian likelihoods
-are taken in the log domain (the range variance of the CRB-derived Psi is ~1e-9 m^2;
-densities overflow and underflow).
+environments padded to their largest J and Z, (G, J, Z) for the gate, then the pairs that
+pass it). The Gaussian likelihoods are taken in the log domain (the range variance of the
+CRB-derived Psi is ~1e-9 m^2; densities overflow and underflow).
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from swarm_isac.tracking.mixture import GaussianMixture
 
 LOG_2PI = float(np.log(2.0 * np.pi))
 UPDATE_BLOCK = 32  # phd_update_all: environments padded and updated together
+GATE = 1e-15  # a pair that cannot weigh this (times kappa) is dropped (module docstring)
 PAD_OFFSET_M = np.array([50.0, 0.0, 50.0])  # a padded component's mean, off the BS and its axis
 
 
@@ -47,50 +57,32 @@ def phd_predict(
     )
 
 
-def gaussian_log_likelihood(
-    residual: np.ndarray, innov_cov: np.ndarray, of: np.ndarray | None = None
-) -> np.ndarray:
+def gaussian_log_likelihood(residual: np.ndarray, innov_cov: np.ndarray) -> np.ndarray:
     """log q = log N(r; 0, S) = -(r^T S^-1 r + log det(2 pi S)) / 2 of residuals r (..., m)
-    with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...).
-
-    With ``of`` (G, Z) int, G environments' residuals (G, J, Z, m) share U covariances per
-    component (G, J, U, m, m): measurement z of environment g has covariance ``of[g, z]``.
-    Each S is inverted once; each environment's most shared S (its clutter's) meets all its
-    residuals in one product, and only the other measurements' are taken one by one.
-    Returns (G, J, Z)."""
+    with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...)."""
     m = residual.shape[-1]
-    if of is None:
-        solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
-        _, logdet = np.linalg.slogdet(innov_cov)
-        return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
-    inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
-    envs = np.arange(of.shape[0])
-    common = np.array([np.bincount(row).argmax() for row in of])  # (G,)
-    solved = residual @ inverse[envs, :, common]  # (G, J, Z, m): S^-1 is symmetric
-    g, z = np.nonzero(of != common[:, None])
-    if g.size:
-        own = inverse[g, :, of[g, z]]  # (P, J, m, m)
-        solved[g, :, z] = (residual[g, :, z, None, :] @ own)[..., 0, :]
-    quadratic = np.einsum("gjza,gjza->gjz", solved, residual)
-    return -0.5 * (quadratic + np.take_along_axis(logdet, of[:, None, :], axis=2) + m * LOG_2PI)
+    solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
+    _, logdet = np.linalg.slogdet(innov_cov)
+    return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
 
 
 def detection_weights(
-    log_detected_weight: np.ndarray, log_likelihood: np.ndarray, clutter_density: float
-) -> np.ndarray:
+    numerators: np.ndarray, starts: np.ndarray, log_kappa: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Proposition 2's updated weights, w_j(z) = p_D,j w_j q_j(z) / (kappa(z) +
-    sum_l p_D,l w_l q_l(z)), in the log domain. log_detected_weight: (..., J) log p_D,j w_j;
-    log_likelihood: (..., J, Z) log q_j(z); clutter_density: kappa, uniform over the
-    measurement space (1 / (m rad^2 m/s)). Returns (..., J, Z)."""
-    numerators = log_detected_weight[..., None] + log_likelihood
-    with np.errstate(divide="ignore"):  # kappa = 0: no clutter
-        log_kappa = np.log(clutter_density)
-    # kappa + sum_l p_D,l w_l q_l(z), scaled by the largest term of each column
-    shift = np.maximum(numerators.max(axis=-2, keepdims=True), log_kappa)  # (..., 1, Z)
+    sum_l p_D,l w_l q_l(z)), in the log domain, for pairs (P,) grouped by measurement:
+    numerators (P,) log p_D,j w_j q_j(z), the pairs of one measurement consecutive from each
+    of ``starts`` (Q,) on; log_kappa: log kappa, the clutter density uniform over the
+    measurement space (1 / (m rad^2 m/s)), -inf without clutter. Returns (the weights (P,),
+    each measurement's sum of them (Q,))."""
+    # kappa + sum_l p_D,l w_l q_l(z), scaled by the largest term of each measurement
+    shift = np.maximum(np.maximum.reduceat(numerators, starts), log_kappa)  # (Q,)
+    column = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, numerators.size]))
     with np.errstate(invalid="ignore"):  # -inf - -inf: nothing explains z and kappa = 0
-        terms = np.exp(numerators - shift)
-        weights = terms / (np.exp(log_kappa - shift) + terms.sum(axis=-2, keepdims=True))
-    return np.nan_to_num(weights, nan=0.0)
+        terms = np.exp(numerators - shift[column])
+        weights = terms / (np.exp(log_kappa - shift) + np.add.reduceat(terms, starts))[column]
+    weights = np.nan_to_num(weights, nan=0.0)
+    return weights, np.add.reduceat(weights, starts)
 
 
 def phd_update(
@@ -110,10 +102,12 @@ def phd_update(
     component, e.g. from its SINR); clutter_density: kappa (``detection_weights``);
     prune_threshold: a detected component lighter than this is not formed (the reduction's
     pruning, done before the states are: most of the J Z pairs weigh nothing; their weight
-    is explained.sum() less the formed detected components'). Returns (the posterior, with
-    ``prune_threshold`` 0 J (Z + 1) components: for z_0 components 0..J-1, z_1 ..., then
-    the missed; and ``explained`` (Z,), sum_j w_j(z): the share of each measurement that the
-    predicted targets explain, in [0, 1)). ``phd_update_all`` of one environment.
+    is explained.sum() less the formed detected components'), nor one that the gate drops
+    (module docstring). Returns (the posterior, with ``prune_threshold`` 0 J (Z + 1)
+    components, less the pairs of components with p_D w = 0: for z_0 components 0..J-1,
+    z_1 ..., then the missed; and ``explained`` (Z,), sum_j w_j(z): the share of each
+    measurement that the predicted targets explain, in [0, 1)). ``phd_update_all`` of one
+    environment.
     """
     return phd_update_all([predicted], [measurements], [meas_cov], bs_position,
                           [detection_probability], clutter_density, prune_threshold)[0]  # fmt: skip
@@ -181,7 +175,6 @@ def _update_block(
         rows = np.ascontiguousarray(psi.reshape(-1, 16), dtype=float)
         _, first, of = np.unique(rows.view(np.dtype((np.void, 128))).ravel(), return_index=True,
                                  return_inverse=True)  # fmt: skip
-        of_z[env] = np.bincount(of.ravel()).argmax()  # the padding: the most shared Psi's
         of_z[env, : counts[env]] = of.ravel()
         distinct.append(psi[first])
     u = max(d.shape[0] for d in distinct)
@@ -193,24 +186,36 @@ def _update_block(
     cov_u = np.broadcast_to(covs[:, :, None], (g, j, u, n, n))
     psi = np.broadcast_to(psi_u[:, None], (g, j, u, 4, 4))
     innov_cov = innovation_covariance(jac, cov_u @ np.swapaxes(jac, -1, -2), psi)  # (G, J, U, 4, 4)
-    predicted_z, residual = measure(means, bs_position), np.empty((g, j, z, 4))  # (G, J, Z, 4)
-    for k in range(4):  # one coordinate at a time: (J, Z) planes, not 4-long inner loops
-        np.subtract(meas[:, None, :, k], predicted_z[:, :, None, k], out=residual[..., k])
-    residual = wrap_angles(residual)
-    log_q = gaussian_log_likelihood(residual, innov_cov, of_z)  # (G, J, Z)
-    log_q[~np.broadcast_to(real_z[:, None], log_q.shape)] = -np.inf  # padding explains nothing
-    weights = detection_weights(log_detected, log_q, clutter_density)  # (G, J, Z)
-    formed = np.greater_equal(weights, prune_threshold) & comp[:, :, None] & real_z[:, None]
-    gs, zs, js = np.nonzero(np.swapaxes(formed, 1, 2))  # by environment, measurement-major
+    inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
+    predicted_z = measure(means, bs_position)  # (G, J, 4)
+    # the gate (module docstring): log p_D w q <= log p_D w - (r_d^2 / S_dd + log det 2 pi S) / 2
+    with np.errstate(divide="ignore"):  # kappa = 0: no gate; prune_threshold = 0: every pair
+        log_kappa, log_gate = np.log(clutter_density), np.log(min(prune_threshold, GATE))
+    with np.errstate(invalid="ignore"):  # p_D w = 0 and kappa = 0: nothing to form
+        room = log_detected - 0.5 * (logdet.min(axis=2) + 4 * LOG_2PI) - log_kappa - log_gate
+        reach = 2.0 * innov_cov[..., 0, 0].max(axis=2) * room  # (G, J): the largest r_d^2 (m^2)
+        gap = meas[:, None, :, 0] - predicted_z[:, :, None, 0]  # (G, J, Z) range residuals (m)
+        candidate = (gap * gap < reach[:, :, None]) & comp[:, :, None] & real_z[:, None]
+    gs, zs, js = np.nonzero(np.swapaxes(candidate, 1, 2))  # by environment, measurement-major
     us = of_z[gs, zs]
+    residual = wrap_angles(meas[gs, zs] - predicted_z[gs, js])  # (P, 4)
+    solved = (residual[:, None, :] @ inverse[gs, js, us])[:, 0]  # S^-1 r (S^-1 is symmetric)
+    log_q = -0.5 * (np.einsum("pa,pa->p", solved, residual) + logdet[gs, js, us] + 4 * LOG_2PI)
+    column = gs * z + zs  # (P,) the pair's measurement, pairs of one measurement consecutive
+    starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]]) if gs.size else column
+    weights, sums = detection_weights(log_detected[gs, js] + log_q, starts, log_kappa)
+    explained = np.zeros(g * z)
+    explained[column[starts]] = sums
+    explained = explained.reshape(g, z)
+    formed = weights >= prune_threshold
+    gs, zs, js, us, residual = gs[formed], zs[formed], js[formed], us[formed], residual[formed]
     # the Kalman update of each (component, Psi) that a formed pair has, once
     key = (gs * j + js) * u + us
     _, first, which = np.unique(key, return_index=True, return_inverse=True)
     at = gs[first], js[first], us[first]
     post_covs, gain = covariance_update(cov_u[at], jac[at], psi[at])  # (P, n, n), (P, n, 4)
-    post_means = means[gs, js] + np.einsum("kia,ka->ki", gain[which], residual[gs, js, zs])
-    post_weights, post_p = weights[gs, js, zs], post_covs[which]
-    explained = weights.sum(axis=1)  # (G, Z)
+    post_means = means[gs, js] + np.einsum("kia,ka->ki", gain[which], residual)
+    post_weights, post_p = weights[formed], post_covs[which]
     ends = np.cumsum(np.bincount(gs, minlength=g))
     out = []
     for env, mx in enumerate(predicted):

@@ -1,6 +1,7 @@
 import numpy as np
 
 from swarm_isac.isac import array_gains, normalise_power, steering_vector
+from swarm_isac.isac.array import point_array_gains
 
 BS = np.zeros(3)
 
@@ -41,6 +42,16 @@ def test_matched_beam_gain_is_sqrt_m_times_power():
     w = normalise_power(np.swapaxes(a, -1, -2), 5.0)  # one beam, (1, 64, 1)
     gain = array_gains(a, w)
     np.testing.assert_allclose(np.abs(gain) ** 2, 64 * 5.0)
+
+
+def test_point_gains_factor_by_factor_equal_the_steering_vectors(rng):
+    """A non-square array (the factors' order matters) under random beams."""
+    points = rng.uniform(-300, 300, (3, 11, 3)) + np.array([0, 0, 350])
+    beams = rng.standard_normal((3, 24, 5)) + 1j * rng.standard_normal((3, 24, 5))
+    expected = array_gains(steering_vector(points, BS, 6, 4), beams)
+    got = point_array_gains(points, BS, beams, 6, 4)
+    assert got.shape == (3, 11, 5)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
 
 
 def test_normalise_power_sets_frobenius_norm(rng):

@@ -10,6 +10,7 @@ from scipy.stats import multivariate_normal
 from swarm_isac.tracking.birth import edge_birth, measurement_birth
 from swarm_isac.tracking.extract import ExtractionRules, TrackBook, TrackExtractor
 from swarm_isac.tracking.gmphd import (
+    GATE,
     gaussian_log_likelihood,
     phd_predict,
     phd_update,
@@ -374,10 +375,59 @@ def test_an_update_that_forms_only_what_the_pruning_keeps_reduces_the_same():
     reduction = MixtureReduction(1e-5, 4.0, 100)
     full, explained = phd_update(prior, z, psi, BS, 0.9, 1e-6)
     lean, explained_lean = phd_update(prior, z, psi, BS, 0.9, 1e-6, reduction.prune_threshold)
-    np.testing.assert_array_equal(explained, explained_lean)
+    np.testing.assert_allclose(explained, explained_lean, rtol=1e-12)  # the gate's pairs
     assert len(lean) < len(full)
     pruned = explained.sum() - lean.weights[: len(lean) - len(prior)].sum()
     [a], [b] = (reduce_mixtures([mx], reduction, [LabelSource()], [gone])
                 for mx, gone in ((full, 0.0), (lean, pruned)))  # fmt: skip
     for name in ("weights", "means", "covs", "labels"):
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-12)
+
+
+def test_the_gate_leaves_out_only_pairs_that_weigh_nothing():
+    """With clutter all over the components' ranges and a tight range variance, the gated
+    update (prune_threshold > 0) forms every pair of the full one (threshold 0, no gate)
+    that weighs at least the threshold, with the same weights and states, and nothing else;
+    each measurement's explained share is the full one's."""
+    rng = np.random.default_rng(11)
+    prior = random_mixture(rng, 40)
+    prior = GaussianMixture(prior.weights, prior.means + [200.0, 100.0, 80.0, 0, 0, 0],
+                            prior.covs, prior.labels)  # fmt: skip
+    echoes = measure(prior.means[::5], BS) + rng.normal(0.0, 0.05, (8, 4))
+    # clutter in the components' directions (where the range residual alone decides), at
+    # any range, and some of it anywhere
+    clutter = measure(prior.means[rng.integers(0, 40, 40)], BS)
+    clutter[:, 0] += rng.uniform(-60.0, 60.0, 40)
+    clutter[::4, 1:] += rng.normal(0.0, [0.05, 0.05, 1.0], (10, 3))
+    z = np.concatenate([echoes, clutter])
+    psi = np.broadcast_to(np.diag([1e-2, 1e-5, 1e-5, 0.05]), (z.shape[0], 4, 4))
+    p_d, kappa, threshold = rng.uniform(0.2, 0.95, 40), 1e-5, 1e-5
+    full, explained = phd_update(prior, z, psi, BS, p_d, kappa)
+    gated, explained_gated = phd_update(prior, z, psi, BS, p_d, kappa, threshold)
+    # each pair left out weighs under GATE: explained loses less than J GATE
+    np.testing.assert_allclose(explained_gated, explained, rtol=1e-12, atol=len(prior) * GATE)
+    detected = len(full) - len(prior)
+    heavy = np.flatnonzero(full.weights[:detected] >= threshold)
+    assert 0 < heavy.size < detected / 4
+    assert len(gated) == heavy.size + len(prior)
+    for name in ("weights", "means", "covs", "labels"):
+        np.testing.assert_allclose(getattr(gated, name)[: heavy.size],
+                                   getattr(full, name)[heavy], rtol=1e-12)  # fmt: skip
+
+
+def test_the_gate_is_sharp_where_the_range_residual_alone_decides():
+    """One component of isotropic position covariance and echoes in its very direction and
+    radial velocity at ranges from it to 60 m off: there the range residual's bound is the
+    likelihood itself. Every pair down to GATE kappa counts, to the last one."""
+    means = np.array([[300.0, 200.0, 100.0, 1.0, 2.0, 0.0]])
+    prior = GaussianMixture(np.array([0.8]), means, np.diag([4.0] * 3 + [1.0] * 3)[None],
+                            np.array([1]))  # fmt: skip
+    z = np.repeat(measure(means, BS), 200, axis=0)
+    z[:, 0] += np.linspace(0.0, 60.0, 200)
+    psi = np.broadcast_to(PSI, (200, 4, 4))
+    full, explained = phd_update(prior, z, psi, BS, 0.9, 1e-6)
+    gated, explained_gated = phd_update(prior, z, psi, BS, 0.9, 1e-6, 1e-5)
+    weights = full.weights[:-1]
+    assert weights.min() < 1e-30 and (weights > 1e-14).sum() > (weights > 1e-5).sum() + 10
+    np.testing.assert_allclose(explained_gated, explained, rtol=1e-12, atol=GATE)
+    np.testing.assert_allclose(gated.weights[:-1], weights[weights >= 1e-5], rtol=1e-12)
