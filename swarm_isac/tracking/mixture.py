@@ -274,41 +274,38 @@ def _head_passes(
     order of increasing weight, where i passes ``merge``'s test against h's own mean: three
     (P,) int arrays, the mixture, h and i.
 
-    Per block of mixtures, every pair's d^T P_i^-1 d (d = m_h - m_i, the means taken about
-    their mixture's centre c) comes from one Gram product: c_h^T A_i c_h - 2 c_h^T A_i c_i +
-    c_i^T A_i c_i (A_i = P_i^-1) is [c_h c_h^T (its upper triangle), c_h, 1] . [A_i (off the
+    First the position marginal, a necessary condition: d_1^T A_i d_1 <= d^T P_i^-1 d with
+    A_i = (P_i,11)^-1, the 3 x 3 position block's inverse. Per block of mixtures, every
+    pair's d_1^T A_i d_1 (d_1 = c_h - c_i, the positions taken about their mixture's centre)
+    comes from one Gram product: [c_h c_h^T (its upper triangle), c_h, 1] . [A_i (off the
     diagonal twice), -2 A_i c_i, c_i^T A_i c_i]. Its terms sum in size to at most
-    max|A_i| (|c_h|_1 + |c_i|_1)^2, and the product's rounding to 28 eps of that; only the
-    pairs under U (1 + ``BORDER``: P^-1 is not P^+) plus 1e-12 of it are tested exactly
-    (``_Inverses.passes``)."""
+    max|A_i| (|c_h|_1 + |c_i|_1)^2, and the product's rounding to 10 eps of that; only the
+    pairs under U (1 + ``BORDER``: P^-1 is not P^+) plus 1e-12 of that bound (taken with
+    the mixture's largest |c_h|_1) are tested exactly (``_Inverses.passes``)."""
     found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    b_all, j, n = means.shape
-    lighter = np.tri(j, k=-1, dtype=bool)  # [h, i]: i < h
-    upper = np.triu_indices(n)
+    dims = min(BOUND_DIMS, means.shape[-1])
+    upper = np.triu_indices(dims)
     twice = np.where(upper[0] == upper[1], 1.0, 2.0)
-    for start in range(0, b_all, MERGE_BLOCK):
+    for start in range(0, means.shape[0], MERGE_BLOCK):
         block = slice(start, start + MERGE_BLOCK)
         ok = valid[block]
-        wanted = np.zeros(valid.shape, dtype=bool)
-        wanted[block] = ok
-        inverses.ensure(wanted)
-        a = np.where(ok[..., None, None], inverses.inv[block], 0.0)  # (b, J, n, n)
-        centre = (means[block] * ok[..., None]).sum(axis=1) / np.maximum(ok.sum(axis=1), 1)[:, None]
-        c = np.where(ok[..., None], means[block] - centre[:, None], 0.0)  # (b, J, n)
+        lead = inverses.covs[block, :, :dims, :dims]
+        a = np.linalg.inv(np.where(ok[..., None, None], lead, np.eye(dims)))  # (b, J, 3, 3)
+        pos = np.where(ok[..., None], means[block, :, :dims], 0.0)
+        centre = pos.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)[:, None]
+        c = np.where(ok[..., None], pos - centre[:, None], 0.0)  # (b, J, 3) m
         ac = (a @ c[..., None])[..., 0]  # A_i c_i
         own = np.einsum("bjn,bjn->bj", c, ac)[..., None]  # c_i^T A_i c_i
         head = np.concatenate([c[..., upper[0]] * c[..., upper[1]], c, np.ones_like(own)], -1)
         other = np.concatenate([a[..., upper[0], upper[1]] * twice, -2.0 * ac, own], -1)
         dist = head @ np.swapaxes(other, -1, -2)  # (b, J_h, J_i)
-        l1 = np.abs(c).sum(axis=-1)  # |c|_1
-        spread = l1[:, :, None] + l1[:, None, :]
-        slack = (1e-12 * np.abs(a).max(axis=(-2, -1)))[:, None, :] * spread * spread + 1e-12
-        candidate = (dist < threshold * (1.0 + BORDER) + slack) & lighter
-        candidate &= ok[:, :, None] & ok[:, None, :]
-        env, h, i = np.nonzero(candidate)
-        env = env + start
-        delta = means[env, i] - means[env, h]
-        exact = inverses.passes(delta, env, i, threshold)
+        l1 = np.abs(c).sum(axis=-1)  # |c|_1, (b, J)
+        spread = l1.max(axis=1, keepdims=True) + l1
+        slack = 1e-12 * np.abs(a).max(axis=(-2, -1)) * spread * spread + 1e-12  # (b, J_i)
+        env, h, i = np.nonzero(dist < (threshold * (1.0 + BORDER) + slack)[:, None, :])
+        keep = (i < h) & ok[env, h] & ok[env, i]
+        env, h, i = env[keep] + start, h[keep], i[keep]
+        exact = inverses.passes(means[env, i] - means[env, h], env, i, threshold)
         found.append((env[exact], h[exact], i[exact]))
     return tuple(np.concatenate(parts) for parts in zip(*found, strict=True))
 
