@@ -17,9 +17,9 @@ kappa weighs less than GATE (its denominator is at least kappa) and moves every 
 weight of z by less than GATE of itself: it is neither formed nor counted. The bound comes
 before the likelihood, from the range residual alone: r^T S^-1 r >= r_d^2 / S_dd (S's range
 marginal), so log p_D w q <= log p_D w - (r_d^2 / S_dd + log det 2 pi S) / 2, taken with
-each component's largest S_dd and smallest det S over its measurements' Psi. With the
-CRB's metre-scale range spread most pairs fail it; the rest are the pairs that Stone Soup
-forms and that weigh something. With ``prune_threshold`` 0 or no clutter nothing is gated.
+each component's largest S_dd and smallest det S over its measurements' Psi. On
+``intruders`` at clutter rate 10 about 1 pair in 18 passes it. With ``prune_threshold`` 0
+or no clutter nothing is gated.
 
 A mixture is one environment's (``mixture``'s note); the update is vectorised over
 components and measurements, and over environments too (``phd_update_all``: blocks of
