@@ -24,7 +24,7 @@ covariance grows), starting from the EKF's initial estimate (zeta_0, or drawn wi
 GOSPA counts every confirmed track, slotted or not.
 
 The bank runs one ``GmPhdTracker`` per environment and each of its phases over the batch:
-p_D's SINRs for every environment's components in one call, the update
+p_D's SINRs for the components of blocks of environments in one call each, the update
 (``gmphd_tracker.update_all``) and the reduction's merge (``mixture.merge_all``) over
 blocks of environments padded together (the mixtures differ in size), the prediction and
 the births on all environments' components at once, and the track books as one table
@@ -64,6 +64,7 @@ from swarm_isac.tracking.metrics import gospa
 from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction, reduce_mixtures
 
 PAD_POINT_M = np.array([50.0, 0.0, 50.0])  # off the BS: where padded components stand (_p_d)
+P_D_BLOCK = 64  # _p_d: environments per call (at B = 1024, 15-20 % faster than one call)
 
 
 @dataclass(frozen=True)
@@ -244,14 +245,19 @@ class GmPhdBank:
     def _p_d(self, mixtures: list[GaussianMixture], uav_positions: np.ndarray,
              beams: np.ndarray) -> list[np.ndarray]:  # fmt: skip
         """Each environment's components' p_D (``p_detect_any`` at their means under the
-        slot's beams), all environments in one call (the means padded to the largest J):
-        B arrays (J_b,)."""
-        j = max(len(mx) for mx in mixtures)
-        points = np.broadcast_to(self.bs + PAD_POINT_M, (self.batch, j, 3)).copy()
-        for env, mx in enumerate(mixtures):  # the padding: any point in the air, p_D unused
-            points[env, : len(mx)] = mx.means[:, :3]
-        p_d = p_detect_any(self.cfg, point_sensing_sinrs(self.cfg, uav_positions, points, beams))
-        return [p_d[env, : len(mx)] for env, mx in enumerate(mixtures)]
+        slot's beams), ``P_D_BLOCK`` environments in one call (their means padded to the
+        block's largest J): B arrays (J_b,)."""
+        out = []
+        for start in range(0, self.batch, P_D_BLOCK):
+            block, rows = mixtures[start : start + P_D_BLOCK], slice(start, start + P_D_BLOCK)
+            j = max(len(mx) for mx in block)
+            points = np.broadcast_to(self.bs + PAD_POINT_M, (len(block), j, 3)).copy()
+            for row, mx in enumerate(block):  # the padding: any point in the air, p_D unused
+                points[row, : len(mx)] = mx.means[:, :3]
+            sinrs = point_sensing_sinrs(self.cfg, uav_positions[rows], points, beams[rows])
+            p_d = p_detect_any(self.cfg, sinrs)
+            out.extend(p_d[row, : len(mx)] for row, mx in enumerate(block))
+        return out
 
     def _fill_slots(self, env: int) -> None:
         """The target slots of environment ``env`` from its confirmed tracks (module rule)."""

@@ -49,14 +49,16 @@ class ExtractionRules:
     delete_slots: int = 2
 
 
-def label_weights(mixture: GaussianMixture) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The distinct labels (L,), each one's summed weight (L,) and the index (L,) of its
-    heaviest component in ``mixture``."""
-    labels, inverse = np.unique(mixture.labels, return_inverse=True)
-    weights = np.bincount(inverse, weights=mixture.weights, minlength=labels.size)
-    order = np.lexsort((-mixture.weights, inverse))  # by label, heaviest first
+def label_weights(
+    labels: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Of components with ``labels`` (J,) and ``weights`` (J,): the distinct labels (L,),
+    each one's summed weight (L,) and the index (L,) of its heaviest component."""
+    distinct, inverse = np.unique(labels, return_inverse=True)
+    summed = np.bincount(inverse, weights=weights, minlength=distinct.size)
+    order = np.lexsort((-weights, inverse))  # by label, heaviest first
     first = np.r_[True, inverse[order][1:] != inverse[order][:-1]][: order.size]
-    return labels, weights, order[first]
+    return distinct, summed, order[first]
 
 
 class TrackExtractor:
@@ -101,13 +103,11 @@ class TrackBook:
         """Update every book with its environment's reduced mixture (B of them); each
         environment's confirmed tracks, in increasing label order."""
         r = self.rules
-        merged = GaussianMixture.concatenate(*mixtures)
-        sizes = [len(mx) for mx in mixtures]
+        sizes = np.array([len(mx) for mx in mixtures], dtype=np.int64)
         env_of = np.repeat(np.arange(len(mixtures)), sizes)
+        labels = env_of * LABEL_SPAN + np.concatenate([mx.labels for mx in mixtures])
         now, weight_now, heaviest = label_weights(
-            GaussianMixture(
-                merged.weights, merged.means, merged.covs, env_of * LABEL_SPAN + merged.labels
-            )  # fmt: skip
+            labels, np.concatenate([mx.weights for mx in mixtures])
         )
         keys = np.union1d(self.key, now)
         old, at = np.searchsorted(keys, self.key), np.searchsorted(keys, now)
@@ -140,13 +140,13 @@ class TrackBook:
         self.key, self.seen, self.has_history = keys[keep], seen[keep], has[keep]
         self.is_confirmed, self.low_run = confirmed[keep], low_run[keep]
         shown = confirmed[at]  # of this slot's labels (sorted by environment, label)
-        index = heaviest[shown]
         envs = now[shown] // LABEL_SPAN
+        index = heaviest[shown] - (np.cumsum(sizes) - sizes)[envs]  # within its mixture
         ends = np.cumsum(np.bincount(envs, minlength=len(mixtures)))
         out = []
-        for env in range(len(mixtures)):
+        for env, mx in enumerate(mixtures):
             rows = slice(ends[env - 1] if env else 0, ends[env])
             pick = index[rows]
-            out.append(ExtractedTracks(now[shown][rows] % LABEL_SPAN, merged.means[pick],
-                                       merged.covs[pick], weight_now[shown][rows]))  # fmt: skip
+            out.append(ExtractedTracks(now[shown][rows] % LABEL_SPAN, mx.means[pick],
+                                       mx.covs[pick], weight_now[shown][rows]))  # fmt: skip
         return out
