@@ -30,6 +30,8 @@ CRB-derived Psi is ~1e-9 m^2; densities overflow and underflow).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from swarm_isac.tracking.ekf import covariance_update, innovation_covariance, predict_covariance
@@ -145,25 +147,39 @@ def phd_update_all(
     return out  # type: ignore[return-value]
 
 
-def _update_block(
+class _Padded(NamedTuple):
+    """G environments' components and measurements padded together (``_pad``): means
+    (G, J, n) m, m/s; covs (G, J, n, n); log_detected (G, J) log p_D w (-inf where padded);
+    comp (G, J) bool, the real components; meas (G, Z, 4) and real_z (G, Z) bool, the real
+    measurements; psi (G, U, 4, 4), each environment's distinct Psi (identity where padded),
+    and of_z (G, Z) int, which one each measurement has."""
+
+    means: np.ndarray
+    covs: np.ndarray
+    log_detected: np.ndarray
+    comp: np.ndarray
+    meas: np.ndarray
+    real_z: np.ndarray
+    psi: np.ndarray
+    of_z: np.ndarray
+
+
+def _pad(
     predicted: list[GaussianMixture], measurements: list[np.ndarray], meas_cov: list[np.ndarray],
-    bs_position: np.ndarray, p_d: list[np.ndarray], clutter_density: float,
-    prune_threshold: float,
-) -> list[tuple[GaussianMixture, np.ndarray]]:  # fmt: skip
-    """``phd_update_all`` of G environments, each with J_g >= 1 components and Z_g >= 1
-    measurements, padded together (G, J, ...), (G, Z, ...)."""
+    bs_position: np.ndarray, p_d: list[np.ndarray],
+) -> _Padded:  # fmt: skip
+    """``_Padded`` of G environments, each with J_g >= 1 components and Z_g >= 1 measurements.
+    The covariances depend on z only through its Psi, so they are computed once per distinct
+    Psi (U of them per environment; clutter shares one) and taken for every measurement with
+    it. A padded component stands off the BS (``PAD_OFFSET_M``), where h is smooth."""
     g = len(predicted)
     sizes = np.array([len(mx) for mx in predicted])
     counts = np.array([z.shape[0] for z in measurements])
     j, z, n = int(sizes.max()), int(counts.max()), predicted[0].means.shape[1]
-    comp = np.arange(j)[None] < sizes[:, None]  # (G, J) real components
-    real_z = np.arange(z)[None] < counts[:, None]  # (G, Z) real measurements
     means = np.broadcast_to(np.r_[bs_position + PAD_OFFSET_M, np.zeros(n - 3)], (g, j, n)).copy()
     covs = np.broadcast_to(np.eye(n), (g, j, n, n)).copy()
     log_detected = np.full((g, j), -np.inf)
     meas = np.zeros((g, z, 4))
-    # the covariances depend on z only through its Psi: computed once per distinct Psi (U of
-    # them per environment; clutter shares one), then taken for every measurement with it
     of_z = np.zeros((g, z), dtype=np.int64)
     distinct = []
     for env, (mx, y, psi, pd) in enumerate(zip(predicted, measurements, meas_cov, p_d,
@@ -177,44 +193,72 @@ def _update_block(
                                  return_inverse=True)  # fmt: skip
         of_z[env, : counts[env]] = of.ravel()
         distinct.append(psi[first])
-    u = max(d.shape[0] for d in distinct)
-    psi_u = np.broadcast_to(np.eye(4), (g, u, 4, 4)).copy()
+    psi_u = np.broadcast_to(np.eye(4), (g, max(d.shape[0] for d in distinct), 4, 4)).copy()
     for env, d in enumerate(distinct):
         psi_u[env, : d.shape[0]] = d
-    jac_j = measurement_jacobian(means, bs_position)  # (G, J, 4, n)
-    jac = np.broadcast_to(jac_j[:, :, None], (g, j, u, 4, n))
-    cov_u = np.broadcast_to(covs[:, :, None], (g, j, u, n, n))
-    psi = np.broadcast_to(psi_u[:, None], (g, j, u, 4, 4))
+    comp = np.arange(j)[None] < sizes[:, None]
+    real_z = np.arange(z)[None] < counts[:, None]
+    return _Padded(means, covs, log_detected, comp, meas, real_z, psi_u, of_z)
+
+
+def _gate(
+    block: _Padded, predicted_z: np.ndarray, innov_cov: np.ndarray, logdet: np.ndarray,
+    log_kappa: float, prune_threshold: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The pairs that pass the gate (module docstring): log p_D w q <= log p_D w -
+    (r_d^2 / S_dd + log det 2 pi S) / 2 under GATE kappa leaves a pair out. predicted_z
+    (G, J, 4) h at each component; innov_cov (G, J, U, 4, 4) and its logdet (G, J, U).
+    Returns three (P,) int arrays, environment, measurement and component, ordered by
+    environment, then measurement, then component."""
+    with np.errstate(divide="ignore"):  # prune_threshold = 0: every pair
+        log_gate = np.log(min(prune_threshold, GATE))
+    with np.errstate(invalid="ignore"):  # p_D w = 0 and kappa = 0: nothing to form
+        room = (block.log_detected - 0.5 * (logdet.min(axis=2) + 4 * LOG_2PI) - log_kappa
+                - log_gate)  # fmt: skip
+        reach = 2.0 * innov_cov[..., 0, 0].max(axis=2) * room  # (G, J): the largest r_d^2 (m^2)
+        gap = block.meas[:, None, :, 0] - predicted_z[:, :, None, 0]  # (G, J, Z) m
+        passed = (gap * gap < reach[:, :, None]) & block.comp[:, :, None] & block.real_z[:, None]
+    return np.nonzero(np.swapaxes(passed, 1, 2))
+
+
+def _update_block(
+    predicted: list[GaussianMixture], measurements: list[np.ndarray], meas_cov: list[np.ndarray],
+    bs_position: np.ndarray, p_d: list[np.ndarray], clutter_density: float,
+    prune_threshold: float,
+) -> list[tuple[GaussianMixture, np.ndarray]]:  # fmt: skip
+    """``phd_update_all`` of G environments, each with J_g >= 1 components and Z_g >= 1
+    measurements, padded together (``_pad``): the gate's pairs (``_gate``), their
+    likelihoods and weights, and the Kalman update of those the pruning keeps."""
+    block = _pad(predicted, measurements, meas_cov, bs_position, p_d)
+    g, j, n = block.means.shape
+    z, u = block.meas.shape[1], block.psi.shape[1]
+    jac = np.broadcast_to(measurement_jacobian(block.means, bs_position)[:, :, None],
+                          (g, j, u, 4, n))  # fmt: skip
+    cov_u = np.broadcast_to(block.covs[:, :, None], (g, j, u, n, n))
+    psi = np.broadcast_to(block.psi[:, None], (g, j, u, 4, 4))
     innov_cov = innovation_covariance(jac, cov_u @ np.swapaxes(jac, -1, -2), psi)  # (G, J, U, 4, 4)
     inverse, (_, logdet) = np.linalg.inv(innov_cov), np.linalg.slogdet(innov_cov)
-    predicted_z = measure(means, bs_position)  # (G, J, 4)
-    # the gate (module docstring): log p_D w q <= log p_D w - (r_d^2 / S_dd + log det 2 pi S) / 2
-    with np.errstate(divide="ignore"):  # kappa = 0: no gate; prune_threshold = 0: every pair
-        log_kappa, log_gate = np.log(clutter_density), np.log(min(prune_threshold, GATE))
-    with np.errstate(invalid="ignore"):  # p_D w = 0 and kappa = 0: nothing to form
-        room = log_detected - 0.5 * (logdet.min(axis=2) + 4 * LOG_2PI) - log_kappa - log_gate
-        reach = 2.0 * innov_cov[..., 0, 0].max(axis=2) * room  # (G, J): the largest r_d^2 (m^2)
-        gap = meas[:, None, :, 0] - predicted_z[:, :, None, 0]  # (G, J, Z) range residuals (m)
-        candidate = (gap * gap < reach[:, :, None]) & comp[:, :, None] & real_z[:, None]
-    gs, zs, js = np.nonzero(np.swapaxes(candidate, 1, 2))  # by environment, measurement-major
-    us = of_z[gs, zs]
-    residual = wrap_angles(meas[gs, zs] - predicted_z[gs, js])  # (P, 4)
+    predicted_z = measure(block.means, bs_position)  # (G, J, 4)
+    with np.errstate(divide="ignore"):  # kappa = 0: no clutter, no gate
+        log_kappa = np.log(clutter_density)
+    gs, zs, js = _gate(block, predicted_z, innov_cov, logdet, log_kappa, prune_threshold)
+    us = block.of_z[gs, zs]
+    residual = wrap_angles(block.meas[gs, zs] - predicted_z[gs, js])  # (P, 4)
     solved = (residual[:, None, :] @ inverse[gs, js, us])[:, 0]  # S^-1 r (S^-1 is symmetric)
     log_q = -0.5 * (np.einsum("pa,pa->p", solved, residual) + logdet[gs, js, us] + 4 * LOG_2PI)
     column = gs * z + zs  # (P,) the pair's measurement, pairs of one measurement consecutive
     starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]]) if gs.size else column
-    weights, sums = detection_weights(log_detected[gs, js] + log_q, starts, log_kappa)
+    weights, sums = detection_weights(block.log_detected[gs, js] + log_q, starts, log_kappa)
     explained = np.zeros(g * z)
     explained[column[starts]] = sums
     explained = explained.reshape(g, z)
     formed = weights >= prune_threshold
-    gs, zs, js, us, residual = gs[formed], zs[formed], js[formed], us[formed], residual[formed]
+    gs, js, us, residual = gs[formed], js[formed], us[formed], residual[formed]
     # the Kalman update of each (component, Psi) that a formed pair has, once
-    key = (gs * j + js) * u + us
-    _, first, which = np.unique(key, return_index=True, return_inverse=True)
+    _, first, which = np.unique((gs * j + js) * u + us, return_index=True, return_inverse=True)
     at = gs[first], js[first], us[first]
     post_covs, gain = covariance_update(cov_u[at], jac[at], psi[at])  # (P, n, n), (P, n, 4)
-    post_means = means[gs, js] + np.einsum("kia,ka->ki", gain[which], residual)
+    post_means = block.means[gs, js] + np.einsum("kia,ka->ki", gain[which], residual)
     post_weights, post_p = weights[formed], post_covs[which]
     ends = np.cumsum(np.bincount(gs, minlength=g))
     out = []
@@ -223,5 +267,6 @@ def _update_block(
         detected = GaussianMixture(post_weights[rows], post_means[rows], post_p[rows],
                                    mx.labels[js[rows]])  # fmt: skip
         missed = mx.with_weights((1.0 - p_d[env]) * mx.weights)
-        out.append((GaussianMixture.concatenate(detected, missed), explained[env, : counts[env]]))
+        count = measurements[env].shape[0]
+        out.append((GaussianMixture.concatenate(detected, missed), explained[env, :count]))
     return out
