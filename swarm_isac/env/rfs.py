@@ -52,6 +52,7 @@ from swarm_isac.isac.detection import (
 from swarm_isac.isac.links import LinkReport, point_sensing_sinrs
 from swarm_isac.tracking.ekf import covariance_update, predict_covariance
 from swarm_isac.tracking.extract import ExtractedTracks, ExtractionRules, TrackBook
+from swarm_isac.tracking.gmphd import PAD_OFFSET_M
 from swarm_isac.tracking.gmphd_tracker import (
     GmPhdConfig,
     GmPhdTracker,
@@ -63,7 +64,6 @@ from swarm_isac.tracking.measurement import measurement_jacobian
 from swarm_isac.tracking.metrics import gospa
 from swarm_isac.tracking.mixture import GaussianMixture, MixtureReduction, reduce_mixtures
 
-PAD_POINT_M = np.array([50.0, 0.0, 50.0])  # off the BS: where padded components stand (_p_d)
 P_D_BLOCK = 64  # _p_d: environments per call (at B = 1024, 15-20 % faster than one call)
 
 
@@ -169,7 +169,7 @@ class GmPhdBank:
                             g.delete_threshold, g.delete_slots),
         )  # fmt: skip
         self.trackers = [GmPhdTracker(self.filter_config, f, q, bs) for _ in range(batch)]
-        self.book = TrackBook(self.filter_config.rules, batch)  # every environment's tracks
+        self.book = TrackBook(self.filter_config.rules)  # every environment's tracks
         self.slot_label = np.full((batch, cfg.n_targets), -1)
         self.estimate, self.covariance = state.copy(), cov.copy()
         self.reinitialised = np.zeros(state.shape[0], dtype=bool)
@@ -216,10 +216,9 @@ class GmPhdBank:
                                      list(pruned))  # fmt: skip
         births = births_all(trackers, sets, list(explained))
         births_p_d = self._p_d(births, uav_positions, beams)
-        for env, tracker in enumerate(trackers):
-            tracker.finish(
-                posteriors[env], births[env], births_p_d[env] if len(births[env]) else None
-            )
+        for tracker, posterior, born, born_p_d in zip(trackers, posteriors, births, births_p_d,
+                                                      strict=True):  # fmt: skip
+            tracker.finish(posterior, born, born_p_d)
         self.tracks = self.book.step(posteriors)
         for env in range(b):
             self._fill_slots(env)
@@ -251,7 +250,7 @@ class GmPhdBank:
         for start in range(0, self.batch, P_D_BLOCK):
             block, rows = mixtures[start : start + P_D_BLOCK], slice(start, start + P_D_BLOCK)
             j = max(len(mx) for mx in block)
-            points = np.broadcast_to(self.bs + PAD_POINT_M, (len(block), j, 3)).copy()
+            points = np.broadcast_to(self.bs + PAD_OFFSET_M, (len(block), j, 3)).copy()
             for row, mx in enumerate(block):  # the padding: any point in the air, p_D unused
                 points[row, : len(mx)] = mx.means[:, :3]
             sinrs = point_sensing_sinrs(self.cfg, uav_positions[rows], points, beams[rows])

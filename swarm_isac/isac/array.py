@@ -16,16 +16,24 @@ def direction_cosines(points: np.ndarray, bs_position: np.ndarray) -> tuple[np.n
     return rel[..., 0] / dist, rel[..., 1] / dist
 
 
+def _factors(
+    points: np.ndarray, bs_position: np.ndarray, mx: int, my: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """a_x (..., Mx) and a_y (..., My) of points (..., 3) m: a_x[m] = exp(+j pi m psi),
+    a_y[m] = exp(+j pi m phi)."""
+    psi, phi = direction_cosines(points, bs_position)
+    return (np.exp(1j * np.pi * np.arange(mx) * psi[..., None]),
+            np.exp(1j * np.pi * np.arange(my) * phi[..., None]))  # fmt: skip
+
+
 def steering_vector(points: np.ndarray, bs_position: np.ndarray, mx: int, my: int) -> np.ndarray:
     """Eq. SteeringVector: a(p) = kron(a_x, a_y), half-wavelength spacing.
 
     points: (..., 3) m. Returns (..., Mx*My) complex with a_x[m] = exp(+j pi m psi),
     a_y[m] = exp(+j pi m phi), so ||a||^2 = M and a^H carries the paper's exp(-j ...).
     """
-    psi, phi = direction_cosines(points, bs_position)
-    ax = np.exp(1j * np.pi * np.arange(mx) * psi[..., None])
-    ay = np.exp(1j * np.pi * np.arange(my) * phi[..., None])
-    return (ax[..., :, None] * ay[..., None, :]).reshape(*psi.shape, mx * my)
+    ax, ay = _factors(points, bs_position, mx, my)
+    return (ax[..., :, None] * ay[..., None, :]).reshape(*ax.shape[:-1], mx * my)
 
 
 def steering_jacobian(
@@ -63,12 +71,10 @@ def point_array_gains(
     (B, M, N+K) complex: (B, P, N+K), a_p^H w_j. a = kron(a_x, a_y) is never formed:
     a^H w = sum_x conj(a_x[x]) sum_y conj(a_y[y]) W[x My + y], one factor at a time (the
     same products, summed in another order: equal to ``array_gains`` to rounding)."""
-    psi, phi = direction_cosines(points, bs_position)
-    ax = np.exp(-1j * np.pi * np.arange(mx) * psi[..., None])  # conj(a_x), (B, P, Mx)
-    ay = np.exp(-1j * np.pi * np.arange(my) * phi[..., None])  # conj(a_y), (B, P, My)
-    b, _, cols = beams.shape
+    ax, ay = (f.conj() for f in _factors(points, bs_position, mx, my))  # (B, P, Mx), (B, P, My)
+    b, p, cols = *ax.shape[:2], beams.shape[-1]
     w = beams.reshape(b, mx, my, cols).transpose(0, 2, 1, 3).reshape(b, my, mx * cols)
-    partial = (ay @ w).reshape(*psi.shape, mx, cols)  # sum over y, (B, P, Mx, N+K)
+    partial = (ay @ w).reshape(b, p, mx, cols)  # sum over y, (B, P, Mx, N+K)
     return (ax[..., None, :] @ partial)[..., 0, :]
 
 

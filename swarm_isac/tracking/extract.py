@@ -65,7 +65,7 @@ class TrackExtractor:
     """One environment's track book: ``TrackBook`` of one."""
 
     def __init__(self, rules: ExtractionRules = ExtractionRules()) -> None:
-        self.book = TrackBook(rules, 1)
+        self.book = TrackBook(rules)
 
     @property
     def confirmed(self) -> set[int]:
@@ -86,8 +86,8 @@ class TrackBook:
     first; False before the label's first slot, which counts as a deque's missing entry)
     and, confirmed, its slots in a row under the deletion threshold."""
 
-    def __init__(self, rules: ExtractionRules, batch: int) -> None:
-        self.rules, self.batch = rules, batch
+    def __init__(self, rules: ExtractionRules) -> None:
+        self.rules = rules
         self.key = np.zeros(0, dtype=np.int64)
         self.seen = np.zeros((0, rules.confirm_n), dtype=bool)
         self.has_history = np.zeros(0, dtype=bool)
@@ -140,13 +140,14 @@ class TrackBook:
         self.key, self.seen, self.has_history = keys[keep], seen[keep], has[keep]
         self.is_confirmed, self.low_run = confirmed[keep], low_run[keep]
         shown = confirmed[at]  # of this slot's labels (sorted by environment, label)
-        envs = now[shown] // LABEL_SPAN
+        envs, labels_shown = np.divmod(now[shown], LABEL_SPAN)
+        weights_shown = weight_now[shown]
         index = heaviest[shown] - (np.cumsum(sizes) - sizes)[envs]  # within its mixture
         ends = np.cumsum(np.bincount(envs, minlength=len(mixtures)))
         out = []
         for env, mx in enumerate(mixtures):
             rows = slice(ends[env - 1] if env else 0, ends[env])
             pick = index[rows]
-            out.append(ExtractedTracks(now[shown][rows] % LABEL_SPAN, mx.means[pick],
-                                       mx.covs[pick], weight_now[shown][rows]))  # fmt: skip
+            out.append(ExtractedTracks(labels_shown[rows], mx.means[pick], mx.covs[pick],
+                                       weights_shown[rows]))  # fmt: skip
         return out

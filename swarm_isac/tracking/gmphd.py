@@ -59,13 +59,18 @@ def phd_predict(
     )
 
 
+def _log_density(quadratic: np.ndarray, logdet: np.ndarray, m: int) -> np.ndarray:
+    """log N(r; 0, S) = -(r^T S^-1 r + log det S + m log 2 pi) / 2 from r^T S^-1 r and
+    log det S (any matching shapes) of an m-dimensional Gaussian."""
+    return -0.5 * (quadratic + logdet + m * LOG_2PI)
+
+
 def gaussian_log_likelihood(residual: np.ndarray, innov_cov: np.ndarray) -> np.ndarray:
     """log q = log N(r; 0, S) = -(r^T S^-1 r + log det(2 pi S)) / 2 of residuals r (..., m)
     with covariances S (..., m, m), in Proposition 2's q_k(z). Returns (...)."""
-    m = residual.shape[-1]
     solved = np.linalg.solve(innov_cov, residual[..., None])[..., 0]
     _, logdet = np.linalg.slogdet(innov_cov)
-    return -0.5 * (np.einsum("...i,...i->...", residual, solved) + logdet + m * LOG_2PI)
+    return _log_density(np.einsum("...i,...i->...", residual, solved), logdet, residual.shape[-1])
 
 
 def detection_weights(
@@ -213,8 +218,8 @@ def _gate(
     with np.errstate(divide="ignore"):  # prune_threshold = 0: every pair
         log_gate = np.log(min(prune_threshold, GATE))
     with np.errstate(invalid="ignore"):  # p_D w = 0 and kappa = 0: nothing to form
-        room = (block.log_detected - 0.5 * (logdet.min(axis=2) + 4 * LOG_2PI) - log_kappa
-                - log_gate)  # fmt: skip
+        ceiling = block.log_detected + _log_density(0.0, logdet.min(axis=2), 4)  # at r = 0
+        room = ceiling - log_kappa - log_gate  # (G, J)
         reach = 2.0 * innov_cov[..., 0, 0].max(axis=2) * room  # (G, J): the largest r_d^2 (m^2)
         gap = block.meas[:, None, :, 0] - predicted_z[:, :, None, 0]  # (G, J, Z) m
         passed = (gap * gap < reach[:, :, None]) & block.comp[:, :, None] & block.real_z[:, None]
@@ -245,7 +250,7 @@ def _update_block(
     us = block.of_z[gs, zs]
     residual = wrap_angles(block.meas[gs, zs] - predicted_z[gs, js])  # (P, 4)
     solved = (residual[:, None, :] @ inverse[gs, js, us])[:, 0]  # S^-1 r (S^-1 is symmetric)
-    log_q = -0.5 * (np.einsum("pa,pa->p", solved, residual) + logdet[gs, js, us] + 4 * LOG_2PI)
+    log_q = _log_density(np.einsum("pa,pa->p", solved, residual), logdet[gs, js, us], 4)
     column = gs * z + zs  # (P,) the pair's measurement, pairs of one measurement consecutive
     starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]]) if gs.size else column
     weights, sums = detection_weights(block.log_detected[gs, js] + log_q, starts, log_kappa)

@@ -235,21 +235,22 @@ class _Inverses:
         self.covs, self.inv = covs, np.empty_like(covs)
         self.have = np.zeros(covs.shape[:2], dtype=bool)
 
-    def ensure(self, wanted: np.ndarray) -> None:
-        """Compute P^-1 of the components ``wanted`` (B, J) bool that lack it, each once."""
-        wanted = wanted & ~self.have
-        if wanted.any():
-            self.inv[wanted] = np.linalg.inv(self.covs[wanted])
-            self.have |= wanted
+    def ensure(self, env: np.ndarray, index: np.ndarray) -> None:
+        """Compute P^-1 of components ``index`` of mixtures ``env`` (both (G,) int) that lack
+        it, each once."""
+        lacking = ~self.have[env, index]
+        if lacking.any():
+            j = self.have.shape[1]
+            env, index = np.divmod(np.unique(env[lacking] * j + index[lacking]), j)
+            self.inv[env, index] = np.linalg.inv(self.covs[env, index])
+            self.have[env, index] = True
 
     def passes(
         self, delta: np.ndarray, env: np.ndarray, index: np.ndarray, threshold: float
     ) -> np.ndarray:
         """delta^T P^+ delta < ``threshold`` for differences ``delta`` (G, n) of components
         ``index`` of mixtures ``env`` (both (G,) int): (G,) bool."""
-        wanted = np.zeros(self.have.shape, dtype=bool)
-        wanted[env, index] = True
-        self.ensure(wanted)
+        self.ensure(env, index)
         dist = np.einsum("ki,kij,kj->k", delta, self.inv[env, index], delta)
         close = np.abs(dist - threshold) <= BORDER * threshold
         if close.any():

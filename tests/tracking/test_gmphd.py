@@ -247,7 +247,7 @@ def test_a_batch_of_track_books_follows_the_rules_label_by_label():
     come, fade, go, come back, and share numbers across environments)."""
     rules = ExtractionRules(0.5, 2, 3, 0.1, 2)
     rng = np.random.default_rng(4)
-    book, references = TrackBook(rules, 3), [RuleBook(rules) for _ in range(3)]
+    book, references = TrackBook(rules), [RuleBook(rules) for _ in range(3)]
     confirmed_somewhere = deleted_somewhere = 0
     for _ in range(40):
         mixtures, expected = [], []
