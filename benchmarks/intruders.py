@@ -15,6 +15,12 @@ stdout (markdown) and, with ``--out``, to OUT/intruders.csv.
     python benchmarks/intruders.py --policies search-zf RUN/best.pt --set objective=gospa
 
 A policy is a baseline's name, a shipped policy's or a checkpoint file (``policies.load``).
+
+``--told`` also plays each policy told where the intruders are (``Told``): a bound on what
+any allocator could gain by finding them sooner, not an allocator (nothing in the air tells
+it).
+
+    python benchmarks/intruders.py --policies approach-zf mpc-search-zf --told
 """
 
 from __future__ import annotations
@@ -23,12 +29,16 @@ import argparse
 import csv
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
-from swarm_isac.config import build_config, parse_sets
+import numpy as np
+
+from swarm_isac.config import SystemConfig, build_config, parse_sets
+from swarm_isac.env.core import Action, IsacCore, Observation
 from swarm_isac.experiments.reports import seed_mean_interval
 from swarm_isac.experiments.rollout import rollout, summarise
-from swarm_isac.policies import load
+from swarm_isac.policies import Policy, load
 
 COLUMNS = [
     "policy", "mean_gospa", "gospa_ci95_low", "gospa_ci95_high", "mean_gospa_localisation",
@@ -38,10 +48,44 @@ COLUMNS = [
 ]  # fmt: skip
 
 
-def score(policy: str, scenario: str, sets: dict, episodes: int, seed: int) -> dict:
-    """One policy's row (``COLUMNS``)."""
+class Told:
+    """``inner`` told the truth: target slot k of its observation holds target k's true
+    state (m, m/s), marked tracked, in every slot that target is in the air; the other slots
+    are the tracker's. The tracker itself is told nothing, so the GOSPA is still the one of
+    what it finds, with the beams and UAVs on the truth from a target's first slot.
+
+    The truth comes from a second core reset with the same seeds: an episode's target paths
+    and presence are drawn at its reset and depend on its seed alone (``IsacCore.reset``)."""
+
+    def __init__(self, inner: Policy, cfg: SystemConfig, episodes: int) -> None:
+        self.inner, self.cfg, self.episodes = inner, cfg, episodes
+        self.name = f"{inner.name} told"
+
+    def reset(self, seed: int | None = None) -> None:
+        self.inner.reset(seed)
+        self.shadow = IsacCore(self.cfg, batch=self.episodes, seed=seed)
+
+    def act(self, obs: Observation) -> Action:
+        here = self.shadow.present[:, obs.slot]  # (B, K)
+        truth = self.shadow.truth_path[:, obs.slot]  # (B, K, 6)
+        tracked = here if obs.target_tracked is None else here | obs.target_tracked
+        told = replace(
+            obs,
+            target_estimate=np.where(here[..., None], truth, obs.target_estimate),
+            target_tracked=tracked,
+        )
+        return self.inner.act(told)
+
+
+def score(
+    policy: str, scenario: str, sets: dict, episodes: int, seed: int, told: bool = False
+) -> dict:
+    """One policy's row (``COLUMNS``); told: the policy told the truth (``Told``)."""
     cfg = build_config({"scenario": scenario, **sets})
-    records = rollout(load(policy, cfg, seed), cfg, episodes, seed)
+    actor = load(policy, cfg, seed)
+    if told:
+        actor, policy = Told(actor, cfg, episodes), f"{policy} told"
+    records = rollout(actor, cfg, episodes, seed)
     summary = summarise(records, cfg, policy, seed)
     low, high = seed_mean_interval(records.gospa[..., 0].mean(axis=1))  # over episodes
     return {**{k: summary.get(k) for k in COLUMNS}, "gospa_ci95_low": low, "gospa_ci95_high": high}
@@ -84,13 +128,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=100)
     parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="a config key")
     parser.add_argument("--out", type=Path, help="folder for intruders.csv")
+    parser.add_argument(
+        "--told", action="store_true", help="also play each policy told the truth (Told)"
+    )
     args = parser.parse_args(argv)
     sets = parse_sets(args.set)
     rows = []
     for policy in args.policies:
-        start = time.perf_counter()
-        rows.append(score(policy, args.scenario, sets, args.episodes, args.seed))
-        print(f"{policy}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+        for told in (False, True) if args.told else (False,):
+            start = time.perf_counter()
+            rows.append(score(policy, args.scenario, sets, args.episodes, args.seed, told))
+            name = f"{policy} told" if told else policy
+            print(f"{name}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     print(markdown(rows))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -322,6 +322,11 @@ class SystemConfig(BaseModel):
     search_dwell_slots: int = Field(
         2, ge=1, le=100, description="slots search-zf keeps a beam on each raster cell, 1 to 100"
     )
+    search_cue_weight: float | None = Field(
+        None, gt=0, le=1, description="search-zf's confirmation dwells: an empty slot's beam "
+        "goes to an unconfirmed GM-PHD component at least this heavy (the heaviest first) "
+        "instead of its raster cell, (0, 1]; null: the raster only"
+    )  # fmt: skip
     surveillance_radial_velocity_mps: Interval = Field(
         (-20.0, 20.0), description="radial velocity, m/s: a small UAS's top speed either way"
     )

@@ -26,7 +26,7 @@ import numpy as np
 from swarm_isac.config import SystemConfig, linear_to_db
 from swarm_isac.config.zones import ZoneShape, zones_clearance_m
 from swarm_isac.env.family import edge_prior, intruder_starts, presence, target_starts
-from swarm_isac.env.rfs import GmPhdBank, TrackMetrics, track_metrics
+from swarm_isac.env.rfs import Cues, GmPhdBank, TrackMetrics, track_metrics
 from swarm_isac.env.safety import KeepOut, SafetyLimits, clamp_region, safe_waypoints
 from swarm_isac.env.seeding import BatchSeeds, Seeds
 from swarm_isac.isac import Fading, LinkReport, evaluate_links, normalise_power, uav_links
@@ -60,7 +60,9 @@ class Observation:
     (``tracker: gm-phd``; an empty slot's estimate is a prior, not a target; None: every
     slot is a target, as ekf and imm are told); uav_accelerations: (B, N, 3) m/s^2 as flown
     (in a mission: the link's where it reports them, kinematic, else the response model's
-    estimate, MAVLink and MAVSDK reporting none; None: ideal vehicles).
+    estimate, MAVLink and MAVSDK reporting none; None: ideal vehicles); cues: the K heaviest
+    GM-PHD components no confirmed track holds, predicted to this slot (``env.rfs.Cues``:
+    where a target not yet confirmed may be; None: ekf and imm).
     """
 
     comm_sinr: np.ndarray
@@ -73,6 +75,7 @@ class Observation:
     keep_out: KeepOut | None = None
     target_tracked: np.ndarray | None = None
     uav_accelerations: np.ndarray | None = None
+    cues: Cues | None = None
 
 
 @dataclass(frozen=True)
@@ -406,6 +409,7 @@ class IsacCore:
             self._keep_out(),
             self._tracked(),
             None if self.response.ideal else self.motion.acceleration_mps2.copy(),
+            self.tracker.cues(self.cfg.n_targets) if self.cfg.tracker == "gm-phd" else None,
         )
 
     def _tracked(self) -> np.ndarray | None:

@@ -149,6 +149,17 @@ def p_detect_any(cfg: SystemConfig, sinr: np.ndarray) -> np.ndarray:
     return 1.0 - np.prod(1.0 - p[:, weighted], axis=1)
 
 
+@dataclass(frozen=True)
+class Cues:
+    """Where tentative targets may be: each environment's heaviest PHD components that no
+    confirmed track holds, predicted to the next slot (F). states: (B, C, 6) m, m/s;
+    weights: (B, C) each one's weight, heaviest first, 0 where an environment has fewer
+    than C (its state then zero)."""
+
+    states: np.ndarray
+    weights: np.ndarray
+
+
 class GmPhdBank:
     """B environments' GM-PHD trackers behind the EKF's interface (module docstring): flat
     (B K, ...) ``state_pred``, ``cov_pred`` after ``predict``; ``estimate``, ``covariance``
@@ -279,6 +290,18 @@ class GmPhdBank:
                 i = int(np.flatnonzero(tracks.labels == label)[0])
                 est[slot], cov[slot] = tracks.means[i], tracks.covs[i]
         self.estimate[rows], self.covariance[rows] = est, cov
+
+    def cues(self, count: int) -> Cues:
+        """The ``count`` heaviest unconfirmed components of each posterior, predicted one
+        slot on (``Cues``; none before the first slot)."""
+        states, weights = np.zeros((self.batch, count, 6)), np.zeros((self.batch, count))
+        for env, tracker in enumerate(self.trackers):
+            mx = tracker.posterior
+            free = np.flatnonzero(~np.isin(mx.labels, self.tracks[env].labels))
+            heaviest = free[np.argsort(-mx.weights[free], kind="stable")[:count]]
+            states[env, : heaviest.size] = mx.means[heaviest] @ self.f.T
+            weights[env, : heaviest.size] = mx.weights[heaviest]
+        return Cues(states, weights)
 
     def confirmed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every environment's confirmed track means padded, (B, M, 6), their mask (B, M)

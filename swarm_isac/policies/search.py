@@ -21,6 +21,13 @@ whole region once every ceil(C / K) dwell rounds (with no track). A cell's beam 
 as for a target at ``search_range_m`` along its direction (the range enters only the UAVs'
 modelled echo interference).
 
+Confirmation dwells (``search_cue_weight``, on in ``intruders``): a detection far out often
+leaves only a light component behind, which the raster leaves before a second detection
+can confirm it. With the key set, the empty slots, in slot order, take the GM-PHD's
+heaviest unconfirmed components (``Observation.cues``, predicted to the slot) that weigh at
+least ``search_cue_weight``, heaviest first, and only the rest take their raster cells: a
+radar's confirmation dwell after a search detection. null (the default): the raster alone.
+
 Power (stated rule, hover-zf's): each UAV gets the least power that meets gamma_min plus the
 margin on line of sight, and the K target beams, tracks and search alike, share the rest
 equally. With every slot tracked, or with ekf and imm (told every target), search-zf is
@@ -79,14 +86,26 @@ class RasterSearch:
 
     def looks(self, obs: Observation) -> np.ndarray:
         """Where each target beam points, (B, K, 3) m: the slot's estimate where it holds a
-        confirmed track, else its raster cell for this slot."""
+        confirmed track, else a cue heavy enough (module doc), else its raster cell for this
+        slot."""
         estimate = obs.target_estimate[..., :3]
         if obs.target_tracked is None:
             return estimate
         k = estimate.shape[1]
         rounds = (obs.slot - 1) // self.dwell_slots
         cell = self.cells[(rounds * k + np.arange(k)) % self.cells.shape[0]]  # (K, 3)
-        return np.where(obs.target_tracked[..., None], estimate, cell[None])
+        looks = np.where(obs.target_tracked[..., None], estimate, cell[None])
+        least = self.cfg.search_cue_weight
+        if least is None or obs.cues is None:
+            return looks
+        empty = ~obs.target_tracked  # (B, K)
+        rank = np.cumsum(empty, axis=1) - 1  # each empty slot's place among them
+        heavy = (obs.cues.weights >= least).sum(axis=1)  # (B,): cues come heaviest first
+        dwell = empty & (rank < heavy[:, None])
+        cue = np.take_along_axis(obs.cues.states[..., :3],
+                                 np.clip(rank, 0, obs.cues.weights.shape[1] - 1)[..., None],
+                                 axis=1)  # fmt: skip
+        return np.where(dwell[..., None], cue, looks)
 
     def beams(self, obs: Observation, waypoints: np.ndarray) -> np.ndarray:
         beams, _ = model_beams(self.cfg, waypoints, self.looks(obs), self.kind, self.sinr_target)

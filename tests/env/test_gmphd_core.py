@@ -163,3 +163,30 @@ def test_configurations_that_cannot_work_are_refused(overrides, needle):
     with pytest.raises(ConfigError) as err:
         build_config(overrides)
     assert needle in str(err.value)
+
+
+def test_cues_are_the_heaviest_unconfirmed_components_one_slot_on():
+    """Observation.cues: each environment's heaviest components that no confirmed track
+    holds, heaviest first, at F m; zero weight where there are fewer."""
+    cfg = build_config({"scenario": "intruders", "clutter_rate": 10, "slots": 30})
+    core = IsacCore(cfg, batch=3, seed=4)
+    policy = make_policy("search-zf", cfg, 4)
+    obs = core.observation()
+    assert obs.cues is not None and not obs.cues.weights.any()  # nothing sensed yet
+    for _ in range(cfg.slots - 1):
+        action = policy.act(obs)
+        core.step(action.waypoints, action.beams)
+        obs = core.observation()
+    cues = obs.cues
+    k = cfg.n_targets
+    assert all(len(tracks) for tracks in core.tracker.tracks)  # confirmed ones to leave out
+    assert cues.states.shape == (3, k, 6) and cues.weights.shape == (3, k)
+    for env, tracker in enumerate(core.tracker.trackers):
+        mx = tracker.posterior
+        free = ~np.isin(mx.labels, core.tracker.tracks[env].labels)
+        assert free.sum() >= k  # clutter leaves plenty
+        order = np.argsort(-mx.weights[free], kind="stable")[:k]
+        np.testing.assert_array_equal(cues.weights[env], mx.weights[free][order])
+        np.testing.assert_allclose(cues.states[env], mx.means[free][order] @ core.f.T)
+        assert (np.diff(cues.weights[env]) <= 0).all()
+    assert IsacCore(build_config({"slots": 2}), batch=1, seed=0).observation().cues is None

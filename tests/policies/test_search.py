@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from swarm_isac.config import ConfigError, build_config
 from swarm_isac.env import IsacCore
 from swarm_isac.env.core import Observation
+from swarm_isac.env.rfs import Cues
 from swarm_isac.isac.array import direction_cosines
 from swarm_isac.policies import make_policy
 from swarm_isac.policies.search import search_cells
@@ -91,3 +94,28 @@ def test_mpc_search_zf_flies_mpc_zf_s_waypoints_with_the_raster_s_beams():
     both, plan = (make_policy(p, told, 0).act(obs) for p in ("mpc-search-zf", "mpc-zf"))
     assert both.beams.tobytes() == plan.beams.tobytes()
     assert both.waypoints.tobytes() == plan.waypoints.tobytes()
+
+
+def test_cues_heavy_enough_take_the_empty_slots_before_the_raster():
+    """search_cue_weight: the empty slots, in slot order, take the cues of at least that
+    weight, heaviest first; tracked slots keep their track, the other empty ones their cell;
+    with the key null the raster alone."""
+    cfg = build_config({"scenario": "intruders"})
+    assert cfg.search_cue_weight == 0.01
+    tracked = np.array([[False, True, False, False], [True] * 4, [False] * 4])
+    states = np.zeros((3, 4, 6))
+    states[..., :3] = np.arange(36.0).reshape(3, 4, 3) + 100.0
+    weights = np.array([[0.4, 0.02, 0.009, 0.0], [0.9, 0.5, 0.2, 0.1], [0.0] * 4])
+    obs = observation(cfg, 3, tracked)
+    raster = make_policy("search-zf", cfg, 0).looks(obs)
+    cued = replace(obs, cues=Cues(states, weights))
+    looks = make_policy("search-zf", cfg, 0).looks(cued)
+    np.testing.assert_array_equal(looks[0, 0], states[0, 0, :3])  # the heaviest cue
+    np.testing.assert_array_equal(looks[0, 1], [30.0, 40.0, 50.0])  # the track
+    np.testing.assert_array_equal(looks[0, 2], states[0, 1, :3])  # the next one, 0.02
+    np.testing.assert_array_equal(looks[0, 3], raster[0, 3])  # 0.009 is too light: its cell
+    np.testing.assert_array_equal(looks[1:], raster[1:])  # all tracked; no cue
+    off = build_config({"scenario": "intruders", "search_cue_weight": None})
+    np.testing.assert_array_equal(make_policy("search-zf", off, 0).looks(cued), raster)
+    with pytest.raises(ConfigError, match="search_cue_weight"):
+        build_config({"search_cue_weight": 1.5})

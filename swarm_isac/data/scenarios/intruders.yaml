@@ -23,6 +23,9 @@ targets:
   - start_position_m: [-200.0, 0.0, 80.0]
   - start_position_m: [0.0, -200.0, 80.0]
 # search-zf's raster: the fence where intruders enter (theta 57-83 deg: 40-120 m up, 200 m
-# out, 13 cells), swept by the beams no track holds, 2 slots a cell
+# out, 8 cells), swept by the beams no track holds, 2 slots a cell
 search_theta_rad: [1.0, 1.45]
 search_dwell_slots: 2
+# confirmation dwells: a beam without a track goes to the heaviest unconfirmed GM-PHD
+# component of weight 0.01 or more before it takes its raster cell
+search_cue_weight: 0.01
