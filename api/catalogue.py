@@ -53,5 +53,5 @@ def find_policy(policies_dir: Path, name: str) -> PolicyEntry | None:
 def best_shipped_policy(policies_dir: Path, cfg: SystemConfig) -> str:
     """What a mission flying ``cfg`` that names no policy flies: the best trained policy in
     ``policies_dir`` for its N and geometry (``swarm_isac.policies.best_shipped``), else
-    the planner mpc-zf (``FALLBACK_POLICY``)."""
+    ``policies.fallback_policy`` (the planner mpc-zf, search-zf with gm-phd)."""
     return default_policy(cfg, policies_dir)

@@ -21,6 +21,7 @@ any allocator could gain by finding them sooner, not an allocator (nothing in th
 it).
 
     python benchmarks/intruders.py --policies approach-zf mpc-search-zf --told
+    python benchmarks/intruders.py --heldout --told   # on benchmarks/learning.py's episodes
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import numpy as np
 
 from swarm_isac.config import SystemConfig, build_config, parse_sets
 from swarm_isac.env.core import Action, IsacCore, Observation
+from swarm_isac.experiments.heldout import HELDOUT_SEEDS
 from swarm_isac.experiments.reports import seed_mean_interval
 from swarm_isac.experiments.rollout import rollout, summarise
 from swarm_isac.policies import Policy, load
@@ -78,15 +80,18 @@ class Told:
 
 
 def score(
-    policy: str, scenario: str, sets: dict, episodes: int, seed: int, told: bool = False
-) -> dict:
-    """One policy's row (``COLUMNS``); told: the policy told the truth (``Told``)."""
+    policy: str, scenario: str, sets: dict, episodes: int, seed: int | list[int],
+    told: bool = False,
+) -> dict:  # fmt: skip
+    """One policy's row (``COLUMNS``); seed: one for the batch or one per episode; told: the
+    policy told the truth (``Told``)."""
     cfg = build_config({"scenario": scenario, **sets})
-    actor = load(policy, cfg, seed)
+    first = seed[0] if isinstance(seed, list) else seed
+    actor = load(policy, cfg, first)
     if told:
         actor, policy = Told(actor, cfg, episodes), f"{policy} told"
     records = rollout(actor, cfg, episodes, seed)
-    summary = summarise(records, cfg, policy, seed)
+    summary = summarise(records, cfg, policy, first)
     low, high = seed_mean_interval(records.gospa[..., 0].mean(axis=1))  # over episodes
     return {**{k: summary.get(k) for k in COLUMNS}, "gospa_ci95_low": low, "gospa_ci95_high": high}
 
@@ -126,6 +131,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", default="intruders")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=100)
+    parser.add_argument(
+        "--heldout", action="store_true", help="play the held-out episodes instead (one per "
+        "seed of experiments.heldout.HELDOUT_SEEDS, as benchmarks/learning.py; no --episodes)",
+    )  # fmt: skip
     parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="a config key")
     parser.add_argument("--out", type=Path, help="folder for intruders.csv")
     parser.add_argument(
@@ -133,11 +142,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     sets = parse_sets(args.set)
+    seed: int | list[int] = list(HELDOUT_SEEDS) if args.heldout else args.seed
+    episodes = len(HELDOUT_SEEDS) if args.heldout else args.episodes
     rows = []
     for policy in args.policies:
         for told in (False, True) if args.told else (False,):
             start = time.perf_counter()
-            rows.append(score(policy, args.scenario, sets, args.episodes, args.seed, told))
+            rows.append(score(policy, args.scenario, sets, episodes, seed, told))
             name = f"{policy} told" if told else policy
             print(f"{name}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     print(markdown(rows))

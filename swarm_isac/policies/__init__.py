@@ -13,9 +13,11 @@ from swarm_isac.policies.planner import PlannerPolicy
 from swarm_isac.policies.search import SearchPlannerPolicy, SearchPolicy
 from swarm_isac.policies.shipped import (
     FALLBACK_POLICY,
+    SEARCH_FALLBACK,
     SHIPPED_DIR,
     best_shipped,
     default_policy,
+    fallback_policy,
     shipped_manifests,
 )
 
@@ -88,6 +90,7 @@ def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) ->
 __all__ = [
     "BASELINES",
     "FALLBACK_POLICY",
+    "SEARCH_FALLBACK",
     "ApproachPolicy",
     "GeneticPolicy",
     "HoverPolicy",
@@ -99,6 +102,7 @@ __all__ = [
     "UnknownPolicyError",
     "best_shipped",
     "default_policy",
+    "fallback_policy",
     "load",
     "make_policy",
     "resolve_learned",

@@ -12,7 +12,8 @@ vehicles, lead targets, the 20 m standoff).
 A policy is trained for one geometry (the target start, the BS and the UAV starts of its
 ``system_config``) or for a family of them (its ``target_family``, the ``any-target``
 preset). What flies when a mission names no policy (``best_shipped``): a policy trained for
-the mission's own geometry, else one trained for a family, else ``FALLBACK_POLICY``.
+the mission's own geometry, else one trained for a family, else ``fallback_policy``: the
+planner ``FALLBACK_POLICY``, or with ``tracker: gm-phd`` (targets to find) ``SEARCH_FALLBACK``.
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ from swarm_isac.config.system import TARGET_START_KEYS
 # what flies where no shipped policy qualifies: the receding-horizon planner keeps gamma_min
 # and tracks in every held-out geometry (docs/results.md), within 31 ms a slot at N = 8
 FALLBACK_POLICY = "mpc-zf"
+# with targets to find (gm-phd): the planner never searches; search-zf with its confirmation
+# dwells has the lowest GOSPA of the model-based allocators on intruders (docs/results.md)
+SEARCH_FALLBACK = "search-zf"
 MAX_VIOLATION_RATE = 0.01
 
 
@@ -206,6 +210,12 @@ def best_shipped(cfg: SystemConfig, root: Path | None = None) -> str | None:
     return None
 
 
+def fallback_policy(cfg: SystemConfig) -> str:
+    """What flies ``cfg`` where no shipped policy qualifies: ``SEARCH_FALLBACK`` with
+    ``tracker: gm-phd``, else ``FALLBACK_POLICY``."""
+    return SEARCH_FALLBACK if cfg.tracker == "gm-phd" else FALLBACK_POLICY
+
+
 def default_policy(cfg: SystemConfig, root: Path | None = None) -> str:
-    """What flies when no policy is named: ``best_shipped``, else ``FALLBACK_POLICY``."""
-    return best_shipped(cfg, root) or FALLBACK_POLICY
+    """What flies when no policy is named: ``best_shipped``, else ``fallback_policy``."""
+    return best_shipped(cfg, root) or fallback_policy(cfg)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarm_isac import policies
 from swarm_isac.config import build_config, load_config
-from swarm_isac.policies import FALLBACK_POLICY, best_shipped, default_policy
+from swarm_isac.policies import FALLBACK_POLICY, SEARCH_FALLBACK, best_shipped, default_policy
 from swarm_isac.policies.shipped import (
     SHIPPED_DIR,
     flies_geometry,
@@ -103,6 +103,9 @@ def test_none_qualifies_then_the_planner(tmp_path):
     (tmp_path / "broken" / "manifest.json").write_text("{not json")
     assert best_shipped(system(2, "paper"), tmp_path) is None
     assert default_policy(system(2, "paper"), tmp_path) == FALLBACK_POLICY
+    # targets to find: the planner never searches, so the fallback is search-zf
+    assert default_policy(system(4, "intruders"), tmp_path) == SEARCH_FALLBACK == "search-zf"
+    assert default_policy(system(2, "paper", "tracker=gm-phd"), tmp_path) == SEARCH_FALLBACK
 
 
 def test_old_manifests_are_paper_with_n_from_their_system_config(tmp_path):
