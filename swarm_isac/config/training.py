@@ -33,7 +33,7 @@ from swarm_isac.config.system import ConfigError, format_validation_error, parse
 # action already meets gamma_min. Its ablations are ``--hp`` overrides: observation=paper,
 # reference=hover-zf, reference=mpc-zf (the receding-horizon planner: slower per step);
 # reference=search-zf (or mpc-search-zf) corrects the raster search of targets a GM-PHD
-# must find.
+# must find; observation=search also shows it the filter's tentative targets.
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
 
@@ -92,10 +92,12 @@ class TrainingConfig(BaseModel):
     reduced_kappa_angle_v: float = Field(
         2e-7, gt=0, description="R_1: kappa_theta = kappa_varphi = kappa_v"
     )
-    observation: Literal["paper", "geometry"] | None = Field(
+    observation: Literal["paper", "geometry", "search"] | None = Field(
         None,
-        description="actor/critic inputs: paper (eq. Observation) or geometry (plus direction "
-        "cosines and UAV-target offsets); null = geometry for res-happo, paper otherwise",
+        description="actor/critic inputs: paper (eq. Observation), geometry (plus direction "
+        "cosines and UAV-target offsets) or search (geometry plus which target slots hold a "
+        "track and the GM-PHD's heaviest unconfirmed components); null = geometry for "
+        "res-happo, paper otherwise",
     )
     reference: Literal["approach-zf", "hover-zf", "mpc-zf", "search-zf", "mpc-search-zf"] = Field(
         "approach-zf", description="res-happo: the model-based policy the actions correct"
@@ -132,7 +134,7 @@ class TrainingConfig(BaseModel):
         return METHODS[self.method]
 
     @property
-    def observation_kind(self) -> Literal["paper", "geometry"]:
+    def observation_kind(self) -> Literal["paper", "geometry", "search"]:
         """The observation actually used (``observation`` or the method's default)."""
         if self.observation is not None:
             return self.observation

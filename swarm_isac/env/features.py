@@ -10,6 +10,12 @@ beams and the trajectories need in the array's own terms: the direction cosines 
 of each UAV and of the target as the BS array sees them, and each UAV's offset to the target
 in units of 100 m.
 
+``observation="search"`` (targets to find, ``tracker: gm-phd``) appends to the geometry
+features what the filter knows beyond its confirmed tracks: which target slots hold one
+(1, else 0) and the K heaviest unconfirmed components (``Observation.cues``), each one's
+position relative to the BS in units of 100 m and its weight. Told every target (ekf, imm),
+every slot is tracked and the cues are zero.
+
 K targets: each target's position and velocity in turn, then (K > 1) each target's log10
 trace(PCRB); the geometry features have every target's direction cosines and every UAV's
 offset to every target. K = 1 is the single-target vector, entry for entry.
@@ -25,7 +31,7 @@ from swarm_isac.config import linear_to_db
 from swarm_isac.env.core import Observation
 from swarm_isac.isac.array import direction_cosines
 
-ObservationKind = Literal["paper", "geometry"]
+ObservationKind = Literal["paper", "geometry", "search"]
 
 SINR_FLOOR_DB = -50.0
 SINR_SCALE_DB = 10.0
@@ -36,11 +42,13 @@ FEATURE_BOUND = 10.0
 
 def observation_dim(n_uavs: int, kind: ObservationKind = "paper", n_targets: int = 1) -> int:
     """Length of the observation vector: N SINRs, 3N positions, rho, 6 entries per target
-    (and K per-target rho when K > 1); with ``geometry`` also 2 (N+K) direction cosines and
-    3NK UAV-to-target offsets."""
+    (and K per-target rho when K > 1); with ``geometry`` and ``search`` also 2 (N+K)
+    direction cosines and 3NK UAV-to-target offsets; with ``search`` also 5K (K tracked
+    flags, K cues' positions and weights)."""
     n, k = n_uavs, n_targets
     size = 4 * n + 1 + 6 * k + (k if k > 1 else 0)
-    return size + (2 * (n + k) + 3 * n * k if kind == "geometry" else 0)
+    geometry = 2 * (n + k) + 3 * n * k if kind in ("geometry", "search") else 0
+    return size + geometry + (5 * k if kind == "search" else 0)
 
 
 def state_dim(n_uavs: int, kind: ObservationKind = "paper", n_targets: int = 1) -> int:
@@ -62,6 +70,20 @@ def geometry_features(
     return np.concatenate([psi, phi, offsets.reshape(b, -1)], axis=1)
 
 
+def search_features(obs: Observation, bs_position: np.ndarray) -> np.ndarray:
+    """[tracked (K, 1 or 0), the cues' (xi - bs) / 100 m (3K, cue-major), their weights (K)]
+    of ``obs`` (module doc). Returns (B, 5K)."""
+    b, k = obs.target_estimate.shape[:2]
+    tracked = np.ones((b, k)) if obs.target_tracked is None else obs.target_tracked
+    if obs.cues is None:
+        cues, weights = np.zeros((b, 3 * k)), np.zeros((b, k))
+    else:
+        weights = obs.cues.weights
+        cues = (obs.cues.states[..., :3] - bs_position) / POSITION_SCALE_M
+        cues = np.where(weights[..., None] > 0, cues, 0.0).reshape(b, -1)
+    return np.concatenate([tracked.astype(float), cues, weights], axis=1)
+
+
 def _features(
     comm_sinr: np.ndarray,
     uav_positions: np.ndarray,
@@ -70,9 +92,11 @@ def _features(
     target_rho: np.ndarray,
     bs_position: np.ndarray,
     kind: ObservationKind,
+    search: np.ndarray | None = None,
 ) -> np.ndarray:
     """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, per target (xi - bs) / 100 m and
-    v / 5 m/s (6K), log10 rho_k (K, when K > 1)], then ``geometry_features`` for ``geometry``.
+    v / 5 m/s (6K), log10 rho_k (K, when K > 1)], then ``geometry_features`` for ``geometry``
+    and ``search``, then ``search`` ((B, 5K), ``search_features``) for ``search``.
 
     comm_sinr: (B, N) linear; uav_positions: (B, N, 3) m; rho: (B,); targets: (B, K, 6);
     target_rho: (B, K). Returns (B, observation_dim(N, kind, K)) float32, clipped to +-10.
@@ -94,8 +118,10 @@ def _features(
     ]
     if k > 1:
         parts.append(np.log10(np.maximum(target_rho, 1e-30)))
-    if kind == "geometry":
+    if kind in ("geometry", "search"):
         parts.append(geometry_features(uav_positions, targets, bs_position))
+    if kind == "search":
+        parts.append(search)
     out = np.concatenate(parts, axis=1)
     return np.clip(out, -FEATURE_BOUND, FEATURE_BOUND).astype(np.float32)
 
@@ -114,6 +140,7 @@ def observation_vector(
         obs.target_rho,
         bs_position,
         kind,
+        search_features(obs, bs_position) if kind == "search" else None,
     )
 
 
@@ -127,8 +154,9 @@ def state_vector(
     """Eq. State s_t = {SINR^c, u_t, rho_t, zeta_t} with the true target states (B, K, 6),
     plus the time left as (slot - 1) / T (the horizon is finite). Returns (B, state_dim)
     float32."""
+    search = search_features(obs, bs_position) if kind == "search" else None
     feats = _features(
-        obs.comm_sinr, obs.uav_positions, obs.rho, truth, obs.target_rho, bs_position, kind
+        obs.comm_sinr, obs.uav_positions, obs.rho, truth, obs.target_rho, bs_position, kind, search
     )
     progress = np.full((feats.shape[0], 1), (obs.slot - 1) / slots, dtype=np.float32)
     return np.concatenate([feats, progress], axis=1)

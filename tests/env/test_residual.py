@@ -153,3 +153,31 @@ def test_the_sinr_shield_flies_the_reference_beams_where_a_correction_breaks_the
             assert margin.all()
             np.testing.assert_allclose(beams[0], reference[0], rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(beams[1], reference[1], rtol=1e-9, atol=1e-12)
+
+
+def test_the_search_observation_adds_the_tracked_slots_and_the_cues():
+    """observation=search: the geometry vector, then each slot's tracked flag, the cues'
+    positions from the BS in 100 m and their weights; told every target, all tracked and no
+    cue."""
+    cfg = build_config({"scenario": "intruders", "clutter_rate": 10, "slots": 8})
+    core = IsacCore(cfg, batch=2, seed=1)
+    policy = make_policy("search-zf", cfg)
+    for _ in range(5):
+        action = policy.act(core.observation())
+        core.step(action.waypoints, action.beams)
+    obs = core.observation()
+    bs = np.asarray(cfg.bs_position_m)
+    geo = observation_vector(obs, bs, "geometry")
+    search = observation_vector(obs, bs, "search")
+    k = cfg.n_targets
+    assert search.shape == (2, observation_dim(4, "search", k)) == (2, geo.shape[1] + 5 * k)
+    np.testing.assert_array_equal(search[:, : geo.shape[1]], geo)
+    tracked, cues, weights = np.split(search[:, geo.shape[1] :], [k, 4 * k], axis=1)
+    np.testing.assert_array_equal(tracked, obs.target_tracked)
+    assert (obs.cues.weights > 0).all()  # clutter leaves K of them
+    np.testing.assert_allclose(weights, obs.cues.weights, rtol=1e-6)
+    np.testing.assert_allclose(cues.reshape(2, k, 3), (obs.cues.states[..., :3] - bs) / 100,
+                               rtol=1e-5, atol=1e-6)  # fmt: skip
+    told = observation_vector(IsacCore(SystemConfig(), batch=2, seed=0).observation(), bs,
+                              "search")  # fmt: skip
+    assert (told[:, -5:-4] == 1).all() and not told[:, -4:].any()  # K = 1: tracked, no cue
