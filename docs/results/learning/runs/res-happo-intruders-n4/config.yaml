@@ -175,6 +175,7 @@ search_theta_rad:
 - 1.0
 - 1.45
 search_dwell_slots: 2
+search_cue_weight: 0.01
 surveillance_radial_velocity_mps:
 - -20.0
 - 20.0

@@ -1,7 +1,7 @@
 method: res-happo
 n_envs: 16
 hidden_sizes: [128, 128]
-lr: 0.001
+lr: 0.0003
 gamma: 0.99
 gae_lambda: 0.95
 ppo_epochs: 10
@@ -20,14 +20,14 @@ curriculum_r_min: -800.0
 reduced_gamma_min_db: 1.0
 reduced_kappa_d: 0.2
 reduced_kappa_angle_v: 2e-07
-observation: None
+observation: search
 reference: search-zf
 beam_offset_scale: 0.02
 log_power_scale: 1.0
 sinr_shield_db: None
 anneal_lr: True
-eval_every: 15
-eval_episodes: 16
+eval_every: 4
+eval_episodes: 32
 eval_select: pcrb
 checkpoint_every: 10
 torch_threads: 1
