@@ -9,7 +9,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model,
 
 from swarm_isac.mission.links.connection import CONNECTION_PATTERN, check_connection
 from swarm_isac.mission.spec import MAX_TARGET_VEHICLES, MissionSpec, VehiclePhase
-from swarm_isac.policies import FALLBACK_POLICY, SEARCH_FALLBACK
+from swarm_isac.policies import FALLBACK_RULE
 
 MAX_VEHICLES = 16
 
@@ -83,8 +83,7 @@ def _mission_create_fields() -> dict[str, Any]:
             "UAV starts) with the lowest mean trace(PCRB), evaluated flying the mission's "
             "vehicles (its link's autopilot response), among those with <= 1 % SINR "
             "violations that no baseline of that evaluation beats, else the best one trained "
-            f"for a family of geometries (any-target), else {FALLBACK_POLICY} "
-            f"({SEARCH_FALLBACK} with tracker gm-phd)",
+            f"for a family of geometries (any-target), else {FALLBACK_RULE}",
         ),
     )
     fields["target_vehicles"] = (

@@ -149,8 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         for told in (False, True) if args.told else (False,):
             start = time.perf_counter()
             rows.append(score(policy, args.scenario, sets, episodes, seed, told))
-            name = f"{policy} told" if told else policy
-            print(f"{name}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+            took = time.perf_counter() - start
+            print(f"{rows[-1]['policy']}: {took:.0f} s", file=sys.stderr, flush=True)
     print(markdown(rows))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ from swarm_isac.config import (
     read_config_file,
     scenario_names,
 )
-from swarm_isac.policies import BASELINES, FALLBACK_POLICY, SEARCH_FALLBACK, default_policy
+from swarm_isac.policies import BASELINES, FALLBACK_RULE, default_policy
 
 POLICY_HELP = (
     "checkpoint file, shipped policy name (a folder under policies/ with manifest.json) "
@@ -27,8 +27,7 @@ DEFAULT_POLICY_HELP = (
     "the system's own geometry (target start, BS, UAV starts) with the lowest evaluated "
     "trace(PCRB), evaluated flying the system's vehicles (vehicle_response), among those with "
     "<= 1%% SINR violations that no baseline of that evaluation beats, else the best one "
-    f"trained for a family of geometries (any-target), else {FALLBACK_POLICY} ({SEARCH_FALLBACK} "
-    "with tracker gm-phd); the command "
+    f"trained for a family of geometries (any-target), else {FALLBACK_RULE}; the command "
     "says which it picked"
 )
 

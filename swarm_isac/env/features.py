@@ -32,6 +32,7 @@ from swarm_isac.env.core import Observation
 from swarm_isac.isac.array import direction_cosines
 
 ObservationKind = Literal["paper", "geometry", "search"]
+GEOMETRY_KINDS = ("geometry", "search")  # the kinds with ``geometry_features``
 
 SINR_FLOOR_DB = -50.0
 SINR_SCALE_DB = 10.0
@@ -47,7 +48,7 @@ def observation_dim(n_uavs: int, kind: ObservationKind = "paper", n_targets: int
     flags, K cues' positions and weights)."""
     n, k = n_uavs, n_targets
     size = 4 * n + 1 + 6 * k + (k if k > 1 else 0)
-    geometry = 2 * (n + k) + 3 * n * k if kind in ("geometry", "search") else 0
+    geometry = 2 * (n + k) + 3 * n * k if kind in GEOMETRY_KINDS else 0
     return size + geometry + (5 * k if kind == "search" else 0)
 
 
@@ -118,7 +119,7 @@ def _features(
     ]
     if k > 1:
         parts.append(np.log10(np.maximum(target_rho, 1e-30)))
-    if kind in ("geometry", "search"):
+    if kind in GEOMETRY_KINDS:
         parts.append(geometry_features(uav_positions, targets, bs_position))
     if kind == "search":
         parts.append(search)

@@ -13,6 +13,7 @@ from swarm_isac.policies.planner import PlannerPolicy
 from swarm_isac.policies.search import SearchPlannerPolicy, SearchPolicy
 from swarm_isac.policies.shipped import (
     FALLBACK_POLICY,
+    FALLBACK_RULE,
     SEARCH_FALLBACK,
     SHIPPED_DIR,
     best_shipped,
@@ -90,6 +91,7 @@ def load(name: str, cfg: SystemConfig | None = None, seed: int | None = None) ->
 __all__ = [
     "BASELINES",
     "FALLBACK_POLICY",
+    "FALLBACK_RULE",
     "SEARCH_FALLBACK",
     "ApproachPolicy",
     "GeneticPolicy",

@@ -32,6 +32,7 @@ FALLBACK_POLICY = "mpc-zf"
 # with targets to find (gm-phd): the planner never searches; search-zf with its confirmation
 # dwells has the lowest GOSPA of the model-based allocators on intruders (docs/results.md)
 SEARCH_FALLBACK = "search-zf"
+FALLBACK_RULE = f"{FALLBACK_POLICY} ({SEARCH_FALLBACK} with tracker gm-phd)"  # for help texts
 MAX_VIOLATION_RATE = 0.01
 
 
