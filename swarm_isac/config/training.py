@@ -36,6 +36,7 @@ from swarm_isac.config.system import ConfigError, format_validation_error, parse
 # must find; observation=search also shows it the filter's tentative targets.
 
 Method = Literal["c-happo", "happo", "ncl", "nkr", "nqr", "res-happo"]
+ObservationKind = Literal["paper", "geometry", "search"]  # env.features builds each
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,7 @@ class TrainingConfig(BaseModel):
     reduced_kappa_angle_v: float = Field(
         2e-7, gt=0, description="R_1: kappa_theta = kappa_varphi = kappa_v"
     )
-    observation: Literal["paper", "geometry", "search"] | None = Field(
+    observation: ObservationKind | None = Field(
         None,
         description="actor/critic inputs: paper (eq. Observation), geometry (plus direction "
         "cosines and UAV-target offsets) or search (geometry plus which target slots hold a "
@@ -134,7 +135,7 @@ class TrainingConfig(BaseModel):
         return METHODS[self.method]
 
     @property
-    def observation_kind(self) -> Literal["paper", "geometry", "search"]:
+    def observation_kind(self) -> ObservationKind:
         """The observation actually used (``observation`` or the method's default)."""
         if self.observation is not None:
             return self.observation

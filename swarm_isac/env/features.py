@@ -23,15 +23,13 @@ offset to every target. K = 1 is the single-target vector, entry for entry.
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from swarm_isac.config import linear_to_db
+from swarm_isac.config.training import ObservationKind
 from swarm_isac.env.core import Observation
 from swarm_isac.isac.array import direction_cosines
 
-ObservationKind = Literal["paper", "geometry", "search"]
 GEOMETRY_KINDS = ("geometry", "search")  # the kinds with ``geometry_features``
 
 SINR_FLOOR_DB = -50.0

@@ -12,9 +12,11 @@ which echo came from which: each slot and environment it gets a measurement set,
 The filter (``tracking.gmphd_tracker``: Vo & Ma 2006 with measurement-driven births, pruning,
 merging and labelled extraction) uses clutter intensity kappa = S ``clutter_intensity`` over
 the region (S sensors report into one set) and, for each component, p_D = P(a weighted
-sensor detects) of the detection model at the predicted target slot nearest the
-component's mean (SINRs at the K predicted states, the beams as steered): the SINR at an
-arbitrary component's mean has no beam of its own to be computed with.
+sensor detects) of the detection model at the component's mean under the slot's beams
+(``isac.links.point_sensing_sinrs``: line of sight, no fading, the target beam that
+illuminates the point most as its signal, every other beam interference); the
+measurement-driven births are weighed by the same p_D at their means (a detection where no
+sensor could see a target is clutter's).
 
 The policies observe K target slots, (B, K, 6) and (B, K, 6, 6), as with the EKF. Rule: a
 newly confirmed track (labels in increasing order, i.e. order of birth) takes the free slot

@@ -51,7 +51,8 @@ class GmPhdConfig:
 class GmPhdTracker:
     """One environment's tracker (module docstring) with the tracker's F (6, 6), Q (6, 6)
     (``motion``) about the BS at ``bs_position`` (3,) m. ``posterior``: the reduced mixture
-    after the last ``step``."""
+    after the last ``step``; ``pending_births``: the measurement-driven births that join the
+    next slot's prediction."""
 
     def __init__(self, config: GmPhdConfig, f: np.ndarray, q: np.ndarray,
                  bs_position: np.ndarray) -> None:  # fmt: skip
@@ -59,7 +60,7 @@ class GmPhdTracker:
         self.labels = LabelSource()
         self.extractor = TrackExtractor(config.rules)
         self.posterior = GaussianMixture.empty(6)
-        self._births = GaussianMixture.empty(6)  # measurement-driven, for the next slot
+        self.pending_births = GaussianMixture.empty(6)  # measurement-driven, for the next slot
 
     def predict(self) -> GaussianMixture:
         """This slot's predicted intensity: survivors, then births (labelled). ``predict_all``
@@ -93,7 +94,7 @@ class GmPhdTracker:
         self.posterior = posterior
         if births_p_d is not None:
             births = births.with_weights(births.weights * births_p_d)
-        self._births = births.take(births.weights >= self.config.reduction.prune_threshold)
+        self.pending_births = births.take(births.weights >= self.config.reduction.prune_threshold)
 
     def step(
         self,
@@ -147,7 +148,7 @@ def predict_all(trackers: list[GmPhdTracker]) -> list[GaussianMixture]:
     """``GmPhdTracker.predict`` of B trackers of one configuration: every survivor and every
     birth predicted in one call each, each tracker's then labelled by its own source."""
     cfg, f, q = trackers[0].config, trackers[0].f, trackers[0].q
-    posteriors, births = [t.posterior for t in trackers], [t._births for t in trackers]
+    posteriors, births = [t.posterior for t in trackers], [t.pending_births for t in trackers]
     survivors = phd_predict(GaussianMixture.concatenate(*posteriors), f, q,
                             cfg.survival_probability)  # fmt: skip
     born = phd_predict(GaussianMixture.concatenate(*births), f, q, 1.0)
