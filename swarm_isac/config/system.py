@@ -322,6 +322,11 @@ class SystemConfig(BaseModel):
     search_dwell_slots: int = Field(
         2, ge=1, le=100, description="slots search-zf keeps a beam on each raster cell, 1 to 100"
     )
+    search_ring_cells: int | None = Field(
+        None, ge=1, le=256, description="search-zf's raster as this many cells evenly round "
+        "the ring at the middle of search_theta_rad (the fence where intruders enter), 1 to "
+        "256; null: the grid of the array's resolution, 2/M apart in direction cosines"
+    )  # fmt: skip
     search_cue_weight: float | None = Field(
         None, gt=0, le=1, description="search-zf's confirmation dwells: an empty slot's beam "
         "goes to an unconfirmed GM-PHD component at least this heavy (the heaviest first) "

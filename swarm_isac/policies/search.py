@@ -13,7 +13,10 @@ The raster (``search_cells``): the BS's 8 x 8 array resolves directions in direc
 cosines (psi, phi) = (x, y) / d, its beams about 2 / M_x by 2 / M_y wide (first nulls); the
 cells are the points of that square grid inside the polar interval ``search_theta_rad``
 (default the region's, ``surveillance_theta_rad``: the upper hemisphere, 49 cells) and the
-azimuths ``surveillance_varphi_rad``, in rows of phi. Slot k's beam takes cell
+azimuths ``surveillance_varphi_rad``, in rows of phi. A thin band such as ``intruders``'
+fence holds few grid points (8, at azimuths 34-56 degrees off the axes, none on them), so
+``search_ring_cells`` C lays the raster instead as C cells evenly round the ring at the
+band's middle polar angle (``ring_cells``). Slot k's beam takes cell
 (r K + k) mod C in dwell round r = (t - 1) // ``search_dwell_slots``: the K beams sweep
 interleaved, each cell is lit for ``search_dwell_slots`` slots in a row (2, the default:
 what the GM-PHD's 2-of-3 confirmation needs), and the
@@ -48,8 +51,11 @@ from swarm_isac.policies.planner import PlannerPolicy
 
 
 def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
-    """The raster's cells as points ``range_m`` from the BS, (C, 3) m, in rows of phi (module
-    doc); the grid at spacing 2 / M_x in psi and 2 / M_y in phi, centred on the zenith."""
+    """The raster's cells as points ``range_m`` from the BS, (C, 3) m (module doc): with
+    ``search_ring_cells`` the ring (``ring_cells``), else the grid at spacing 2 / M_x in psi
+    and 2 / M_y in phi, centred on the zenith, in rows of phi."""
+    if cfg.search_ring_cells is not None:
+        return ring_cells(cfg, range_m)
     psi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.mx)
     phi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.my)
     grid_phi, grid_psi = np.meshgrid(phi, psi, indexing="ij")
@@ -68,6 +74,21 @@ def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
             "search_theta_rad: no raster cell of search-zf lies in it and "
             "surveillance_varphi_rad; widen them"
         )
+    return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
+
+
+def ring_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
+    """``search_ring_cells`` C cells ``range_m`` from the BS, (C, 3) m: at the polar angle
+    midway through ``search_theta_rad`` (default ``surveillance_theta_rad``), at azimuths
+    evenly spaced over ``surveillance_varphi_rad``, each at the middle of its share, in order
+    of azimuth (so the K beams lit together are neighbours)."""
+    t_lo, t_hi = cfg.search_theta_rad or cfg.surveillance_theta_rad
+    a_lo, a_hi = cfg.surveillance_varphi_rad
+    count = cfg.search_ring_cells
+    theta = 0.5 * (t_lo + t_hi)
+    azimuth = a_lo + (a_hi - a_lo) * (np.arange(count) + 0.5) / count
+    unit = np.stack([np.sin(theta) * np.cos(azimuth), np.sin(theta) * np.sin(azimuth),
+                     np.full(count, np.cos(theta))], axis=-1)  # fmt: skip
     return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
 
 

@@ -119,3 +119,23 @@ def test_cues_heavy_enough_take_the_empty_slots_before_the_raster():
     np.testing.assert_array_equal(make_policy("search-zf", off, 0).looks(cued), raster)
     with pytest.raises(ConfigError, match="search_cue_weight"):
         build_config({"search_cue_weight": 1.5})
+
+
+def test_a_ring_raster_lays_its_cells_evenly_round_the_fence():
+    """search_ring_cells C: C cells at the fence's middle polar angle, evenly in azimuth and
+    in order, all swept as the grid's are; null keeps the grid (8 cells on intruders, none on
+    the axes, where the ring has them)."""
+    cfg = build_config({"scenario": "intruders", "search_ring_cells": 12})
+    cells = search_cells(cfg, 150.0)
+    assert cells.shape == (12, 3)
+    np.testing.assert_allclose(np.linalg.norm(cells, axis=-1), 150.0)
+    np.testing.assert_allclose(np.arccos(cells[:, 2] / 150.0), 1.225)  # [1.0, 1.45]'s middle
+    azimuth = np.unwrap(np.arctan2(cells[:, 1], cells[:, 0]))
+    np.testing.assert_allclose(np.diff(azimuth), 2 * np.pi / 12)
+    assert np.abs(azimuth[0] + np.pi - np.pi / 12) < 1e-12  # the first share's middle
+    grid = search_cells(build_config({"scenario": "intruders"}), 150.0)
+    on_axes = np.abs(np.sin(2 * np.arctan2(grid[:, 1], grid[:, 0])))  # 0 on an axis
+    assert on_axes.min() > 0.9  # the grid's cells lie 34-56 degrees off the axes
+    assert make_policy("search-zf", cfg, 0).cells.tobytes() == cells.tobytes()
+    with pytest.raises(ConfigError, match="search_ring_cells"):
+        build_config({"search_ring_cells": 0})

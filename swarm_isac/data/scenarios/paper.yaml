@@ -86,6 +86,7 @@ surveillance_varphi_rad: [-3.141592653589793, 3.141592653589793]  # azimuth: all
 surveillance_radial_velocity_mps: [-20.0, 20.0]  # a small UAS's top speed either way
 search_theta_rad: null  # search-zf's raster: the region's polar angles
 search_dwell_slots: 2  # slots search-zf lights each raster cell
+search_ring_cells: null  # search-zf's raster: the grid (an int: that many cells round the ring)
 search_cue_weight: null  # search-zf's confirmation dwells: none (the raster only)
 
 # the GM-PHD tracker (tracker: gm-phd; swarm_isac/env/rfs.py) and GOSPA (every tracker)
