@@ -24,7 +24,8 @@ def test_the_raster_covers_the_hemisphere_at_the_arrays_resolution():
     psi, phi = direction_cosines(cells, np.zeros(3))
     np.testing.assert_allclose(np.unique(np.round(psi, 9)), np.arange(-4, 5) * 2 / cfg.mx)
     assert (cells[:, 2] >= 0).all() and np.hypot(psi, phi).max() <= 1.0
-    fence = search_cells(build_config({"scenario": "intruders"}), 150.0)
+    grid = {"scenario": "intruders", "search_ring_cells": None}
+    fence = search_cells(build_config(grid), 150.0)
     theta = np.arccos(fence[:, 2] / 150.0)
     assert len(fence) == 8 and (theta >= 1.0).all() and (theta <= 1.45).all()
 
@@ -122,9 +123,10 @@ def test_cues_heavy_enough_take_the_empty_slots_before_the_raster():
 
 
 def test_a_ring_raster_lays_its_cells_evenly_round_the_fence():
-    """search_ring_cells C: C cells at the fence's middle polar angle, evenly in azimuth and
-    in order, all swept as the grid's are; null keeps the grid (8 cells on intruders, none on
-    the axes, where the ring has them)."""
+    """search_ring_cells C (16 on intruders): C cells at the fence's middle polar angle,
+    evenly in azimuth and in order; null keeps the grid (8 cells on the fence, none near the
+    axes, where the ring has them)."""
+    assert build_config({"scenario": "intruders"}).search_ring_cells == 16
     cfg = build_config({"scenario": "intruders", "search_ring_cells": 12})
     cells = search_cells(cfg, 150.0)
     assert cells.shape == (12, 3)
@@ -133,7 +135,7 @@ def test_a_ring_raster_lays_its_cells_evenly_round_the_fence():
     azimuth = np.unwrap(np.arctan2(cells[:, 1], cells[:, 0]))
     np.testing.assert_allclose(np.diff(azimuth), 2 * np.pi / 12)
     assert np.abs(azimuth[0] + np.pi - np.pi / 12) < 1e-12  # the first share's middle
-    grid = search_cells(build_config({"scenario": "intruders"}), 150.0)
+    grid = search_cells(build_config({"scenario": "intruders", "search_ring_cells": None}), 150.0)
     on_axes = np.abs(np.sin(2 * np.arctan2(grid[:, 1], grid[:, 0])))  # 0 on an axis
     assert on_axes.min() > 0.9  # the grid's cells lie 34-56 degrees off the axes
     assert make_policy("search-zf", cfg, 0).cells.tobytes() == cells.tobytes()

@@ -23,8 +23,10 @@ targets:
   - start_position_m: [-200.0, 0.0, 80.0]
   - start_position_m: [0.0, -200.0, 80.0]
 # search-zf's raster: the fence where intruders enter (theta 57-83 deg: 40-120 m up, 200 m
-# out, 8 cells), swept by the beams no track holds, 2 slots a cell
+# out) as 16 cells evenly round it (the array's grid holds only 8 cells there, 34-56 deg off
+# the axes), swept by the beams no track holds, 2 slots a cell
 search_theta_rad: [1.0, 1.45]
+search_ring_cells: 16
 search_dwell_slots: 2
 # confirmation dwells: a beam without a track goes to the heaviest unconfirmed GM-PHD
 # component of weight 0.01 or more before it takes its raster cell
