@@ -84,24 +84,17 @@ def search_features(obs: Observation, bs_position: np.ndarray) -> np.ndarray:
 
 
 def _features(
-    comm_sinr: np.ndarray,
-    uav_positions: np.ndarray,
-    rho: np.ndarray,
-    targets: np.ndarray,
-    target_rho: np.ndarray,
-    bs_position: np.ndarray,
-    kind: ObservationKind,
-    search: np.ndarray | None = None,
+    obs: Observation, targets: np.ndarray, bs_position: np.ndarray, kind: ObservationKind
 ) -> np.ndarray:
     """[SINR dB / 10 (N), (u - bs) / 100 m (3N), log10 rho, per target (xi - bs) / 100 m and
-    v / 5 m/s (6K), log10 rho_k (K, when K > 1)], then ``geometry_features`` for ``geometry``
-    and ``search``, then ``search`` ((B, 5K), ``search_features``) for ``search``.
-
-    comm_sinr: (B, N) linear; uav_positions: (B, N, 3) m; rho: (B,); targets: (B, K, 6);
-    target_rho: (B, K). Returns (B, observation_dim(N, kind, K)) float32, clipped to +-10.
+    v / 5 m/s (6K), log10 rho_k (K, when K > 1)] of ``obs`` with the target states
+    ``targets`` (B, K, 6) (its estimates, or the truth), then ``geometry_features`` for
+    ``geometry`` and ``search``, then ``search_features`` ((B, 5K)) for ``search``.
+    Returns (B, observation_dim(N, kind, K)) float32, clipped to +-10.
     """
+    uav_positions = obs.uav_positions
     b, k = targets.shape[:2]
-    sinr_db = np.maximum(linear_to_db(np.maximum(comm_sinr, 1e-30)), SINR_FLOOR_DB)
+    sinr_db = np.maximum(linear_to_db(np.maximum(obs.comm_sinr, 1e-30)), SINR_FLOOR_DB)
     scaled = np.concatenate(
         [
             (targets[..., :3] - bs_position) / POSITION_SCALE_M,
@@ -112,15 +105,15 @@ def _features(
     parts = [
         sinr_db / SINR_SCALE_DB,
         ((uav_positions - bs_position) / POSITION_SCALE_M).reshape(b, -1),
-        np.log10(np.maximum(rho, 1e-30))[:, None],
+        np.log10(np.maximum(obs.rho, 1e-30))[:, None],
         scaled.reshape(b, 6 * k),
     ]
     if k > 1:
-        parts.append(np.log10(np.maximum(target_rho, 1e-30)))
+        parts.append(np.log10(np.maximum(obs.target_rho, 1e-30)))
     if kind in GEOMETRY_KINDS:
         parts.append(geometry_features(uav_positions, targets, bs_position))
     if kind == "search":
-        parts.append(search)
+        parts.append(search_features(obs, bs_position))
     out = np.concatenate(parts, axis=1)
     return np.clip(out, -FEATURE_BOUND, FEATURE_BOUND).astype(np.float32)
 
@@ -131,16 +124,7 @@ def observation_vector(
     """Eq. Observation o_t = {SINR^c, u_t, rho_t, zeta_hat_t} with the trackers' predicted
     states. Returns (B, observation_dim(N, kind, K)) float32.
     """
-    return _features(
-        obs.comm_sinr,
-        obs.uav_positions,
-        obs.rho,
-        obs.target_estimate,
-        obs.target_rho,
-        bs_position,
-        kind,
-        search_features(obs, bs_position) if kind == "search" else None,
-    )
+    return _features(obs, obs.target_estimate, bs_position, kind)
 
 
 def state_vector(
@@ -153,9 +137,6 @@ def state_vector(
     """Eq. State s_t = {SINR^c, u_t, rho_t, zeta_t} with the true target states (B, K, 6),
     plus the time left as (slot - 1) / T (the horizon is finite). Returns (B, state_dim)
     float32."""
-    search = search_features(obs, bs_position) if kind == "search" else None
-    feats = _features(
-        obs.comm_sinr, obs.uav_positions, obs.rho, truth, obs.target_rho, bs_position, kind, search
-    )
+    feats = _features(obs, truth, bs_position, kind)
     progress = np.full((feats.shape[0], 1), (obs.slot - 1) / slots, dtype=np.float32)
     return np.concatenate([feats, progress], axis=1)

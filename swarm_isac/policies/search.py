@@ -16,7 +16,7 @@ cells are the points of that square grid inside the polar interval ``search_thet
 azimuths ``surveillance_varphi_rad``, in rows of phi. A thin band such as ``intruders``'
 fence holds few grid points (8, at azimuths 34-56 degrees off the axes, none on them), so
 ``search_ring_cells`` C lays the raster instead as C cells evenly round the ring at the
-band's middle polar angle (``ring_cells``). Slot k's beam takes cell
+band's middle polar angle (``ring_directions``). Slot k's beam takes cell
 (r K + k) mod C in dwell round r = (t - 1) // ``search_dwell_slots``: the K beams sweep
 interleaved, each cell is lit for ``search_dwell_slots`` slots in a row (2, the default:
 what the GM-PHD's 2-of-3 confirmation needs), and the
@@ -51,21 +51,33 @@ from swarm_isac.policies.planner import PlannerPolicy
 
 
 def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
-    """The raster's cells as points ``range_m`` from the BS, (C, 3) m (module doc): with
-    ``search_ring_cells`` the ring (``ring_cells``), else the grid at spacing 2 / M_x in psi
-    and 2 / M_y in phi, centred on the zenith, in rows of phi."""
+    """The raster's cells as points ``range_m`` from the BS, (C, 3) m (module doc), in the
+    polar band ``search_theta_rad`` (default ``surveillance_theta_rad``) and the azimuths
+    ``surveillance_varphi_rad``: with ``search_ring_cells`` the ring (``ring_directions``),
+    else the grid (``grid_directions``)."""
+    band, azimuths = cfg.search_theta_rad or cfg.surveillance_theta_rad, cfg.surveillance_varphi_rad
     if cfg.search_ring_cells is not None:
-        return ring_cells(cfg, range_m)
-    psi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.mx)
-    phi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / cfg.my)
+        unit = ring_directions(cfg.search_ring_cells, band, azimuths)
+    else:
+        unit = grid_directions(cfg.mx, cfg.my, band, azimuths)
+    return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
+
+
+def grid_directions(
+    mx: int, my: int, band: tuple[float, float], azimuths: tuple[float, float]
+) -> np.ndarray:
+    """Unit vectors (C, 3) of the grid at spacing 2 / mx in psi and 2 / my in phi, centred on
+    the zenith, inside the polar ``band`` and the ``azimuths`` (rad, each (low, high)), in
+    rows of phi."""
+    psi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / mx)
+    phi = np.arange(-1.0, 1.0 + 1e-9, 2.0 / my)
     grid_phi, grid_psi = np.meshgrid(phi, psi, indexing="ij")
     psi, phi = grid_psi.ravel(), grid_phi.ravel()
     sin_theta = np.hypot(psi, phi)
     inside = sin_theta <= 1.0
     theta = np.arcsin(np.minimum(sin_theta, 1.0))
     azimuth = np.arctan2(phi, psi)
-    t_lo, t_hi = cfg.search_theta_rad or cfg.surveillance_theta_rad
-    a_lo, a_hi = cfg.surveillance_varphi_rad
+    (t_lo, t_hi), (a_lo, a_hi) = band, azimuths
     inside &= (theta >= t_lo) & (theta <= t_hi) & (azimuth >= a_lo) & (azimuth <= a_hi)
     up = np.sqrt(np.maximum(1.0 - sin_theta**2, 0.0))
     unit = np.stack([psi, phi, up], axis=-1)[inside]
@@ -74,22 +86,19 @@ def search_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
             "search_theta_rad: no raster cell of search-zf lies in it and "
             "surveillance_varphi_rad; widen them"
         )
-    return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
+    return unit
 
 
-def ring_cells(cfg: SystemConfig, range_m: float) -> np.ndarray:
-    """``search_ring_cells`` C cells ``range_m`` from the BS, (C, 3) m: at the polar angle
-    midway through ``search_theta_rad`` (default ``surveillance_theta_rad``), at azimuths
-    evenly spaced over ``surveillance_varphi_rad``, each at the middle of its share, in order
-    of azimuth (so the K beams lit together are neighbours)."""
-    t_lo, t_hi = cfg.search_theta_rad or cfg.surveillance_theta_rad
-    a_lo, a_hi = cfg.surveillance_varphi_rad
-    count = cfg.search_ring_cells
-    theta = 0.5 * (t_lo + t_hi)
-    azimuth = a_lo + (a_hi - a_lo) * (np.arange(count) + 0.5) / count
-    unit = np.stack([np.sin(theta) * np.cos(azimuth), np.sin(theta) * np.sin(azimuth),
+def ring_directions(
+    count: int, band: tuple[float, float], azimuths: tuple[float, float]
+) -> np.ndarray:
+    """Unit vectors (count, 3) at the polar angle midway through ``band``, at azimuths evenly
+    spaced over ``azimuths`` (rad, each (low, high)), each at the middle of its share, in
+    order of azimuth (so the K beams lit together are neighbours)."""
+    theta = 0.5 * (band[0] + band[1])
+    azimuth = azimuths[0] + (azimuths[1] - azimuths[0]) * (np.arange(count) + 0.5) / count
+    return np.stack([np.sin(theta) * np.cos(azimuth), np.sin(theta) * np.sin(azimuth),
                      np.full(count, np.cos(theta))], axis=-1)  # fmt: skip
-    return np.asarray(cfg.bs_position_m, dtype=float) + range_m * unit
 
 
 class RasterSearch:
